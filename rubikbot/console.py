@@ -1,0 +1,73 @@
+"""All terminal output of the CLI goes through here: rich tables, progress bars, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import sys
+from contextlib import contextmanager
+from typing import Any, Iterator, NoReturn
+
+import click
+
+EXIT_OK = 0
+EXIT_FAILED = 1  # the input was fine but no answer was found (e.g. no solution within limits)
+EXIT_BAD_INPUT = 2
+
+
+class CLIError(click.ClickException):
+    """A one-line error with an exit code; click prints it as `Error: message`."""
+
+    def __init__(self, message: str, exit_code: int = EXIT_BAD_INPUT) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+def die(message: str, exit_code: int = EXIT_BAD_INPUT) -> NoReturn:
+    """Stop the command with a one-line message on stderr (exit code 2 by default)."""
+    raise CLIError(message, exit_code)
+
+
+def stdout_console():
+    from rich.console import Console
+
+    return Console(highlight=False)
+
+
+def stderr_console():
+    from rich.console import Console
+
+    return Console(stderr=True, highlight=False)
+
+
+def warn(message: str) -> None:
+    """A warning on stderr."""
+    click.echo(f"warning: {message}", err=True)
+
+
+def print_json(obj: Any) -> None:
+    """One JSON document on one line of stdout."""
+    click.echo(json.dumps(obj, separators=(", ", ": ")))
+
+
+def is_interactive() -> bool:
+    return sys.stderr.isatty()
+
+
+@contextmanager
+def progress(description: str, total: int | None, enabled: bool | None = None) -> Iterator[Any]:
+    """A rich progress bar on stderr when it is a terminal; a no-op advance function otherwise.
+
+    Yields `advance(n=1)`.
+    """
+    if enabled is None:
+        enabled = is_interactive()
+    if not enabled:
+        yield lambda n=1: None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+               TimeElapsedColumn(), TimeRemainingColumn()]
+    with Progress(*columns, console=stderr_console(), transient=True) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda n=1: bar.advance(task, n)
