@@ -1,0 +1,104 @@
+"""The pybullet world: connection (DIRECT or GUI), physics parameters, the table, stepping and time."""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+
+
+class BackendUnavailable(RuntimeError):
+    """The simulator cannot start here (no display for the GUI, pybullet missing)."""
+
+
+@dataclass(frozen=True)
+class PhysicsSettings:
+    """Numerical settings of the simulation; the defaults are tuned for speed with stable grasps."""
+
+    time_step: float = 1.0 / 240.0
+    solver_iterations: int = 30
+    gravity: float = -9.81
+    #: Simulated seconds of physics per contact phase are the profile's durations scaled by this factor
+    #: (1.0: the contact phases last exactly as long in physics as the profile says).
+    contact_time_scale: float = 1.0
+    #: Upper bound on physics steps for one contact phase (the remaining time is counted, not stepped).
+    max_phase_steps: int = 120
+
+
+def has_display() -> bool:
+    if sys.platform.startswith(("win", "darwin")):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+class World:
+    """One pybullet physics client with its clock; every body is created through `self.p`."""
+
+    def __init__(self, gui: bool = False, settings: PhysicsSettings | None = None) -> None:
+        try:
+            import pybullet
+            from pybullet_utils import bullet_client
+        except ImportError as exc:  # pragma: no cover - pybullet is a dependency
+            raise BackendUnavailable(f"pybullet is not installed ({exc}); pip install pybullet") from exc
+        if gui and not has_display():
+            raise BackendUnavailable("--gui needs a display (no DISPLAY or WAYLAND_DISPLAY is set); "
+                                     "run without --gui for the headless DIRECT mode")
+        self.settings = settings or PhysicsSettings()
+        self.gui = gui
+        self.pb = pybullet
+        mode = pybullet.GUI if gui else pybullet.DIRECT
+        try:
+            self.p = bullet_client.BulletClient(connection_mode=mode)
+        except Exception as exc:  # pragma: no cover - depends on the machine's OpenGL
+            raise BackendUnavailable(f"cannot open the pybullet {'GUI' if gui else 'DIRECT'} client: {exc}")
+        if gui and not self.p.isConnected():  # pragma: no cover
+            raise BackendUnavailable("cannot open the pybullet GUI window")
+        s = self.settings
+        self.p.setGravity(0, 0, s.gravity)
+        self.p.setPhysicsEngineParameter(fixedTimeStep=s.time_step, numSolverIterations=s.solver_iterations,
+                                         numSubSteps=0, deterministicOverlappingPairs=1)
+        if gui:  # pragma: no cover - needs a display
+            self.p.configureDebugVisualizer(self.p.COV_ENABLE_GUI, 0)
+            self.p.resetDebugVisualizerCamera(0.45, 200, -25, [0.0, 0.0, 1.0])
+        self.steps = 0
+        self.sim_time = 0.0  # simulated seconds, physics steps plus kinematic (counted) time
+        self._closed = False
+        self.table = None
+
+    def add_table(self, top_z: float) -> int:
+        """A static table top below the workspace (what a dropped cube falls onto)."""
+        p = self.p
+        half = [0.4, 0.6, 0.02]
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.42, 0.3, 1])
+        self.table = p.createMultiBody(0, col, vis, [0.0, 0.0, top_z - half[2]])
+        return self.table
+
+    def step(self, n: int = 1, hook=None) -> None:
+        """Step the physics n times; `hook()` is called before each step (to drive constraints)."""
+        p = self.p
+        dt = self.settings.time_step
+        for _ in range(n):
+            if hook is not None:
+                hook()
+            p.stepSimulation()
+            self.steps += 1
+            self.sim_time += dt
+
+    def advance_clock(self, seconds: float) -> None:
+        """Count time that is interpolated kinematically rather than stepped."""
+        self.sim_time += max(0.0, seconds)
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            try:
+                self.p.disconnect()
+            except Exception:  # pragma: no cover - already gone
+                pass
+
+    def __enter__(self) -> "World":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
