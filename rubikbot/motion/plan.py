@@ -1,0 +1,284 @@
+"""Plans: immutable `Action` values, a `Plan`, its `Summary`, and the JSON/YAML plan document.
+
+Document (issue 3)::
+
+    {"planner": "fsm", "robot": "pr2", "scramble": "R U ...", "facelets": "UUU...",
+     "turns": ["R", "U2", ...],
+     "actions": [{"gripper": "right", "kind": "turn", "grasp": "+y/r0/d1/C", "face": "R", "angle": 90,
+                  "duration_s": 2.0, "orientation": null}, ...],
+     "summary": {"turns": 20, "motions": 34, "primitive_moves": 240, "estimated_time_s": 450.0,
+                 "by_kind": {"transit": 92.0, ...}}}
+
+`orientation` is set on `reorient` actions only: the cube's orientation after it (see
+`orientation.py`, e.g. ``"UL"``). `angle` is the wrist roll in degrees about the gripper's heading
+(right-hand rule): +90 turns the face clockwise as seen from outside (``X``), -90 gives ``X'``,
+180 or -180 gives ``X2``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Iterable, Mapping
+
+from rubikbot.cube import FACES, Move
+
+GRIPPERS: tuple[str, str] = ("left", "right")
+
+KINDS: tuple[str, ...] = ("transit", "reposition", "approach", "close", "open", "retreat", "turn",
+                          "reorient", "pretouch")
+"""transit: home <-> pre-grasp pose (grasp = the target pre-grasp, None when going home);
+reposition: pre-grasp -> another pre-grasp (grasp = the target); approach: pre-grasp -> contact pose,
+open; close / open: the jaws at the contact pose; retreat: contact pose -> pre-grasp; turn: wrist roll
+of the turner, turning one face; reorient: wrist roll of the sole holder, turning the whole cube;
+pretouch: a fingertip pre-touch scan at the pre-grasp pose (no arm motion)."""
+
+ARM_MOVES: frozenset[str] = frozenset(KINDS) - {"pretouch"}
+"""Kinds that count as primitive arm moves."""
+
+ANGLE_TURNS: dict[int, int] = {90: 1, -90: 3, 180: 2, -180: 2}
+
+
+class PlanFormatError(ValueError):
+    """A plan document that cannot be read; the message says which field is wrong."""
+
+
+def turns_of_angle(angle: int) -> int:
+    return ANGLE_TURNS[angle]
+
+
+@dataclass(frozen=True)
+class Action:
+    """One primitive step of one gripper. Build it directly or with `Action.from_dict`."""
+
+    gripper: str
+    kind: str
+    grasp: str | None = None
+    face: str | None = None
+    angle: int | None = None
+    duration_s: float = 0.0
+    orientation: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.gripper not in GRIPPERS:
+            raise PlanFormatError(f"action gripper must be left or right, got {self.gripper!r}")
+        if self.kind not in KINDS:
+            raise PlanFormatError(f"action kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.kind == "turn":
+            if self.face not in tuple(FACES) or self.angle not in ANGLE_TURNS:
+                raise PlanFormatError(f"a turn needs a face from {FACES} and an angle of 90, -90, 180 "
+                                      f"or -180, got face {self.face!r}, angle {self.angle!r}")
+        elif self.face is not None:
+            raise PlanFormatError(f"only turns name a face, got face {self.face!r} on a {self.kind}")
+        if self.kind == "reorient" and self.angle not in ANGLE_TURNS:
+            raise PlanFormatError(f"a reorient needs an angle of 90, -90, 180 or -180, got {self.angle!r}")
+        if self.kind not in ("turn", "reorient") and self.angle is not None:
+            raise PlanFormatError(f"only turns and reorients have an angle, got one on a {self.kind}")
+        if self.grasp is not None:
+            from rubikbot.motion.grasps import Grasp
+
+            try:
+                Grasp.parse(self.grasp)
+            except ValueError as exc:
+                raise PlanFormatError(str(exc)) from None
+        if (isinstance(self.duration_s, bool) or not isinstance(self.duration_s, (int, float))
+                or not math.isfinite(self.duration_s) or self.duration_s < 0):
+            raise PlanFormatError(f"duration_s must be a non-negative number, got {self.duration_s!r}")
+
+    @property
+    def move(self) -> Move | None:
+        """The face turn this action performs (turn actions only)."""
+        if self.kind != "turn":
+            return None
+        return Move(self.face, ANGLE_TURNS[self.angle])  # type: ignore[arg-type,index]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"gripper": self.gripper, "kind": self.kind, "grasp": self.grasp, "face": self.face,
+                "angle": self.angle, "duration_s": self.duration_s, "orientation": self.orientation}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Action":
+        if not isinstance(data, Mapping):
+            raise PlanFormatError(f"an action must be a mapping, got {type(data).__name__}")
+        known = {"gripper", "kind", "grasp", "face", "angle", "duration_s", "orientation"}
+        extra = sorted(set(data) - known)
+        if extra:
+            raise PlanFormatError(f"unknown action field {extra[0]!r}")
+        for key in ("gripper", "kind", "duration_s"):
+            if key not in data:
+                raise PlanFormatError(f"an action is missing {key!r}")
+        angle = data.get("angle")
+        if angle is not None and (isinstance(angle, bool) or not isinstance(angle, int)):
+            raise PlanFormatError(f"action angle must be an integer number of degrees, got {angle!r}")
+        return cls(gripper=data["gripper"], kind=data["kind"], grasp=data.get("grasp"),
+                   face=data.get("face"), angle=angle, duration_s=data["duration_s"],
+                   orientation=data.get("orientation"))
+
+    def __str__(self) -> str:
+        bits = [self.gripper, self.kind]
+        if self.grasp:
+            bits.append(self.grasp)
+        if self.kind == "turn":
+            bits.append(f"{self.move} ({self.angle:+d} deg)")
+        if self.kind == "reorient":
+            bits.append(f"{self.angle:+d} deg -> {self.orientation}")
+        return " ".join(bits) + f" {self.duration_s:.2f}s"
+
+
+def count_motions(actions: Iterable[Action]) -> int:
+    """The paper's unit: one per turn, one per reorientation, and one per grasp change (a handoff or
+    regrasp: a run of closes that do not lead straight into a turn, up to the next turn/reorient)."""
+    acts = [a for a in actions if a.kind != "pretouch"]
+    motions = 0
+    in_change = False
+    for i, a in enumerate(acts):
+        if a.kind in ("turn", "reorient"):
+            motions += 1
+            in_change = False
+        elif a.kind == "close":
+            nxt = acts[i + 1] if i + 1 < len(acts) else None
+            leads_to_turn = nxt is not None and nxt.kind == "turn" and nxt.gripper == a.gripper
+            if not leads_to_turn and not in_change:
+                motions += 1
+                in_change = True
+    return motions
+
+
+@dataclass(frozen=True)
+class Summary:
+    turns: int
+    motions: int
+    primitive_moves: int
+    estimated_time_s: float
+    by_kind: Mapping[str, float]
+    sensing_time_s: float
+
+    @classmethod
+    def of(cls, actions: tuple[Action, ...]) -> "Summary":
+        by_kind: dict[str, float] = {}
+        for a in actions:
+            by_kind[a.kind] = by_kind.get(a.kind, 0.0) + a.duration_s
+        by_kind = {k: round(v, 6) for k, v in by_kind.items()}
+        return cls(turns=sum(a.kind == "turn" for a in actions), motions=count_motions(actions),
+                   primitive_moves=sum(a.kind in ARM_MOVES for a in actions),
+                   estimated_time_s=round(sum(a.duration_s for a in actions), 6),
+                   by_kind=MappingProxyType(by_kind), sensing_time_s=by_kind.get("pretouch", 0.0))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"turns": self.turns, "motions": self.motions, "primitive_moves": self.primitive_moves,
+                "estimated_time_s": self.estimated_time_s, "by_kind": dict(self.by_kind)}
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A motion plan: the face turns in execution order and the gripper actions that perform them."""
+
+    planner: str
+    robot: str
+    turns: tuple[str, ...]
+    actions: tuple[Action, ...]
+    scramble: str | None = None
+    facelets: str | None = None
+    _summary: Summary | None = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "turns", tuple(str(Move.parse(str(t))) for t in self.turns))
+        object.__setattr__(self, "actions", tuple(self.actions))
+        performed = tuple(str(a.move) for a in self.actions if a.kind == "turn")
+        if performed != self.turns:
+            raise PlanFormatError(f"the turn actions perform {' '.join(performed) or 'nothing'} but the "
+                                  f"plan's turns are {' '.join(self.turns) or 'empty'}")
+        object.__setattr__(self, "_summary", Summary.of(self.actions))
+
+    @property
+    def summary(self) -> Summary:
+        return self._summary  # type: ignore[return-value]
+
+    # -- documents ---------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"planner": self.planner, "robot": self.robot, "scramble": self.scramble,
+                "facelets": self.facelets, "turns": list(self.turns),
+                "actions": [a.to_dict() for a in self.actions], "summary": self.summary.to_dict()}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "Plan":
+        if not isinstance(data, Mapping):
+            raise PlanFormatError("a plan document must be a mapping")
+        for key in ("planner", "robot", "turns", "actions"):
+            if key not in data:
+                raise PlanFormatError(f"the plan document has no {key!r}")
+        if not isinstance(data["turns"], list) or not isinstance(data["actions"], list):
+            raise PlanFormatError("'turns' and 'actions' must be lists")
+        actions = []
+        for i, a in enumerate(data["actions"]):
+            try:
+                actions.append(Action.from_dict(a))
+            except PlanFormatError as exc:
+                raise PlanFormatError(f"action {i}: {exc}") from None
+        try:
+            plan = cls(planner=str(data["planner"]), robot=str(data["robot"]), turns=tuple(data["turns"]),
+                       actions=tuple(actions), scramble=data.get("scramble"), facelets=data.get("facelets"))
+        except ValueError as exc:  # InvalidMoveError is a ValueError too
+            raise PlanFormatError(str(exc)) from None
+        stored = data.get("summary")
+        if stored is not None:
+            fresh = plan.summary.to_dict()
+            if not isinstance(stored, Mapping):
+                raise PlanFormatError("'summary' must be a mapping")
+            for key in ("turns", "motions", "primitive_moves", "estimated_time_s"):
+                if key in stored and not _same(stored[key], fresh[key]):
+                    raise PlanFormatError(f"summary {key} is {stored[key]!r} but the actions give {fresh[key]!r}")
+        return plan
+
+    def to_json(self, indent: int | None = 1) -> str:
+        return json.dumps(self.to_dict(), indent=indent)
+
+    @classmethod
+    def from_json(cls, text: str) -> "Plan":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise PlanFormatError(f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+        return cls.from_dict(data)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the document; YAML for a .yaml/.yml suffix, JSON otherwise."""
+        p = Path(path)
+        if p.suffix.lower() in (".yaml", ".yml"):
+            import yaml
+
+            p.write_text(yaml.safe_dump(self.to_dict(), sort_keys=False), encoding="utf-8")
+        else:
+            p.write_text(self.to_json() + "\n", encoding="utf-8")
+        return p
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Plan":
+        """Read a JSON or YAML document; PlanFormatError names the file and the problem."""
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise PlanFormatError(f"{p}: cannot read ({exc.strerror or exc})") from None
+        try:
+            if p.suffix.lower() in (".yaml", ".yml"):
+                import yaml
+
+                try:
+                    data = yaml.safe_load(text)
+                except yaml.YAMLError:
+                    raise PlanFormatError("not valid YAML") from None
+                return cls.from_dict(data)
+            return cls.from_json(text)
+        except PlanFormatError as exc:
+            raise PlanFormatError(f"{p}: {exc}") from None
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        return abs(a - b) <= 1e-6 * max(1.0, abs(b))
+    return a == b
