@@ -72,9 +72,12 @@ def test_turner_and_collision_cases():
     assert not rules.can_turn(g("+x/r0/d2/C"), f, rl)
     assert not rules.can_turn(g("-x/r0/d1/C"), f, rl)
     assert rules.turn_pair_ok(holder, g("+x/r0/d1/C"), f, rl)
-    # roll 1 puts the turner's pads on L, where the holder's palm is
-    assert rules.palm_on_pads(holder, g("+x/r1/d1/C"))
-    assert not rules.turn_pair_ok(holder, g("+x/r1/d1/C"), f, rl)
+    # roll 1 puts the turner's pads on L, in the F column, which the holder's palm does not cover
+    assert not rules.palm_on_pads(holder, g("+x/r1/d1/C"))
+    assert rules.turn_pair_ok(holder, g("+x/r1/d1/C"), f, rl)
+    # a pad on L in the middle column is under the palm of a centred holder
+    assert rules.palm_on_pads(g("-y/r0/d2/C"), g("+x/r1/d2/C"))
+    assert not rules.turn_pair_ok(g("-y/r0/d2/C"), g("+x/r0/d1/C"), f, rl)  # C holds the F layer
     # same heading always collides; overlapping pads collide
     assert rules.collides(g("-y/r0/d2/LC"), g("-y/r1/d1/C"))
     assert rules.pads_overlap(g("+x/r0/d2/C"), g("-x/r0/d2/C"))

@@ -57,6 +57,9 @@ class Grasp:
     approach side, t-coordinate in the span."""
     footprint: frozenset[Cell] = field(repr=False, compare=False)
     """The sticker cells the two pads cover on the faces perpendicular to p."""
+    palm_cells: frozenset[Cell] = field(repr=False, compare=False)
+    """The cells of the face the gripper points into that its palm covers: between the fingers
+    (every p-coordinate) and within the span along t."""
 
     @classmethod
     def make(cls, heading: int, roll: int, depth: int, span: str) -> "Grasp":
@@ -75,7 +78,13 @@ class Grasp:
         for pos in touches:
             side = dot(pos, p)
             cells.add(((side * p[0], side * p[1], side * p[2]), pos))
-        return cls(heading, roll, depth, span, h, p, t, frozenset(touches), frozenset(cells))
+        palm = set()
+        for a in (-1, 0, 1):
+            for c in SPANS[span]:
+                pos = tuple(a * pi - hi + c * ti for pi, hi, ti in zip(p, h, t))
+                palm.add(((-h[0], -h[1], -h[2]), pos))
+        return cls(heading, roll, depth, span, h, p, t, frozenset(touches), frozenset(cells),
+                   frozenset(palm))
 
     @property
     def index(self) -> int:

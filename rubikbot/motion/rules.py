@@ -26,8 +26,14 @@ def pads_overlap(a: Grasp, b: Grasp) -> bool:
 
 
 def palm_on_pads(a: Grasp, b: Grasp) -> bool:
-    """One gripper's palm side looks at a face on which the other has pads."""
-    return a.palm in b.pad_faces or b.palm in a.pad_faces
+    """One gripper's palm covers a cell on which the other has a pad.
+
+    The palm of a gripper lies over the face it points into, between its fingers and within its
+    grasp span (`Grasp.palm_cells`). (Read as "the whole face", this rule would forbid the paper's own
+    quarter turns of F while the left hand holds from the side: after a 90-degree roll the turner's
+    pads lie on the face the holder's palm looks at, but in a column the palm does not cover.)
+    """
+    return not a.palm_cells.isdisjoint(b.footprint) or not b.palm_cells.isdisjoint(a.footprint)
 
 
 def collides(a: Grasp, b: Grasp) -> bool:

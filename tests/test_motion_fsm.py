@@ -1,0 +1,117 @@
+"""The FSM planner (paper constraints 1-4) and the validator rejecting corrupted plans."""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rubikbot.cube import ALL_MOVES, Cube, invert_moves
+from rubikbot.motion import planners
+from rubikbot.motion.model import load_model
+from rubikbot.motion.plan import Action, Plan
+from rubikbot.motion.validate import ValidationError, validate
+
+MODEL = load_model()
+FSM = planners.get("fsm")
+
+
+def scrambled(seed: int, n: int = 20):
+    rng = random.Random(seed)
+    scramble = [str(rng.choice(ALL_MOVES)) for _ in range(n)]
+    return Cube.from_scramble(scramble), invert_moves(scramble), " ".join(scramble)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.sampled_from(ALL_MOVES), min_size=1, max_size=25))
+def test_fsm_plans_are_valid(moves):
+    cube = Cube.solved().apply(invert_moves(moves))
+    plan = FSM(MODEL, cube, moves)
+    validate(plan, MODEL)
+    assert plan.turns == tuple(str(m) for m in moves)
+    assert plan.summary.turns == len(moves)
+
+
+def test_fsm_constraints():
+    cube, turns, scramble = scrambled(7)
+    plan = FSM(MODEL, cube, turns, scramble=scramble)
+    holders = {f: arm for arm, spec in MODEL.profile.fsm.items() for f in spec.faces}
+    table = MODEL.table
+    state = table.start_state
+    for i, a in enumerate(plan.actions):
+        assert a.kind != "reorient"                       # constraint 3
+        if a.kind == "turn":
+            other = "left" if a.gripper == "right" else "right"
+            assert holders[a.face] == other               # constraint 4
+            assert a.grasp.endswith("/d1/C")              # constraint 2: turner at the face centre
+            # constraint 1: the turner goes home right after the turn
+            assert [x.kind for x in plan.actions[i + 1:i + 4]] == ["open", "retreat", "transit"]
+            assert plan.actions[i + 3].grasp is None
+        e = table.find(state, a)
+        state, _ = table.next_state(state, e)
+    assert plan.summary.motions >= len(turns)
+
+
+def test_pretouch_is_an_option():
+    cube, turns, _ = scrambled(3, 8)
+    with_scan = FSM(MODEL, cube, turns)
+    without = FSM(MODEL, cube, turns, pretouch=False)
+    n_approach = sum(a.kind == "approach" for a in with_scan.actions)
+    assert sum(a.kind == "pretouch" for a in with_scan.actions) == n_approach > 0
+    assert not any(a.kind == "pretouch" for a in without.actions)
+    assert with_scan.summary.estimated_time_s == pytest.approx(
+        without.summary.estimated_time_s + n_approach * MODEL.profile.durations.pretouch_s)
+    for i, a in enumerate(with_scan.actions):
+        if a.kind == "approach":
+            assert with_scan.actions[i - 1].kind == "pretouch"
+    validate(without, MODEL)
+
+
+def _rebuild(plan: Plan, actions) -> Plan:
+    turns = tuple(str(a.move) for a in actions if a.kind == "turn")
+    return dataclasses.replace(plan, actions=tuple(actions), turns=turns)
+
+
+def test_validator_rejects_a_missing_handoff():
+    cube, turns, _ = scrambled(11)
+    plan = FSM(MODEL, cube, turns)
+    acts = list(plan.actions)
+    # the first handoff: a close that is not followed by a turn of the same gripper
+    i = next(i for i, a in enumerate(acts) if a.kind == "close" and acts[i + 1].kind != "turn")
+    start = max(j for j in range(i) if acts[j].kind == "transit" and acts[j].gripper == acts[i].gripper)
+    end = next(j for j in range(i, len(acts)) if acts[j].kind == "transit" and acts[j].grasp is None)
+    with pytest.raises(ValidationError) as err:
+        validate(_rebuild(plan, acts[:start] + acts[end + 1:]), MODEL)
+    assert err.value.step is not None
+
+
+def test_validator_rejects_a_turn_without_a_holder():
+    # the start holder lets go before the right hand turns R: the open leaves the cube unsupported
+    plan = FSM(MODEL, Cube.from_scramble("R'"), ["R"], pretouch=False)
+    acts = list(plan.actions)
+    t = next(i for i, a in enumerate(acts) if a.kind == "turn")
+    bad = acts[:t] + [Action("left", "open", "-y/r0/d2/C", duration_s=0.9)] + acts[t:]
+    with pytest.raises(ValidationError, match=f"step {t}"):
+        validate(_rebuild(plan, bad), MODEL)
+    # a turn with nobody holding (the turner alone) is not in the table either
+    lone = [Action("right", "transit", "+y/r0/d1/C", duration_s=2.3)]
+    with pytest.raises(ValidationError):
+        validate(_rebuild(plan, lone), MODEL, Cube.solved(), require_solved=False)
+
+
+def test_validator_rejects_a_wrong_final_state_and_wrong_durations():
+    cube, turns, _ = scrambled(5, 6)
+    plan = FSM(MODEL, cube, turns)
+    with pytest.raises(ValidationError, match="do not solve"):
+        validate(dataclasses.replace(plan, facelets=None), MODEL, Cube.from_scramble("R U"))
+    with pytest.raises(ValidationError, match="facelets are not the given cube"):
+        validate(plan, MODEL, Cube.from_scramble("R U"))
+    acts = list(plan.actions)
+    acts[0] = dataclasses.replace(acts[0], duration_s=acts[0].duration_s + 1)
+    with pytest.raises(ValidationError, match="step 0"):
+        validate(_rebuild(plan, acts), MODEL, cube)
+    with pytest.raises(ValidationError, match="robot"):
+        validate(dataclasses.replace(plan, robot="other"), MODEL, cube)
