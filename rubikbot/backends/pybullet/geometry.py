@@ -195,3 +195,28 @@ def turned_poses(poses, face: str, turns: int):
 
 def solved_poses():
     return {c: (c, np.eye(3, dtype=int)) for c in LATTICE}
+
+
+def poses_from_facelets(facelets: str) -> dict[tuple[int, int, int], tuple[tuple[int, int, int], np.ndarray]]:
+    """Lattice poses of the 26 cubies (home cell -> (cell, rotation)) for a facelet string in face
+    letters URFDLB (the inverse of `facelets_from_cubies`)."""
+    at: dict[tuple[int, int, int], dict[str, str]] = {}
+    for k, (face, _i, cell) in enumerate(FACELET_CELLS):
+        at.setdefault(cell, {})[face] = facelets[k]
+    poses = {}
+    for cell, shown in at.items():
+        home = tuple(int(v) for v in sum(NORMALS[s] for s in shown.values()))
+        # rotation taking each home sticker direction to where it shows now
+        src = np.array([NORMALS[s] for s in shown.values()], dtype=float)
+        dst = np.array([NORMALS[f] for f in shown], dtype=float)
+        if len(shown) == 1:  # a centre: it never leaves its face in a face-turn cube
+            rot = np.eye(3) if shown[next(iter(shown))] == next(iter(shown)) else None
+            if rot is None:
+                raise ValueError("centre facelets must name their own face")
+        else:
+            if len(shown) == 2:
+                src = np.vstack([src, np.cross(src[0], src[1])])
+                dst = np.vstack([dst, np.cross(dst[0], dst[1])])
+            rot = np.rint(dst.T @ np.linalg.pinv(src.T)).astype(int)
+        poses[home] = (cell, rot)
+    return poses
