@@ -10,6 +10,7 @@ import importlib
 
 BACKENDS: dict[str, str] = {
     "dryrun": "rubikbot.backends.dryrun:DryRunBackend",
+    "pybullet": "rubikbot.backends.pybullet.backend:PybulletBackend",
 }
 
 
