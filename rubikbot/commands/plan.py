@@ -66,3 +66,108 @@ def grasps(robot: str | None, as_json: bool) -> None:
     console = stdout_console()
     console.print(table)
     console.print(per_face)
+
+
+@click.command()
+@click.argument("cube")
+@click.option("--planner", "planner_name", default="fsm", show_default=True, metavar="NAME",
+              help="Motion planner (fsm; others as registered).")
+@click.option("--robot", metavar="FILE", default=None, help=ROBOT_HELP)
+@click.option("--turns", "turns_text", metavar="MOVES", default=None,
+              help="Use these face turns as the task plan instead of calling the solver.")
+@click.option("--pretouch/--no-pretouch", default=True, show_default=True,
+              help="Insert a pre-touch scan before every approach.")
+@click.option("--max-length", default=20, show_default=True, type=click.IntRange(0, 30),
+              help="Longest task plan the solver may return.")
+@click.option("--timeout", default=10.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
+              help="Seconds the solver may search.")
+@click.option("--json", "as_json", is_flag=True, help="Print the plan document as JSON.")
+@click.option("--output", "-o", metavar="FILE", default=None,
+              help="Also save the plan document (YAML for .yaml/.yml, JSON otherwise).")
+def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None, pretouch: bool,
+         max_length: int, timeout: float, as_json: bool, output: str | None) -> None:
+    """Plan the face turns and the gripper motions that solve CUBE.
+
+    CUBE is a scramble ("R U R' U'") or 54 facelets in URFDLB order. The task plan comes from the
+    two-phase solver (or --turns); the motion planner turns it into gripper actions, which are
+    checked against the robot's compiled transition table before they are shown.
+    """
+    from rubikbot.console import EXIT_FAILED, print_json, stdout_console
+    from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, looks_like_moves, parse_moves
+    from rubikbot.motion import planners
+    from rubikbot.motion.model import RobotModel
+    from rubikbot.motion.planners.fsm import PlannerError
+    from rubikbot.motion.validate import ValidationError, validate
+
+    try:
+        start = Cube.parse(cube)
+    except (InvalidCubeError, InvalidMoveError) as exc:
+        die(f"bad cube {cube!r}: {exc}")
+    scramble = cube.strip() if looks_like_moves(cube) else None
+    try:
+        planner_fn = planners.get(planner_name)
+    except planners.UnknownPlannerError as exc:
+        die(str(exc))
+    model = RobotModel(_profile(robot))
+    turns = None
+    if turns_text is not None:
+        try:
+            turns = parse_moves(turns_text)
+        except InvalidMoveError as exc:
+            die(f"bad --turns: {exc}")
+        if not start.apply(turns).is_solved():
+            die("the --turns do not solve the cube")
+    else:
+        from rubikbot.solver import NoSolutionError, solve
+
+        try:
+            turns = solve(start, max_length=max_length, timeout=timeout).moves
+        except NoSolutionError as exc:
+            die(str(exc), EXIT_FAILED)
+    try:
+        result = planner_fn(model, start, turns, pretouch=pretouch, scramble=scramble)
+        validate(result, model, start)
+    except (PlannerError, ValidationError) as exc:
+        die(f"planner {planner_name}: {exc}", EXIT_FAILED)
+    if output:
+        try:
+            result.save(output)
+        except OSError as exc:
+            die(f"cannot write {output}: {exc.strerror or exc}")
+    if as_json:
+        print_json(result.to_dict())
+        return
+    _print_plan(stdout_console(), result)
+
+
+def _print_plan(console, result) -> None:
+    from rich.table import Table
+
+    s = result.summary
+    console.print(f"[bold]Task plan[/bold] ({len(result.turns)} face turns): {' '.join(result.turns) or '(none)'}")
+    table = Table(title=f"Motion plan: planner {result.planner}, robot {result.robot}")
+    table.add_column("step", justify="right")
+    table.add_column("gripper")
+    table.add_column("action")
+    table.add_column("grasp")
+    table.add_column("seconds", justify="right")
+    for i, a in enumerate(result.actions, start=1):
+        what = a.kind
+        if a.kind == "turn":
+            what = f"turn {a.move} ({a.angle:+d}°)"
+        elif a.kind == "reorient":
+            what = f"reorient {a.angle:+d}° → {a.orientation}"
+        elif a.kind == "transit" and a.grasp is None:
+            what = "transit home"
+        table.add_row(str(i), a.gripper, what, a.grasp or "", f"{a.duration_s:.2f}")
+    console.print(table)
+    totals = Table(title="Totals", show_header=False)
+    totals.add_column("quantity")
+    totals.add_column("value", justify="right")
+    totals.add_row("face turns", str(s.turns))
+    totals.add_row("motions (turns, handoffs, regrasps, reorientations)", str(s.motions))
+    totals.add_row("primitive arm moves", str(s.primitive_moves))
+    totals.add_row("estimated time", f"{s.estimated_time_s:.1f} s ({s.estimated_time_s / 60:.1f} min)")
+    for kind, seconds in sorted(s.by_kind.items(), key=lambda kv: -kv[1]):
+        totals.add_row(f"  {kind}", f"{seconds:.1f} s")
+    console.print(totals)
