@@ -60,6 +60,7 @@ class _Arm:
         self.error = np.zeros(3)        # position error of the current arm pose (m, world)
         self.correction = np.zeros(3)   # pre-touch correction of the grasp target (m, world)
         self.roll_correction = 0.0
+        self.grip_force = 0.0
 
 
 class PybulletBackend(Backend):
@@ -370,6 +371,7 @@ class PybulletBackend(Backend):
         if grasp.depth >= 2 and min(depths) < -self.errors.tolerance.hold_mm / 1000.0:
             force = WEAK_GRIP_FORCE  # too near the edge to carry the cube: it slides out when alone
         grip.grip(touched, force)
+        arm.grip_force = force
         return cause
 
     def _turn(self, arm: _Arm, action: Action) -> str | None:
@@ -397,6 +399,12 @@ class PybulletBackend(Backend):
         err = (turned - want + 180.0) % 360.0 - 180.0
         del commanded
         cube.end_turn()
+        for a in self.arms.values():  # re-make the grips at the snapped cubie poses
+            if a.closed and a.gripper.holding:
+                bodies = list(a.gripper.gripped)
+                force = a.grip_force
+                a.gripper.release()
+                a.gripper.grip(bodies, force)
         if abs(err) > TURN_MISS_DEG:
             return JAMMED_TURN
         self.expected = self.expected.apply(str(action.move))
@@ -437,11 +445,12 @@ class PybulletBackend(Backend):
         grip.release()
         arm.closed = False
         grip.set_jaws(JAW_OPEN)
-        others = [a for a in self.arms.values() if a is not arm and a.closed]
-        if len(others) == 1:
-            self._slip("handoff" if handed_over else "turn", others[0])
         self.world.step(self._steps(duration))
         arm.turned = False
+        others = [a for a in self.arms.values() if a is not arm and a.closed]
+        if len(others) == 1:  # the grip passes to the remaining holder: the cube slips in its pads
+            self._slip("handoff" if handed_over else "turn", others[0])
+            self.world.step(self._steps(0.05))
         return None
 
     def _slip(self, event: str, holder: _Arm) -> None:
@@ -461,7 +470,7 @@ class PybulletBackend(Backend):
             bp, bq = p.getBasePositionAndOrientation(b)
             newp = centre + rot @ (np.array(bp) - centre) + shift
             p.resetBasePositionAndOrientation(b, newp.tolist(), g.quat_from_matrix(rot @ g.matrix_from_quat(bq)))
-        holder.gripper.grip(bodies, GRIP_FORCE)
+        holder.gripper.grip(bodies, holder.grip_force)
         slip = self.errors.slip[event]
         cov = np.zeros((6, 6))
         cov[:3, :3] = frame @ np.diag(np.square(slip.position_mm)) @ frame.T

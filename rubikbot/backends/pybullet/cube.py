@@ -45,9 +45,9 @@ class CubeSpec:
     """Physical parameters of the cube."""
 
     pitch: float = 0.019               # cubie edge (m); the cube is 3 pitches wide
-    cubie_mass: float = 0.004          # kg
-    core_mass: float = 0.02            # kg
-    inertia_scale: float = 12.0        # multiplies the true box inertia m s²/6
+    cubie_mass: float = 0.02           # kg (heavier than plastic: a closer mass ratio to the grippers
+    core_mass: float = 0.1             # keeps the constraint solver stiff)
+    inertia_scale: float = 6.0         # multiplies the true box inertia m s²/6
     sticker_fraction: float = 0.86     # sticker width / cubie width
     lateral_friction: float = 1.2
     constraint_force: float = 400.0    # N, the cube's internal constraints
@@ -279,19 +279,49 @@ class PhysicalCube:
         for b in layer:
             if self.links.get(b, -1) >= 0:
                 p.removeConstraint(self.links[b])
+            self.links[b] = -1
         for cid in self._hinge:
             p.removeConstraint(cid)
         self._hinge = []
         self.turning = None
         if abs(residual) <= self.spec.snap_tolerance_deg:
-            self._snap(layer)
             if self.misaligned and self.misaligned[0] == face:
                 self.misaligned = None
         else:
             self.misaligned = (face, residual)
-        for b in layer:
+        for b in self.bodies:
+            if self.links.get(b, -1) >= 0:
+                p.removeConstraint(self.links[b])
+            self.links[b] = -1
+        self.resnap()
+        for b in self.bodies:
             self.links[b] = self._fix(self.core, b)
         return residual
+
+    def resnap(self) -> None:
+        """Put every cubie back on the lattice, keeping a misaligned layer at its residual angle.
+
+        The cube's constraints are soft, so cubies drift by a fraction of a millimetre under the
+        grippers' forces; this removes that numerical drift (not the layer misalignment, which is real).
+        """
+        cpos, crot = self.core_pose()
+        p = self.p
+        mis = None
+        if self.misaligned:
+            face, residual = self.misaligned
+            mis = (g.NORMALS[face], g.axis_angle(g.NORMALS[face], math.radians(residual)))
+        for b in self.bodies:
+            rel, rot = self.relative(b)
+            extra = np.eye(3)
+            if mis is not None:
+                back = mis[1].T @ rel
+                if int(np.rint(np.dot(back, mis[0]))) == 1:
+                    extra = mis[1]
+            cell = np.rint(extra.T @ rel)
+            near = g.nearest_lattice_rotation(extra.T @ rot)
+            p.resetBasePositionAndOrientation(b, (cpos + crot @ (extra @ cell) * self.spec.pitch).tolist(),
+                                              g.quat_from_matrix(crot @ extra @ near))
+            p.resetBaseVelocity(b, [0, 0, 0], [0, 0, 0])
 
     def _snap(self, bodies) -> None:
         cpos, crot = self.core_pose()
