@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -153,44 +154,52 @@ def nominal_centre(grasp: GraspGeometry, cubie_mm: float) -> np.ndarray:
     return np.array([half - pad_depth, 0.0, -grasp.lateral * cubie_mm])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
 def scan_rays(config: PretouchConfig) -> tuple[np.ndarray, np.ndarray]:
     """Every ray of the scan in G: origins (K, B, 3) and directions (K, B, 3), K samples x B beams.
 
-    A backend that casts real rays transforms these by the gripper's commanded grasp pose.
+    A backend that casts real rays transforms these by the gripper's commanded grasp pose. The arrays
+    are shared and read-only.
     """
+    return _scan_rays(config)
+
+
+@lru_cache(maxsize=16)
+def _scan_rays(config: PretouchConfig) -> tuple[np.ndarray, np.ndarray]:
     o, d = config.rays()
     u = config.positions()
     origins = o[None, :, :] + u[:, None, None] * np.array([1.0, 0.0, 0.0])
     directions = np.broadcast_to(d, origins.shape).copy()
+    origins.flags.writeable = False
+    directions.flags.writeable = False
     return origins, directions
 
 
 def _rotation(w: np.ndarray) -> np.ndarray:
-    """Rotation matrices for rotation vectors w (..., 3), Rodrigues' formula."""
-    w = np.asarray(w, dtype=float)
-    theta = np.linalg.norm(w, axis=-1)[..., None, None]
-    k = np.zeros(w.shape[:-1] + (3, 3))
-    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    small = theta < 1e-12
-    safe = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5, (1.0 - np.cos(safe)) / (safe * safe))
-    return np.eye(3) + a * k + b * (k @ k)
+    """Rotation matrix of a rotation vector w (3,), Rodrigues' formula."""
+    theta = math.sqrt(float(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]))
+    if theta < 1e-12:
+        return np.eye(3)
+    k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]]) / theta
+    return np.eye(3) + math.sin(theta) * k + (1.0 - math.cos(theta)) * (k @ k)
 
 
-def _distances(offsets: np.ndarray, origins: np.ndarray, directions: np.ndarray, centre: np.ndarray,
-               half: float, with_margin: bool = False):
-    """Distance along each ray to an oriented box, for several offsets at once.
+def _cast(offset: np.ndarray, origins: np.ndarray, directions: np.ndarray, centre: np.ndarray,
+          half: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cast rays (N, 3) at the box of the cube at `offset` (6,), all in G.
 
-    offsets (P, 6); origins, directions (N, 3). Returns (P, N); NaN where the ray misses or starts inside.
-    With `with_margin`, also how far (mm) each hit point lies from the nearest edge of its face.
+    Returns (distance, margin, normal, point): distance along each ray (NaN where it misses or starts
+    inside), how far the hit spot lies from the nearest edge of its face (mm), the outward normal of
+    the face hit (N, 3) and the hit point (N, 3).
     """
-    rot = _rotation(offsets[:, 3:])                                # (P, 3, 3) box -> G
-    c = centre[None, :] + offsets[:, :3]                           # (P, 3)
-    rel = origins[None, :, :] - c[:, None, :]                      # (P, N, 3)
-    o_box = np.einsum("pji,pnj->pni", rot, rel)                    # R^T (o - c)
-    d_box = np.einsum("pji,nj->pni", rot, directions)
+    rot = _rotation(offset[3:])                                    # box -> G
+    c = centre + offset[:3]
+    o_box = (origins - c) @ rot                                    # R^T (o - c), row-wise
+    d_box = directions @ rot
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / d_box
         t1 = (-half - o_box) * inv
@@ -200,14 +209,18 @@ def _distances(offsets: np.ndarray, origins: np.ndarray, directions: np.ndarray,
         t_far = np.nanmin(np.maximum(t1, t2), axis=-1)
     hit = (t_near <= t_far) & (t_near > 0.0)
     dist = np.where(hit, t_near, np.nan)
-    if not with_margin:
-        return dist
-    point = o_box + np.where(hit, t_near, 0.0)[..., None] * d_box
-    face_axis = np.nanargmax(np.where(np.isnan(t_lo), -np.inf, t_lo), axis=-1)
-    others = np.abs(point)
-    np.put_along_axis(others, face_axis[..., None], 0.0, axis=-1)
+    s = np.where(hit, t_near, 0.0)
+    point_box = o_box + s[:, None] * d_box
+    axis = np.argmax(np.where(np.isnan(t_lo), -np.inf, t_lo), axis=-1)
+    rows = np.arange(len(axis))
+    others = np.abs(point_box)
+    others[rows, axis] = 0.0
     margin = np.where(hit, half - others.max(axis=-1), np.nan)
-    return dist, margin
+    normal_box = np.zeros_like(point_box)
+    normal_box[rows, axis] = np.sign(point_box[rows, axis])
+    normal = normal_box @ rot.T
+    point = origins + s[:, None] * directions
+    return dist, margin, normal, point
 
 
 def expected_distances(offset: np.ndarray, grasp: GraspGeometry, config: PretouchConfig,
@@ -215,16 +228,13 @@ def expected_distances(offset: np.ndarray, grasp: GraspGeometry, config: Pretouc
     """Noise-free readings (K, B) of the scan for a cube at `offset` (the dry-run's forward model)."""
     origins, directions = scan_rays(config)
     shape = origins.shape[:2]
-    flat = _distances(np.asarray(offset, float)[None, :], origins.reshape(-1, 3),
-                      directions.reshape(-1, 3), nominal_centre(grasp, cubie_mm), 1.5 * cubie_mm)
-    return flat.reshape(shape)
+    dist = _cast(np.asarray(offset, float), origins.reshape(-1, 3), directions.reshape(-1, 3),
+                 nominal_centre(grasp, cubie_mm), 1.5 * cubie_mm)[0]
+    return dist.reshape(shape)
 
 
 # ---------------------------------------------------------------------------------------------------
 # Estimation
-
-
-_STEP = np.array([1e-3, 1e-3, 1e-3, 1e-5, 1e-5, 1e-5])
 
 
 def estimate(readings: np.ndarray, grasp: GraspGeometry, config: PretouchConfig, cubie_mm: float,
@@ -250,25 +260,27 @@ def estimate(readings: np.ndarray, grasp: GraspGeometry, config: PretouchConfig,
     half = 1.5 * cubie_mm
     sigma2 = max(noise_mm, 1e-3) ** 2
     prior_info = np.linalg.inv(prior_cov)
-    probes = np.vstack([np.zeros(N_DOF), np.diag(_STEP)])
     x = np.zeros(N_DOF)
     info = prior_info
     used = 0
     for _ in range(config.iterations):
-        pred, margin = _distances(x[None, :] + probes, origins, directions, centre, half, True)
+        pred, margin, normal, point = _cast(x, origins, directions, centre, half)
         # A beam whose predicted spot is near an edge of a face may really hit the next face: the
         # model is not smooth there, so such readings are left out of this step.
-        ok = np.all(np.isfinite(pred), axis=0) & (margin[0] > config.edge_margin_mm)
+        ok = np.isfinite(pred) & (margin > config.edge_margin_mm)
         used = int(ok.sum())
         if used < config.min_returns:
             return Estimate(np.zeros(N_DOF), prior_cov, used, False)
-        jac = ((pred[1:, ok] - pred[0, ok]) / _STEP[:, None]).T    # (n, 6)
-        resid = z[ok] - pred[0, ok]
+        # d(distance)/d(translation) = n / (n.d); d/d(rotation about the centre) = ((q - c) x n) / (n.d)
+        n, q, d = normal[ok], point[ok], directions[ok]
+        nd = np.einsum("ij,ij->i", n, d)[:, None]
+        jac = np.hstack([n / nd, _cross(q - (centre + x[:3]), n) / nd])
+        resid = z[ok] - pred[ok]
         info = jac.T @ jac / sigma2 + prior_info
         grad = jac.T @ resid / sigma2 - prior_info @ x
         step = np.linalg.solve(info, grad)
         x = x + step
-        if np.max(np.abs(step[:3])) < 1e-4 and np.max(np.abs(step[3:])) < 1e-6:
+        if np.max(np.abs(step[:3])) < 1e-3 and np.max(np.abs(step[3:])) < 1e-5:
             break
     cov = np.linalg.inv(info)
     if not np.all(np.isfinite(x)) or np.max(np.abs(x[:3])) > config.capture_mm:

@@ -92,6 +92,7 @@ class ErrorWorld:
         gq[3:, 3:] = np.eye(3) * 1e-8
         self._gripper_cov = gq
         self.sensing_log: list[pt.Estimate] = []
+        self._last_transfer: tuple[str, str] | None = None   # (giver, keeper) since the last turn
 
     # -- helpers -------------------------------------------------------------------------------------
 
@@ -110,8 +111,9 @@ class ErrorWorld:
         errors = []
         for side in (1.0, -1.0):
             r = -centre + np.array([0.0, side * half, 0.0])   # pad contact relative to the cube centre
-            moved = x[:3] + np.cross(x[3:], r)                 # displacement of that cube point
-            errors.append(-moved[0])
+            w = x[3:]
+            # h-component of the displacement of that cube point: translation + (w x r)
+            errors.append(-(x[0] + w[1] * r[2] - w[2] * r[1]))
         return np.array(errors)
 
     def _worst(self, errors: np.ndarray) -> float:
@@ -204,7 +206,8 @@ class ErrorWorld:
         """Gripper `name` lets go; then the cube must stay in the remaining holder.
 
         A gripper that held the cube (not one that just turned a layer) hands the grip over: a slip
-        event `event` (default "handoff"; "regrasp" when the plan says so) for the gripper keeping it.
+        event for the gripper keeping it. Without `event` it is a "regrasp" when the cube goes back to
+        the gripper that gave it away since the last turn (the holder moved its grip), else a "handoff".
         """
         g = self.grippers[name]
         handed_over = not g.turned
@@ -213,7 +216,11 @@ class ErrorWorld:
         if len(others) != 1:
             return None
         if handed_over:
-            self._slip(event or "handoff", others[0])
+            keeper = others[0]
+            if event is None:
+                event = "regrasp" if self._last_transfer == (keeper, name) else "handoff"
+            self._last_transfer = (name, keeper)
+            self._slip(event, keeper)
         return self._check_hold(others[0])
 
     def turn(self, name: str, face: str, angle: int) -> str | None:
@@ -224,6 +231,7 @@ class ErrorWorld:
         g = self.grippers[name]
         self.layers[face] = g.twist + self.model.sample_roll(self.rng)
         g.twist, g.turned = 0.0, True
+        self._last_transfer = None
         g.grasp = _rolled(g.grasp, angle)
         holders = [h for h in self.holders() if h != name]
         if holders:

@@ -1,0 +1,95 @@
+"""PNG figures for `rubikbot simulate --plot`: a Gantt chart of both grippers' actions in one trial
+and a histogram of turns completed before failure across trials.
+
+matplotlib is an optional extra (`pip install rubikbot[plot]`); without it `PlotUnavailable` says so.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+KIND_COLOURS = {
+    "transit": "#9ecae1", "reposition": "#6baed6", "approach": "#fdae6b", "retreat": "#fdd0a2",
+    "close": "#e6550d", "open": "#a63603", "turn": "#31a354", "reorient": "#756bb1",
+    "pretouch": "#de2d26",
+}
+
+
+class PlotUnavailable(RuntimeError):
+    """matplotlib is not installed."""
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:
+        raise PlotUnavailable("--plot needs matplotlib: pip install 'rubikbot[plot]' "
+                              "(or pip install matplotlib)") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def timeline(actions: Sequence[Any], steps: int | None = None) -> list[dict[str, Any]]:
+    """Start time and duration of each action in execution order (one action at a time).
+
+    `steps` keeps only the first `steps` actions (a trial that failed stops there).
+    """
+    rows = []
+    clock = 0.0
+    for i, a in enumerate(actions[:steps] if steps is not None else actions):
+        rows.append({"index": i, "gripper": a.gripper, "kind": a.kind, "start": clock,
+                     "duration": a.duration_s, "label": str(a.move) if a.kind == "turn" else ""})
+        clock += a.duration_s
+    return rows
+
+
+def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_before_failure: Sequence[int],
+                title: str = "") -> Path:
+    """One PNG: the Gantt chart of `report`'s trial (its executed actions) above the histogram."""
+    plt = _pyplot()
+    from matplotlib.patches import Patch
+
+    rep = report if isinstance(report, dict) else report.to_dict()
+    rows = timeline(actions, rep["steps_executed"])
+    fig, (gantt, hist) = plt.subplots(2, 1, figsize=(12, 6.5), gridspec_kw={"height_ratios": [1.1, 1]})
+    lanes = {"left": 1, "right": 0}
+    for r in rows:
+        gantt.broken_barh([(r["start"], r["duration"])], (lanes[r["gripper"]] - 0.38, 0.76),
+                          facecolors=KIND_COLOURS.get(r["kind"], "grey"), edgecolors="white", linewidth=0.3)
+        if r["label"] and r["duration"] > 0:
+            gantt.text(r["start"] + r["duration"] / 2, lanes[r["gripper"]], r["label"], ha="center",
+                       va="center", fontsize=6)
+    if not rep["success"] and rows:
+        end = rows[-1]["start"] + rows[-1]["duration"]
+        gantt.axvline(end, color="black", linestyle="--", linewidth=1)
+        gantt.text(end, 1.5, f" {rep['failure_cause']}", va="center", fontsize=8)
+    gantt.set_yticks([0, 1], ["right", "left"])
+    gantt.set_ylim(-0.6, 1.7)
+    gantt.set_xlabel("robot time (s)")
+    outcome = "success" if rep["success"] else f"failed after {rep['turns_completed']} turns"
+    gantt.set_title(f"{title} trial 0: {outcome}, {rep['total_time_s']:.0f} s".strip())
+    used = sorted({r["kind"] for r in rows}, key=list(KIND_COLOURS).index)
+    gantt.legend(handles=[Patch(color=KIND_COLOURS[k], label=k) for k in used], ncol=len(used) or 1,
+                 fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
+
+    if turns_before_failure:
+        lo, hi = min(turns_before_failure), max(turns_before_failure)
+        bins = range(lo, hi + 2) if hi - lo < 60 else 40
+        hist.hist(turns_before_failure, bins=bins, color="#3182bd", edgecolor="white")
+        mean = sum(turns_before_failure) / len(turns_before_failure)
+        hist.axvline(mean, color="black", linestyle="--", linewidth=1)
+        hist.set_title(f"turns completed before failure ({len(turns_before_failure)} failed trials, "
+                       f"mean {mean:.1f})")
+    else:
+        hist.text(0.5, 0.5, "no trial failed", ha="center", va="center", transform=hist.transAxes)
+        hist.set_title("turns completed before failure")
+    hist.set_xlabel("turns completed")
+    hist.set_ylabel("trials")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
