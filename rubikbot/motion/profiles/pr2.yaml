@@ -60,7 +60,7 @@ error_model:
     position_mm: 1.0
     rotation_deg: 1.0
   actuation:
-    transit_mm: 1.4            # PR2 end-effector error after a transit to a pre-grasp pose, per axis
+    transit_mm: 1.0            # PR2 end-effector error after a transit to a pre-grasp pose, per axis
     approach_mm: 0.3           # added by the short straight approach from pre-grasp to contact
     roll_deg: 1.0              # wrist roll error of a turn or reorientation
   # Every disturbance of the holder (a turn, a handoff, a regrasp, a reorientation) is a step of a
@@ -72,10 +72,10 @@ error_model:
     regrasp:  {position_mm: [0.2, 0.02, 0.1], rotation_deg: [0.1, 0.4, 0.1]}
     reorient: {position_mm: [0.15, 0.02, 0.08], rotation_deg: [0.1, 0.3, 0.1]}
   drift:                       # the holder's compliant arm gives and does not come back exactly
-    turn:     {position_mm: [0.8, 0.8, 0.8], rotation_deg: [0.4, 0.4, 0.4]}
-    handoff:  {position_mm: [0.8, 0.8, 0.8], rotation_deg: [0.4, 0.4, 0.4]}
-    regrasp:  {position_mm: [0.8, 0.8, 0.8], rotation_deg: [0.4, 0.4, 0.4]}
-    reorient: {position_mm: [0.6, 0.6, 0.6], rotation_deg: [0.4, 0.4, 0.4]}
+    turn:     {position_mm: 0.3, rotation_deg: 0.3}
+    handoff:  {position_mm: 0.3, rotation_deg: 0.3}
+    regrasp:  {position_mm: 0.3, rotation_deg: 0.3}
+    reorient: {position_mm: 0.3, rotation_deg: 0.3}
   tolerance:
     layer_mm: 3.5              # (cubie - pad) / 2: a depth-1 pad beyond this grips two layers or the rim
     hold_mm: 7.0               # a depth-2 holding pad this much too shallow loses the cube
