@@ -115,3 +115,30 @@ def test_validator_rejects_a_wrong_final_state_and_wrong_durations():
         validate(_rebuild(plan, acts), MODEL, cube)
     with pytest.raises(ValidationError, match="robot"):
         validate(dataclasses.replace(plan, robot="other"), MODEL, cube)
+
+
+def test_handoff_via_an_intermediate_grasp():
+    """When every holder grasp of the next arm collides with the current hold, the FSM hands over on
+    an intermediate grasp and regrasps."""
+    import yaml
+
+    from rubikbot.motion.model import RobotModel
+    from rubikbot.motion.profile import DEFAULT_PROFILE, profile_from_dict
+
+    data = yaml.safe_load(DEFAULT_PROFILE.read_text())
+    data["start"]["left"] = "+z/r0/d2/C"   # from below, pads on F and B over the middle column
+    model = RobotModel(profile_from_dict(data, "below.yaml"))
+    plan = FSM(model, Cube.from_scramble("U'"), ["U"])
+    validate(plan, model)
+    assert plan.summary.motions == 3   # handoff, regrasp, turn
+
+
+def test_validator_checks_reorient_orientation():
+    from rubikbot.motion.compiler import K_REORIENT
+
+    table = MODEL.table
+    s = table.start_state
+    edge = next(e for e in table.successors(s) if e.kind == K_REORIENT)
+    good = table.action(s, edge.edge)
+    assert table.find(s, good) == edge.edge
+    assert table.find(s, dataclasses.replace(good, orientation="UF")) is None

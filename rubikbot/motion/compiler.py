@@ -344,6 +344,12 @@ class TransitionTable:
             _, move = self.next_state(state, e)
             if Move.from_index(move).face != action.face:
                 return None
+        elif action.kind == "reorient" and action.orientation is not None:
+            from rubikbot.motion.orientation import ORIENTATION_NAMES
+
+            nxt, _ = self.next_state(state, e)
+            if ORIENTATION_NAMES[nxt // self.n_configs] != action.orientation.upper():
+                return None
         return e
 
     def stats(self) -> dict[str, int]:

@@ -130,13 +130,16 @@ class Action:
 
 def count_motions(actions: Iterable[Action]) -> int:
     """The paper's unit: one per turn, one per reorientation, and one per grasp change (a handoff or
-    regrasp: a run of closes that do not lead straight into a turn, up to the next turn/reorient)."""
+    a regrasp: a run of closes that do not lead straight into a turn, ended by the next turn,
+    reorientation or gripper returning home)."""
     acts = [a for a in actions if a.kind != "pretouch"]
     motions = 0
     in_change = False
     for i, a in enumerate(acts):
         if a.kind in ("turn", "reorient"):
             motions += 1
+            in_change = False
+        elif a.kind == "transit" and a.grasp is None:
             in_change = False
         elif a.kind == "close":
             nxt = acts[i + 1] if i + 1 < len(acts) else None

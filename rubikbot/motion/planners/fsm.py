@@ -110,16 +110,23 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     if len(start_holders) != 1:
         raise PlannerError("the fsm planner starts from one gripper holding the cube and the other at home")
 
-    def turner_for(holder: Grasp, turner_arm: int, n: int) -> Grasp | None:
+    def angle_for(move: Move) -> int:
+        for angle in TURN_ANGLES[move.turns]:
+            if angle in rl.turn_angles:
+                return angle
+        raise PlannerError(f"the profile allows no wrist roll for {move}")
+
+    def turner_for(holder: Grasp, turner_arm: int, n: int, angle: int) -> Grasp | None:
         for g in GRASPS:
             if (rules.can_turn(g, n, rl) and rules.turn_pair_ok(holder, g, n, rl)
+                    and not rules.collides(holder, g.rolled(angle))
                     and profile.arms[turner_arm].reaches(g)):
                 return g
         return None
 
     def serves(g: Grasp, move: Move, arm: int) -> bool:
         n = normal_of(orientation, move.face)
-        return rules.can_hold_for_turn(g, n) and turner_for(g, 1 - arm, n) is not None
+        return rules.can_hold_for_turn(g, n) and turner_for(g, 1 - arm, n, angle_for(move)) is not None
 
     for i, move in enumerate(moves):
         holder_arm = arm_of[move.face]
@@ -149,39 +156,27 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         assert held is not None
         if current_holder == holder_arm:
             if held not in candidates:
-                target = max(candidates, key=lookahead)
-                helper = _helper_grasp(profile, holders, other, held, target)
-                if helper is None:
-                    raise PlannerError(f"no grasp for the {GRIPPERS[other]} arm to hold the cube while "
-                                       f"the {GRIPPERS[holder_arm]} regrasps")
-                b.go_to(other, helper)          # regrasp: the free hand holds for a moment,
-                b.release(holder_arm, home=False)  # the holder lets go, moves and closes again,
-                b.go_to(holder_arm, target)
-                b.release(other)                 # and the helper returns home
+                _regrasp(b, profile, holders, holder_arm, max(candidates, key=lookahead))
         else:
             fitting = [g for g in candidates if _compatible(g, held)]
             if fitting:
-                target = max(fitting, key=lookahead)
-                b.go_to(holder_arm, target)      # handoff
+                b.go_to(holder_arm, max(fitting, key=lookahead))   # handoff
                 b.release(current_holder)
             else:
-                # the new holder's grasp collides with the old one: hand over via an intermediate grasp
-                target = max(candidates, key=lookahead)
-                via = _helper_grasp(profile, holders, holder_arm, held, target, same_arm_target=True)
+                # every holder grasp collides with the current one: hand over on an intermediate
+                # grasp of the new holder, then regrasp it
+                via = _helper_grasp(profile, holders, holder_arm, held, None)
                 if via is None:
-                    raise PlannerError(f"no handoff from {held.id} to {target.id}")
+                    raise PlannerError(f"no grasp for the {GRIPPERS[holder_arm]} arm to take the cube "
+                                       f"from {held.id}")
                 b.go_to(holder_arm, via)
                 b.release(current_holder)
-                raise PlannerError("unreachable")  # pragma: no cover - PR2-style profiles never get here
+                _regrasp(b, profile, holders, holder_arm, max(candidates, key=lookahead))
         holder = b.grasp(holder_arm)
         assert holder is not None
-        turner = turner_for(holder, other, n)
+        angle = angle_for(move)
+        turner = turner_for(holder, other, n, angle)
         assert turner is not None
-        for angle in TURN_ANGLES[move.turns]:
-            if angle in rl.turn_angles:
-                break
-        else:
-            raise PlannerError(f"the profile allows no wrist roll for {move}")
         b.go_to(other, turner)
         b.do(other, "turn", turner, angle=angle, face=move.face)
         b.release(other)                         # constraint 1: back home after the turn
@@ -191,8 +186,22 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
                 actions=tuple(b.actions), scramble=scramble, facelets=facelets)
 
 
-def _helper_grasp(profile, holders, arm: int, held: Grasp, target: Grasp,
-                  same_arm_target: bool = False) -> Grasp | None:
+def _regrasp(b: _Builder, profile, holders, arm: int, target: Grasp) -> None:
+    """The holder `arm` moves to `target` while the other hand holds the cube for a moment."""
+    other = 1 - arm
+    held = b.grasp(arm)
+    assert held is not None
+    helper = _helper_grasp(profile, holders, other, held, target)
+    if helper is None:
+        raise PlannerError(f"no grasp for the {GRIPPERS[other]} arm to hold the cube while the "
+                           f"{GRIPPERS[arm]} regrasps from {held.id} to {target.id}")
+    b.go_to(other, helper)         # the free hand holds for a moment,
+    b.release(arm, home=False)     # the holder lets go, moves and closes again,
+    b.go_to(arm, target)
+    b.release(other)               # and the helper returns home
+
+
+def _helper_grasp(profile, holders, arm: int, held: Grasp, target: Grasp | None) -> Grasp | None:
     """A grasp for `arm` that holds the cube alone and collides with neither `held` nor `target`."""
     rl = profile.rules
     preferred = holders.get(arm, [])
@@ -200,7 +209,7 @@ def _helper_grasp(profile, holders, arm: int, held: Grasp, target: Grasp,
     for g in pool:
         if not profile.arms[arm].reaches(g) or not rules.holds_alone(g, rl):
             continue
-        if rules.collides(g, held) or (not same_arm_target and rules.collides(g, target)):
+        if rules.collides(g, held) or (target is not None and rules.collides(g, target)):
             continue
         return g
     return None
