@@ -1,0 +1,213 @@
+"""`rubikbot simulate` through click's CliRunner, the Monte-Carlo runner and the statistics."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+from click.testing import CliRunner
+
+from rubikbot import montecarlo, stats
+from rubikbot.backends.base import Report
+from rubikbot.cli import main
+from rubikbot.sensing.errors import FAILURE_CAUSES
+
+
+def run(*args: str):
+    return CliRunner().invoke(main, ["simulate", *args])
+
+
+def run_json(*args: str) -> dict:
+    result = run(*args, "--json")
+    assert result.exit_code == 0, result.output
+    return json.loads(result.output)
+
+
+# -- statistics ---------------------------------------------------------------------------------------
+
+
+def _report(success, turns, time, cause=None, planned=10, sensing=0.0):
+    return Report(backend="dryrun", planner="fsm", robot="pr2", success=success, failure_cause=cause,
+                  failure_step=None if success else 3, turns_planned=planned, turns_completed=turns,
+                  total_time_s=time, time_by_kind={"transit": time / 2, "turn": time / 2 - sensing,
+                                                   "pretouch": sensing},
+                  motions=2 * turns, primitive_moves=10 * turns, sensing_time_s=sensing,
+                  steps_executed=10 * turns)
+
+
+def test_summarize_known_numbers():
+    reps = [_report(True, 10, 100.0, sensing=10.0), _report(False, 2, 20.0, "jammed turn"),
+            _report(False, 4, 40.0, "missed layer"), _report(False, 6, 60.0, "jammed turn")]
+    s = stats.summarize(reps)
+    assert s["trials"] == 4 and s["successes"] == 1 and s["success_rate"] == 0.25
+    assert s["mean_turns_before_failure"] == 4.0
+    assert s["turns_before_failure"]["min"] == 2 and s["turns_before_failure"]["censored"] == 1
+    assert s["failure_causes"] == {"jammed turn": 2, "missed layer": 1}
+    assert s["time_s"]["mean"] == 55.0 and s["time_s"]["median"] == 50.0
+    assert s["time_s"]["p90"] == pytest.approx(88.0)
+    assert s["by_kind"]["transit"] == pytest.approx(27.5)
+    assert s["per_turn"]["motions"] == 2.0 and s["per_turn"]["primitive_moves"] == 10.0
+    assert s["per_turn"]["time_s"] == pytest.approx(220.0 / 22)
+    assert s["sensing_s"]["mean"] == 2.5
+    assert sum(b["count"] for b in s["turns_before_failure"]["histogram"]) == 3
+
+
+def test_protocol_figures():
+    reps = [_report(True, 10, 100.0), _report(False, 5, 50.0, "dropped cube")]
+    p = stats.protocol(reps, 2, 10)
+    assert p["name"] == "Rubiks-2-10"
+    assert p["accuracy"] == 0.75 and p["completed_all"] == 0.5
+    assert p["seconds_per_turn"] == 10.0 and p["turns_per_minute"] == 6.0
+    with pytest.raises(ValueError):
+        stats.protocol(reps, 3, 10)
+    assert stats.parse_protocol("Rubiks-5-20") == (5, 20)
+    for bad in ("5", "5-", "a-b", "0-3", "5-20-1"):
+        with pytest.raises(ValueError):
+            stats.parse_protocol(bad)
+
+
+def test_quantile_and_histogram():
+    assert stats.quantile([1, 2, 3, 4], 0.5) == 2.5
+    assert stats.quantile([5.0], 0.9) == 5.0
+    h = stats.histogram([0, 0, 1, 9, 30], bins=3)
+    assert [b["count"] for b in h] == [4, 0, 1] and h[0]["from"] == 0 and h[-1]["to"] >= 30
+    with pytest.raises(ValueError):
+        stats.summarize([])
+
+
+# -- seeds and workers --------------------------------------------------------------------------------
+
+
+def test_trial_seeds_depend_on_seed_and_index_only():
+    a = montecarlo.trial_seeds(7, 10)
+    assert a == montecarlo.trial_seeds(7, 10)
+    assert montecarlo.trial_seeds(7, 4) == a[:4]     # a trial's seed does not depend on the count
+    assert len(set(a)) == 10
+    assert montecarlo.trial_seeds(8, 10) != a
+
+
+def test_random_turns_are_fixed_by_the_seed():
+    t = montecarlo.random_turns(50, 3)
+    assert t == montecarlo.random_turns(50, 3) and t != montecarlo.random_turns(50, 4)
+    assert all(a[0] != b[0] for a, b in zip(t, t[1:]))
+
+
+def test_same_results_across_workers():
+    one = run_json("--protocol", "6-40", "--no-pretouch", "--seed", "5")
+    two = run_json("--protocol", "6-40", "--no-pretouch", "--seed", "5", "--workers", "2")
+    assert one == two
+    other = run_json("--protocol", "6-40", "--no-pretouch", "--seed", "6")
+    assert other != one
+
+
+# -- the command --------------------------------------------------------------------------------------
+
+
+def test_json_keys_and_protocol():
+    d = run_json("--protocol", "8-30", "--seed", "1")
+    for key in ("trials", "successes", "success_rate", "mean_turns_before_failure", "time_s", "by_kind",
+                "failure_causes", "per_turn", "sensing_s", "turns_before_failure", "protocol"):
+        assert key in d
+    assert set(d["time_s"]) >= {"mean", "median", "p90"}
+    assert d["trials"] == 8 and d["pretouch"] is True and d["plan"]["turns"] == 30
+    assert d["by_kind"]["pretouch"] > 0 and d["sensing_s"]["share"] > 0
+    assert d["protocol"]["name"] == "Rubiks-8-30" and 0 <= d["protocol"]["accuracy"] <= 1
+    # pre-touch on: 30 turns come through
+    assert d["success_rate"] == 1.0
+
+
+def test_pretouch_against_blind_execution():
+    blind = run_json("--protocol", "40-60", "--no-pretouch", "--seed", "2")
+    seeing = run_json("--protocol", "10-60", "--seed", "2")
+    assert blind["success_rate"] < 0.2
+    assert 3 <= blind["mean_turns_before_failure"] <= 15
+    assert set(blind["failure_causes"]) <= set(FAILURE_CAUSES)
+    assert sum(blind["failure_causes"].values()) == blind["trials"] - blind["successes"]
+    assert seeing["success_rate"] == 1.0
+    # the scans cost time: the same 60 turns take longer with pre-touch
+    assert seeing["plan"]["estimated_time_s"] > blind["plan"]["estimated_time_s"]
+    assert seeing["time_s"]["mean"] == pytest.approx(seeing["plan"]["estimated_time_s"], abs=0.01)
+
+
+def test_no_errors_is_nominal_and_deterministic():
+    d = run_json("--protocol", "3-20", "--no-errors")
+    assert d["success_rate"] == 1.0 and d["time_s"]["min"] == d["time_s"]["max"]
+    assert d["time_s"]["mean"] == pytest.approx(d["plan"]["estimated_time_s"], abs=0.01)
+
+
+def test_table_output():
+    result = run("--protocol", "5-20", "--no-pretouch", "--seed", "4")
+    assert result.exit_code == 0, result.output
+    assert "success rate" in result.output and "Failure causes" in result.output
+    assert "Rubiks-5-20" in result.output
+
+
+def test_saved_plan(tmp_path):
+    from rubikbot.cube import Cube, format_moves, invert_moves
+    from rubikbot.motion import planners
+    from rubikbot.motion.model import load_model
+
+    turns = montecarlo.random_turns(25, 9)
+    cube = Cube.from_scramble(format_moves(invert_moves(turns)))
+    plan = planners.get("fsm")(load_model(), cube, turns, scramble=format_moves(invert_moves(turns)))
+    path = tmp_path / "plan.json"
+    plan.save(path)
+    d = run_json("--plan", str(path), "--trials", "4")
+    assert d["trials"] == 4 and d["plan"]["turns"] == 25 and d["pretouch"] is True
+    stripped = run_json("--plan", str(path), "--trials", "4", "--no-pretouch")
+    assert stripped["pretouch"] is False and "pretouch" not in stripped["by_kind"]
+    assert stripped["plan"]["estimated_time_s"] < d["plan"]["estimated_time_s"]
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    r = run("--plan", str(bad))
+    assert r.exit_code == 2 and "bad.json" in r.output and "Traceback" not in r.output
+
+
+def test_cube_argument_plans_with_the_solver():
+    d = run_json("R U R' U'", "--trials", "3", "--seed", "1")
+    assert d["trials"] == 3 and d["plan"]["turns"] >= 1
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--protocol", "5-20", "--planner", "nope"), "unknown planner 'nope' (known: fsm"),
+    (("--protocol", "5-20", "--backend", "nope"), "unknown backend 'nope' (known: dryrun"),
+    (("--protocol", "5-x",), "protocol must be M-N"),
+    (("--protocol", "5-20", "--trials", "7"), "contradicts --protocol"),
+    ((), "give exactly one of CUBE, --plan FILE or --protocol M-N"),
+    (("R U", "--protocol", "5-20"), "give exactly one of"),
+    (("R Q",), "bad CUBE"),
+    (("--protocol", "5-20", "--workers", "0"), "--workers must be at least 1"),
+    (("--protocol", "5-20", "--robot", "/nonexistent.yaml"), "cannot read the robot profile"),
+])
+def test_bad_input_is_one_line_exit_2(args, message):
+    r = run(*args)
+    assert r.exit_code == 2, r.output
+    assert message in r.output
+    assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1
+
+
+def test_bad_error_model_in_profile(tmp_path):
+    from rubikbot.motion.profile import DEFAULT_PROFILE
+
+    text = DEFAULT_PROFILE.read_text().replace("layer_mm: 3.5", "layer_mm: -1")
+    path = tmp_path / "robot.yaml"
+    path.write_text(text)
+    r = run("--protocol", "2-5", "--robot", str(path))
+    assert r.exit_code == 2
+    assert "robot.yaml: error_model.tolerance.layer_mm: expected a number > 0" in r.output
+
+
+def test_plot(tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "run.png"
+    r = run("--protocol", "6-30", "--no-pretouch", "--plot", str(out))
+    assert r.exit_code == 0, r.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_without_matplotlib(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    r = run("--protocol", "2-5", "--plot", str(tmp_path / "x.png"))
+    assert r.exit_code == 2
+    assert "--plot needs matplotlib" in r.output and "pip install" in r.output
