@@ -1,0 +1,476 @@
+"""The shared vocabulary: faces, moves, facelet strings, the cubie-level cube, and input errors.
+
+Facelet strings list 54 stickers in Kociemba's order U1..U9 R1..R9 F1..F9 D1..D9 L1..L9 B1..B9. The
+symbol on each centre names that face's colour, so any six distinct symbols work. Moves use Singmaster
+notation in the half-turn metric (`R`, `R2`, `R'`).
+
+At cubie level a cube is (cp, co, ep, eo): which corner/edge sits at each position and its orientation,
+in the "is replaced by" convention of Kociemba's solver, so applying move m to cube c is `c * m`.
+"""
+
+from __future__ import annotations
+
+import random as _random
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Iterable, Sequence, Union
+
+FACES = "URFDLB"
+N_MOVES = 18
+
+# Corner and edge positions, in Kociemba's order.
+CORNERS = ("URF", "UFL", "ULB", "UBR", "DFR", "DLF", "DBL", "DRB")
+EDGES = ("UR", "UF", "UL", "UB", "DR", "DF", "DL", "DB", "FR", "FL", "BL", "BR")
+
+# Facelet indices (0-based) of each corner/edge position, the U/D (or F/B for E-slice edges) sticker first.
+CORNER_FACELETS = ((8, 9, 20), (6, 18, 38), (0, 36, 47), (2, 45, 11),
+                   (29, 26, 15), (27, 44, 24), (33, 53, 42), (35, 17, 51))
+EDGE_FACELETS = ((5, 10), (7, 19), (3, 37), (1, 46), (32, 16), (28, 25),
+                 (30, 43), (34, 52), (23, 12), (21, 41), (50, 39), (48, 14))
+CENTRE_FACELETS = (4, 13, 22, 31, 40, 49)
+
+
+class Face(IntEnum):
+    U = 0
+    R = 1
+    F = 2
+    D = 3
+    L = 4
+    B = 5
+
+
+# ---------------------------------------------------------------------------------------------------
+# Errors
+
+
+class InvalidCubeError(ValueError):
+    """A facelet string or cube description that is no real cube; the message names the defect."""
+
+    code = "invalid"
+
+
+class WrongLengthError(InvalidCubeError):
+    code = "length"
+
+
+class WrongSymbolsError(InvalidCubeError):
+    code = "symbols"
+
+
+class DuplicateCentreError(InvalidCubeError):
+    code = "centres"
+
+
+class ImpossiblePieceError(InvalidCubeError):
+    code = "piece"
+
+
+class DuplicatePieceError(InvalidCubeError):
+    code = "duplicate-piece"
+
+
+class CornerTwistError(InvalidCubeError):
+    code = "twist"
+
+
+class EdgeFlipError(InvalidCubeError):
+    code = "flip"
+
+
+class ParityError(InvalidCubeError):
+    code = "parity"
+
+
+class InvalidMoveError(ValueError):
+    """An unknown move token; the message names the token and its 1-based position."""
+
+    def __init__(self, token: str, position: int) -> None:
+        super().__init__(f"unknown move {token!r} at position {position} "
+                         "(expected a face U R F D L B, optionally followed by ' 2 or 3)")
+        self.token = token
+        self.position = position
+
+
+# ---------------------------------------------------------------------------------------------------
+# Moves
+
+
+@dataclass(frozen=True, order=True)
+class Move:
+    """A face turn: `face` in URFDLB, `turns` clockwise quarter turns 1, 2 or 3 (3 is `X'`)."""
+
+    face: str
+    turns: int
+
+    def __post_init__(self) -> None:
+        if self.face not in FACES or len(self.face) != 1:
+            raise InvalidMoveError(f"{self.face}{self.turns}", 1)
+        if self.turns not in (1, 2, 3):
+            raise InvalidMoveError(f"{self.face}{self.turns}", 1)
+
+    @classmethod
+    def parse(cls, token: str) -> "Move":
+        """`R`, `R'`, `R2`; also `R2'`, `R1`, `R3` and the typographic prime `R’`."""
+        move = _parse_token(token)
+        if move is None:
+            raise InvalidMoveError(token, 1)
+        return move
+
+    @classmethod
+    def from_index(cls, index: int) -> "Move":
+        return ALL_MOVES[index]
+
+    @property
+    def index(self) -> int:
+        """0..17 in the order U U2 U' R R2 R' F ... B'."""
+        return FACES.index(self.face) * 3 + self.turns - 1
+
+    @property
+    def axis(self) -> int:
+        """0 for U/D, 1 for R/L, 2 for F/B."""
+        return FACES.index(self.face) % 3
+
+    def inverse(self) -> "Move":
+        return Move(self.face, 4 - self.turns)
+
+    def __str__(self) -> str:
+        return self.face + {1: "", 2: "2", 3: "'"}[self.turns]
+
+    def __repr__(self) -> str:
+        return f"Move.parse({str(self)!r})"
+
+
+def _parse_token(token: str) -> Move | None:
+    t = token.replace("’", "'").replace("`", "'")
+    if not t or t[0] not in FACES:
+        return None
+    suffix = t[1:]
+    turns = {"": 1, "1": 1, "'": 3, "2": 2, "2'": 2, "'2": 2, "3": 3, "1'": 3, "3'": 1}.get(suffix)
+    if turns is None:
+        return None
+    return Move(t[0], turns)
+
+
+ALL_MOVES: tuple[Move, ...] = tuple(Move(f, t) for f in FACES for t in (1, 2, 3))
+
+MoveLike = Union[Move, str]
+MovesLike = Union[str, Iterable[MoveLike]]
+
+
+def parse_moves(text: MovesLike) -> tuple[Move, ...]:
+    """Moves from a string (`"R U2 F'"`, commas and extra spaces allowed) or an iterable of moves."""
+    if isinstance(text, str):
+        tokens = text.replace(",", " ").split()
+    else:
+        tokens = list(text)
+    moves = []
+    for position, token in enumerate(tokens, start=1):
+        if isinstance(token, Move):
+            moves.append(token)
+            continue
+        move = _parse_token(str(token))
+        if move is None:
+            raise InvalidMoveError(str(token), position)
+        moves.append(move)
+    return tuple(moves)
+
+
+def format_moves(moves: Iterable[MoveLike]) -> str:
+    """Space-separated Singmaster notation."""
+    return " ".join(str(m) for m in parse_moves(moves))
+
+
+def invert_moves(moves: MovesLike) -> tuple[Move, ...]:
+    """The sequence that undoes `moves`."""
+    return tuple(m.inverse() for m in reversed(parse_moves(moves)))
+
+
+def looks_like_moves(text: str) -> bool:
+    """True when `text` reads as a move sequence rather than a facelet string.
+
+    Facelets are one token of 20 or more symbols, or six tokens of nine symbols each; anything else
+    (`"R U R' U'"`, `"R2"`, an empty string) is taken as moves.
+    """
+    tokens = text.split()
+    if len(tokens) == 6 and all(len(t) == 9 for t in tokens):
+        return False
+    return not (len(tokens) == 1 and len(tokens[0]) >= 20)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Cubie level
+
+Perm = tuple[int, ...]
+
+
+def _multiply(a: "CubieState", b: "CubieState") -> "CubieState":
+    acp, aco, aep, aeo = a
+    bcp, bco, bep, beo = b
+    cp = tuple(acp[j] for j in bcp)
+    co = tuple((aco[j] + o) % 3 for j, o in zip(bcp, bco))
+    ep = tuple(aep[j] for j in bep)
+    eo = tuple((aeo[j] + o) & 1 for j, o in zip(bep, beo))
+    return cp, co, ep, eo
+
+
+CubieState = tuple[Perm, Perm, Perm, Perm]
+
+IDENTITY: CubieState = (tuple(range(8)), (0,) * 8, tuple(range(12)), (0,) * 12)
+
+# The six clockwise quarter turns at cubie level.
+_BASIC: dict[str, CubieState] = {
+    "U": ((3, 0, 1, 2, 4, 5, 6, 7), (0,) * 8, (3, 0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 11), (0,) * 12),
+    "R": ((4, 1, 2, 0, 7, 5, 6, 3), (2, 0, 0, 1, 1, 0, 0, 2),
+          (8, 1, 2, 3, 11, 5, 6, 7, 4, 9, 10, 0), (0,) * 12),
+    "F": ((1, 5, 2, 3, 0, 4, 6, 7), (1, 2, 0, 0, 2, 1, 0, 0),
+          (0, 9, 2, 3, 4, 8, 6, 7, 1, 5, 10, 11), (0, 1, 0, 0, 0, 1, 0, 0, 1, 1, 0, 0)),
+    "D": ((0, 1, 2, 3, 5, 6, 7, 4), (0,) * 8, (0, 1, 2, 3, 5, 6, 7, 4, 8, 9, 10, 11), (0,) * 12),
+    "L": ((0, 2, 6, 3, 4, 1, 5, 7), (0, 1, 2, 0, 0, 2, 1, 0),
+          (0, 1, 10, 3, 4, 5, 9, 7, 8, 2, 6, 11), (0,) * 12),
+    "B": ((0, 1, 3, 7, 4, 5, 2, 6), (0, 0, 1, 2, 0, 0, 2, 1),
+          (0, 1, 2, 11, 4, 5, 6, 10, 8, 9, 3, 7), (0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1, 1)),
+}
+
+
+def _move_cubies() -> tuple[CubieState, ...]:
+    table = []
+    for face in FACES:
+        state = IDENTITY
+        for _ in range(3):
+            state = _multiply(state, _BASIC[face])
+            table.append(state)
+    return tuple(table)
+
+
+MOVE_CUBIES: tuple[CubieState, ...] = _move_cubies()
+"""Cubie-level effect of each of the 18 moves, indexed by `Move.index`."""
+
+
+def permutation_parity(perm: Sequence[int]) -> int:
+    """0 for an even permutation, 1 for an odd one."""
+    seen = [False] * len(perm)
+    parity = 0
+    for start in range(len(perm)):
+        if seen[start]:
+            continue
+        length = 0
+        j = start
+        while not seen[j]:
+            seen[j] = True
+            j = perm[j]
+            length += 1
+        parity ^= (length - 1) & 1
+    return parity
+
+
+_SOLVED_FACELETS = "".join(f * 9 for f in FACES)
+
+
+@dataclass(frozen=True)
+class Cube:
+    """An immutable, valid cube state at cubie level. Build it with the class methods."""
+
+    cp: Perm
+    co: Perm
+    ep: Perm
+    eo: Perm
+
+    # -- construction ------------------------------------------------------------------------------
+
+    @classmethod
+    def solved(cls) -> "Cube":
+        return cls(*IDENTITY)
+
+    @classmethod
+    def from_cubies(cls, cp: Sequence[int], co: Sequence[int], ep: Sequence[int],
+                    eo: Sequence[int]) -> "Cube":
+        """A cube from cubie arrays; raises InvalidCubeError for an unreachable state."""
+        cube = cls(tuple(cp), tuple(co), tuple(ep), tuple(eo))
+        cube._check()
+        return cube
+
+    @classmethod
+    def from_scramble(cls, moves: MovesLike) -> "Cube":
+        """The solved cube with `moves` applied."""
+        return cls.solved().apply(moves)
+
+    @classmethod
+    def from_facelets(cls, facelets: str) -> "Cube":
+        """A cube from 54 facelet symbols; any six distinct symbols, mapped to faces by the centres."""
+        text = "".join(facelets.split())
+        if len(text) != 54:
+            raise WrongLengthError(f"a facelet string has 54 symbols, got {len(text)}")
+        symbols = sorted(set(text))
+        if len(symbols) != 6:
+            raise WrongSymbolsError(f"a facelet string uses exactly 6 symbols, got {len(symbols)}: "
+                                    f"{''.join(symbols)!r}")
+        counts = {s: text.count(s) for s in symbols}
+        wrong = [f"{s!r} x{n}" for s, n in counts.items() if n != 9]
+        if wrong:
+            raise WrongSymbolsError("each symbol must appear 9 times; " + ", ".join(wrong))
+        centres = [text[i] for i in CENTRE_FACELETS]
+        if len(set(centres)) != 6:
+            twins = sorted({c for c in centres if centres.count(c) > 1})
+            faces = [FACES[k] for k, c in enumerate(centres) if c in twins]
+            raise DuplicateCentreError(f"centres of faces {', '.join(faces)} have the same symbol "
+                                       f"{', '.join(map(repr, twins))}")
+        to_face = {c: FACES[k] for k, c in enumerate(centres)}
+        faces = "".join(to_face[c] for c in text)
+        return cls._from_face_letters(faces)
+
+    @classmethod
+    def _from_face_letters(cls, f: str) -> "Cube":
+        corner_names = {frozenset(name): (j, name) for j, name in enumerate(CORNERS)}
+        cp: list[int] = []
+        co: list[int] = []
+        for i, positions in enumerate(CORNER_FACELETS):
+            stickers = [f[p] for p in positions]
+            where = _describe(positions)
+            key = frozenset(stickers)
+            if len(key) != 3 or key not in corner_names:
+                raise ImpossiblePieceError(f"corner {CORNERS[i]} (facelets {where}) shows "
+                                           f"{''.join(stickers)}, which is no corner of a cube")
+            j, name = corner_names[key]
+            ori = next(k for k in range(3) if stickers[k] in "UD")
+            # The piece's colours read clockwise from its U/D sticker must match the real corner.
+            if (stickers[(ori + 1) % 3], stickers[(ori + 2) % 3]) != (name[1], name[2]):
+                raise ImpossiblePieceError(f"corner {CORNERS[i]} (facelets {where}) shows "
+                                           f"{''.join(stickers)}: its colours are in mirror order, "
+                                           "no real corner looks like that")
+            cp.append(j)
+            co.append(ori)
+        edge_names = {frozenset(name): j for j, name in enumerate(EDGES)}
+        ep: list[int] = []
+        eo: list[int] = []
+        for i, positions in enumerate(EDGE_FACELETS):
+            stickers = [f[p] for p in positions]
+            key = frozenset(stickers)
+            if len(key) != 2 or key not in edge_names:
+                raise ImpossiblePieceError(f"edge {EDGES[i]} (facelets {_describe(positions)}) shows "
+                                           f"{''.join(stickers)}, which is no edge of a cube")
+            j = edge_names[key]
+            ep.append(j)
+            eo.append(0 if stickers[0] == EDGES[j][0] else 1)
+        for kind, perm, names, facelet_map in (("corner", cp, CORNERS, CORNER_FACELETS),
+                                               ("edge", ep, EDGES, EDGE_FACELETS)):
+            for j in range(len(names)):
+                places = [i for i, x in enumerate(perm) if x == j]
+                if len(places) > 1:
+                    at = " and ".join(f"{names[i]} ({_describe(facelet_map[i])})" for i in places)
+                    raise DuplicatePieceError(f"the {kind} {names[j]} appears twice, at {at}")
+        return cls.from_cubies(cp, co, ep, eo)
+
+    @classmethod
+    def parse(cls, text: str) -> "Cube":
+        """A scramble or a facelet string, detected automatically."""
+        if looks_like_moves(text):
+            return cls.from_scramble(text)
+        return cls.from_facelets(text)
+
+    @classmethod
+    def random(cls, seed: int | None = None, rng: _random.Random | None = None) -> "Cube":
+        """A uniformly random reachable state (each of the 4.3e19 equally likely)."""
+        r = rng if rng is not None else _random.Random(seed)
+        cp = list(range(8))
+        ep = list(range(12))
+        r.shuffle(cp)
+        r.shuffle(ep)
+        if permutation_parity(cp) != permutation_parity(ep):
+            ep[10], ep[11] = ep[11], ep[10]
+        co = [r.randrange(3) for _ in range(7)]
+        co.append(-sum(co) % 3)
+        eo = [r.randrange(2) for _ in range(11)]
+        eo.append(sum(eo) & 1)
+        return cls.from_cubies(cp, co, ep, eo)
+
+    def _check(self) -> None:
+        if sorted(self.cp) != list(range(8)) or sorted(self.ep) != list(range(12)):
+            raise DuplicatePieceError("a piece appears twice")
+        if len(self.co) != 8 or any(o not in (0, 1, 2) for o in self.co):
+            raise CornerTwistError("corner orientations must be 0, 1 or 2")
+        if len(self.eo) != 12 or any(o not in (0, 1) for o in self.eo):
+            raise EdgeFlipError("edge orientations must be 0 or 1")
+        twist = sum(self.co) % 3
+        if twist:
+            raise CornerTwistError(f"the corners are twisted: total twist {twist}/3 of a turn "
+                                   "(one corner is turned in place)")
+        if sum(self.eo) % 2:
+            raise EdgeFlipError("one edge is flipped (total edge flip is odd)")
+        if permutation_parity(self.cp) != permutation_parity(self.ep):
+            raise ParityError("permutation parity is wrong: two pieces are swapped "
+                              "(corner and edge permutations have different parity)")
+
+    # -- operations --------------------------------------------------------------------------------
+
+    @property
+    def cubies(self) -> CubieState:
+        return self.cp, self.co, self.ep, self.eo
+
+    def apply(self, moves: MovesLike) -> "Cube":
+        """The cube after `moves` (a string or an iterable of Move/str)."""
+        state = self.cubies
+        for m in parse_moves(moves):
+            state = _multiply(state, MOVE_CUBIES[m.index])
+        return Cube(*state)
+
+    def apply_indices(self, indices: Iterable[int]) -> "Cube":
+        state = self.cubies
+        for i in indices:
+            state = _multiply(state, MOVE_CUBIES[i])
+        return Cube(*state)
+
+    def multiply(self, other: "Cube") -> "Cube":
+        """The composition self * other (first self, then other)."""
+        return Cube(*_multiply(self.cubies, other.cubies))
+
+    def inverse(self) -> "Cube":
+        cp = [0] * 8
+        co = [0] * 8
+        for i, j in enumerate(self.cp):
+            cp[j] = i
+        for j in range(8):
+            co[j] = -self.co[cp[j]] % 3
+        ep = [0] * 12
+        eo = [0] * 12
+        for i, j in enumerate(self.ep):
+            ep[j] = i
+        for j in range(12):
+            eo[j] = self.eo[ep[j]]
+        return Cube(tuple(cp), tuple(co), tuple(ep), tuple(eo))
+
+    def is_solved(self) -> bool:
+        return self.cubies == IDENTITY
+
+    @property
+    def facelets(self) -> str:
+        """The 54-symbol facelet string in URFDLB letters."""
+        f = list(_SOLVED_FACELETS)
+        for i, (j, ori) in enumerate(zip(self.cp, self.co)):
+            for n in range(3):
+                f[CORNER_FACELETS[i][(n + ori) % 3]] = CORNERS[j][n]
+        for i, (j, ori) in enumerate(zip(self.ep, self.eo)):
+            for n in range(2):
+                f[EDGE_FACELETS[i][(n + ori) % 2]] = EDGES[j][n]
+        return "".join(f)
+
+    def __str__(self) -> str:
+        return self.facelets
+
+    def __repr__(self) -> str:
+        return f"Cube.from_facelets({self.facelets!r})"
+
+
+def _describe(positions: Sequence[int]) -> str:
+    return "/".join(f"{FACES[p // 9]}{p % 9 + 1}" for p in positions)
+
+
+CubeLike = Union[Cube, str]
+
+
+def as_cube(value: CubeLike | Iterable[MoveLike]) -> Cube:
+    """A Cube from a Cube, a facelet string, a scramble string or a sequence of moves."""
+    if isinstance(value, Cube):
+        return value
+    if isinstance(value, str):
+        return Cube.parse(value)
+    return Cube.from_scramble(value)

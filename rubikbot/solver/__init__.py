@@ -1,0 +1,116 @@
+"""Task planner: Kociemba's two-phase algorithm in pure Python over cached numpy-built tables.
+
+    >>> from rubikbot.solver import solve
+    >>> str(solve("R U R' U'"))            # doctest: +SKIP
+    "U R U' R'"
+
+`solve` returns the first solution within `max_length` (or, with `target_length`, keeps searching
+until it finds one that short or the time is up); `solutions` yields successively shorter ones;
+`alternatives` yields many different solutions up to a length bound (for the joint planner).
+Every solution is verified by replaying it before it is returned.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Iterable, Iterator
+
+from rubikbot.cube import Cube, CubeLike, MoveLike, as_cube, format_moves, invert_moves, Move
+
+__all__ = ["Solution", "NoSolutionError", "solve", "solutions", "alternatives", "random_scramble"]
+
+
+class NoSolutionError(RuntimeError):
+    """No solution within the length bound was found in the time allowed."""
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A verified solution: `moves` as move strings, plus the search time in seconds."""
+
+    moves: tuple[str, ...]
+    seconds: float = 0.0
+
+    def __str__(self) -> str:
+        return " ".join(self.moves)
+
+    def __len__(self) -> int:
+        return len(self.moves)
+
+
+def _load_tables():
+    from rubikbot.solver import tables
+
+    return tables.load()
+
+
+def _verified(cube: Cube, indices: Iterable[int], started: float) -> Solution:
+    moves = tuple(str(Move.from_index(i)) for i in indices)
+    if not cube.apply(moves).is_solved():  # pragma: no cover - would be a solver bug
+        raise AssertionError(f"solver produced a non-solution {' '.join(moves)}")
+    return Solution(moves, time.perf_counter() - started)
+
+
+def _check_limits(max_length: int, timeout: float) -> None:
+    if not isinstance(max_length, int) or max_length < 0:
+        raise ValueError(f"max_length must be a non-negative integer, got {max_length!r}")
+    if timeout <= 0:
+        raise ValueError(f"timeout must be positive, got {timeout!r}")
+
+
+def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
+              timeout: float = 10.0) -> Iterator[Solution]:
+    """Successively shorter solutions, each at most `max_length` moves, until `timeout` seconds."""
+    from rubikbot.solver.search import multi_search
+
+    _check_limits(max_length, timeout)
+    c = as_cube(cube)
+    started = time.perf_counter()
+    if c.is_solved():
+        yield Solution((), 0.0)
+        return
+    tables = _load_tables()
+    for found in multi_search(tables, c, max_length, started + timeout, shorten=True):
+        yield _verified(c, found, started)
+
+
+def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
+                 timeout: float = 10.0) -> Iterator[Solution]:
+    """Different solutions of at most `max_length` moves, in the order the search meets them."""
+    from rubikbot.solver.search import multi_search
+
+    _check_limits(max_length, timeout)
+    c = as_cube(cube)
+    started = time.perf_counter()
+    if c.is_solved():
+        yield Solution((), 0.0)
+        return
+    tables = _load_tables()
+    for found in multi_search(tables, c, max_length, started + timeout, shorten=False):
+        yield _verified(c, found, started)
+
+
+def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: float = 10.0,
+          target_length: int | None = None) -> Solution:
+    """A solution of at most `max_length` moves.
+
+    Returns the first one found, or with `target_length` the shortest found before either a
+    solution of at most `target_length` moves turns up or `timeout` runs out.
+    Raises NoSolutionError if none is found within the limits.
+    """
+    best: Solution | None = None
+    for sol in solutions(cube, max_length, timeout):
+        best = sol
+        if target_length is None or len(sol) <= target_length:
+            break
+    if best is None:
+        raise NoSolutionError(f"no solution of at most {max_length} moves found within {timeout:g} s")
+    return best
+
+
+def random_scramble(seed: int | None = None) -> tuple[str, Cube]:
+    """A random-state scramble: (moves that produce a uniformly random state, that state)."""
+    cube = Cube.random(seed)
+    solution = solve(cube, max_length=22, timeout=30.0)
+    return format_moves(invert_moves(solution.moves)), cube

@@ -1,0 +1,270 @@
+"""The two-phase search in pure Python.
+
+Phase 1 walks from the cube to the subgroup H = <U, D, R2, L2, F2, B2> along paths of every length
+from the exact phase-1 distance upwards; each phase-1 path that ends in H with a quarter turn of R, F,
+L or B is extended by an optimal phase-2 search within H. Every solution shorter than the current bound
+is yielded; in "shorten" mode the bound then drops below it, so solutions come shortest-last.
+
+Hot loops use flat lists and bytes, local variables, and no numpy scalars.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Iterator
+
+from rubikbot.cube import FACES, MOVE_CUBIES, Cube
+from rubikbot.solver import coords as C
+from rubikbot.solver.tables import PHASE2_MOVES, Tables
+
+_NO_FACE = 6
+# Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
+# and of two opposite faces only U before D, R before L, F before B.
+_NEXT_MOVES = tuple(
+    tuple(m for m in range(18) if last == _NO_FACE or (m // 3 != last and m // 3 != last - 3))
+    for last in range(7))
+_NEXT_MOVES2 = tuple(
+    tuple((i, m) for i, m in enumerate(PHASE2_MOVES)
+          if last == _NO_FACE or (m // 3 != last and m // 3 != last - 3))
+    for last in range(7))
+# A phase-1 path must end with a quarter turn of R, F, L or B (otherwise a shorter one ends in H).
+_PHASE1_LAST = frozenset(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
+
+
+
+def start_coordinates(cube: Cube) -> tuple[int, int, int, int]:
+    """(twist, flip, slice_sorted, corners) of a cube."""
+    import numpy as np
+
+    co = np.array([cube.co])
+    eo = np.array([cube.eo])
+    ep = np.array([cube.ep])
+    cp = np.array([cube.cp])
+    return (int(C.encode_twist(co)[0]), int(C.encode_flip(eo)[0]),
+            int(C.encode_slice_sorted(ep)[0]), int(C.encode_corners(cp)[0]))
+
+
+def _root_moves(cube: Cube) -> tuple[int, ...]:
+    """First moves worth trying: for a cube that equals some of its symmetric images, first
+    moves that those symmetries map onto each other lead to equivalent searches, so one of each
+    orbit is enough."""
+    from rubikbot.solver import symmetry as S
+
+    state = cube.cubies
+    stabiliser = [s for s in range(1, S.N_SYM) if S.conj(state, s) == state]
+    if not stabiliser:
+        return _NEXT_MOVES[_NO_FACE]
+    conj_move = _move_conj()
+    return tuple(m for m in range(18) if all(conj_move[m][s] >= m for s in stabiliser))
+
+
+_MOVE_CONJ: list | None = None
+
+
+def _move_conj() -> list:
+    global _MOVE_CONJ
+    if _MOVE_CONJ is None:
+        from rubikbot.solver import symmetry as S
+
+        _MOVE_CONJ = S.move_conj_table(MOVE_CUBIES).tolist()
+    return _MOVE_CONJ
+
+
+def start_edge4(cube: Cube) -> tuple[int, int]:
+    """The tracked positions-and-order coordinates of the U edges and of the D edges."""
+    import numpy as np
+
+    ep = np.array([cube.ep])
+    return int(C.encode_edge4_sorted(ep, 0)[0]), int(C.encode_edge4_sorted(ep, 4)[0])
+
+
+class Deadline(Exception):
+    """Raised inside the search when its time is up."""
+
+
+def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: float,
+           shorten: bool = True) -> Iterator[tuple[int, ...] | None]:
+    """Yield move-index tuples that solve `cube`, each no longer than `bound_ref[0]`.
+
+    With `shorten`, each solution lowers the shared bound below its length; without, every
+    solution the two-phase search meets within the bound is yielded (distinct phase-1 paths give
+    distinct solutions). Every 64 phase-1 paths it yields None, so that several searches can take
+    turns. Stops at `deadline` (a `time.perf_counter()` value).
+    """
+    twist_move = tables.twist_move
+    flip_move = tables.flip_move
+    slice_move = tables.slice_sorted_move
+    corners_move = tables.corners_move
+    ud_move = tables.ud_edges_move
+    twist_conj = tables.twist_conj
+    ud_conj = tables.ud_edges_conj
+    fs_class = tables.flipslice_class
+    fs_sym = tables.flipslice_sym
+    c_class = tables.corner_class
+    c_sym = tables.corner_sym
+    prun1 = tables.phase1_prun
+    prun2 = tables.phase2_prun
+    cornslice = tables.cornslice_prun
+    next_moves = _NEXT_MOVES
+    next_moves2 = _NEXT_MOVES2
+    phase1_last = _PHASE1_LAST
+    clock = time.perf_counter
+
+    u_move = tables.u_edges_move
+    d_move = tables.d_edges_move
+    ud_from_edge4 = tables.ud_edges_from_edge4
+    moves = [0] * 40
+    counter = 0
+
+    def phase2(corners: int, ud: int, slc: int, depth: int, togo: int, last: int) -> bool:
+        if togo == 0:
+            return corners == 0 and ud == 0 and slc == 0
+        togo -= 1
+        for i, m in next_moves2[last]:
+            c2 = corners_move[corners * 18 + m]
+            s2 = slice_move[slc * 18 + m]
+            if cornslice[c2 * 24 + s2] > togo:
+                continue
+            u2 = ud_move[ud * 10 + i]
+            if prun2[c_class[c2] * 40320 + ud_conj[u2 * 16 + c_sym[c2]]] > togo:
+                continue
+            moves[depth] = m
+            if phase2(c2, u2, s2, depth + 1, togo, m // 3):
+                return True
+        return False
+
+    def start_phase2(corners: int, slc: int, ue: int, de: int, depth: int) -> int:
+        """Length of the whole solution with an optimal phase-2 continuation within the bound,
+        or -1."""
+        nonlocal counter
+        counter += 1
+        if counter & 255 == 0 and clock() > deadline:
+            raise Deadline
+        limit = bound_ref[0] - depth
+        d2 = cornslice[corners * 24 + slc]
+        if d2 > limit:
+            return -1
+        ud = ud_from_edge4[ue * 24 + de % 24]
+        d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
+        if d_ud > d2:
+            d2 = d_ud
+        last = moves[depth - 1] // 3 if depth else _NO_FACE
+        for togo2 in range(d2, limit + 1):
+            if phase2(corners, ud, slc, depth, togo2, last):
+                return depth + togo2
+        return -1
+
+    def phase1(twist: int, flip: int, slc: int, corners: int, ue: int, de: int, depth: int,
+               togo: int, last: int) -> Iterator[tuple[int, ...] | None]:
+        togo -= 1
+        for m in (next_moves[last] if depth else root_moves):
+            tw = twist_move[twist * 18 + m]
+            fl = flip_move[flip * 18 + m]
+            sl = slice_move[slc * 18 + m]
+            fs = (sl // 24) * 2048 + fl
+            if prun1[fs_class[fs] * 2187 + twist_conj[tw * 16 + fs_sym[fs]]] > togo:
+                continue
+            moves[depth] = m
+            if togo:
+                yield from phase1(tw, fl, sl, corners_move[corners * 18 + m],
+                                  u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo, m // 3)
+                if depth + togo >= bound_ref[0]:
+                    # The bound dropped below this phase-1 length: no longer path can beat it.
+                    return
+            elif m in phase1_last:
+                # In H after a quarter turn of R, F, L or B: phase 1 ends here.
+                length = start_phase2(corners_move[corners * 18 + m], sl, u_move[ue * 18 + m],
+                                      d_move[de * 18 + m], depth + 1)
+                if length >= 0:
+                    if shorten:
+                        bound_ref[0] = length - 1
+                    yield tuple(moves[:length])
+                    if depth + 1 > bound_ref[0]:
+                        return
+                elif counter & 63 == 0:
+                    yield None
+
+    twist, flip, slc, corners = start_coordinates(cube)
+    ue, de = start_edge4(cube)
+    root_moves = _root_moves(cube)
+    fs = (slc // 24) * 2048 + flip
+    dist1 = prun1[fs_class[fs] * 2187 + twist_conj[twist * 16 + fs_sym[fs]]]
+    try:
+        if dist1 == 0:
+            length = start_phase2(corners, slc, ue, de, 0)
+            if length >= 0:
+                if shorten:
+                    bound_ref[0] = length - 1
+                yield tuple(moves[:length])
+        togo1 = max(dist1, 1)
+        while togo1 <= bound_ref[0]:
+            yield from phase1(twist, flip, slc, corners, ue, de, 0, togo1, _NO_FACE)
+            togo1 += 1
+    except Deadline:
+        return
+
+
+# ---------------------------------------------------------------------------------------------------
+# Several searches at once: the cube seen along each of its three axes, and its inverse.
+
+# Rotation of the whole cube by 120 degrees about the URF-DBL diagonal.
+_S_URF3 = ((0, 4, 5, 1, 3, 7, 6, 2), (1, 2, 1, 2, 2, 1, 2, 1),
+           (1, 8, 5, 9, 3, 11, 7, 10, 0, 4, 6, 2), (1, 0, 1, 0, 1, 0, 1, 0, 1, 1, 1, 1))
+
+
+def _rotations():
+    """(cube transform S^k, move map back) for k = 0, 1, 2."""
+    rot = Cube(*_S_URF3)
+    inv = rot.inverse()
+    out = []
+    s_k, s_k_inv = Cube.solved(), Cube.solved()
+    index_of = {Cube(*mc): i for i, mc in enumerate(MOVE_CUBIES)}
+    for _ in range(3):
+        # A solution M' of S c S^-1 gives the solution S^-1 M' S of c, move by move.
+        back = tuple(index_of[s_k_inv.multiply(Cube(*MOVE_CUBIES[m])).multiply(s_k)]
+                     for m in range(18))
+        out.append((s_k, s_k_inv, back))
+        s_k, s_k_inv = s_k.multiply(rot), inv.multiply(s_k_inv)
+    return tuple(out)
+
+
+_ROTATIONS = _rotations()
+_INVERSE_MOVE = tuple((m // 3) * 3 + 2 - m % 3 for m in range(18))
+
+
+def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: float,
+                 shorten: bool = True, directions: int = 6) -> Iterator[tuple[int, ...]]:
+    """Run up to six searches in turn (three axes, each for the cube and its inverse), sharing
+    one length bound, and yield the solutions of `cube` they find (in `cube`'s own moves).
+    Time to a first solution varies a lot between the six views, so taking turns finds one sooner."""
+    bound_ref = [max_length]
+    views = []
+    seen_views: list[Cube] = []
+    for k in range(min(directions, 6)):
+        s_k, s_k_inv, back = _ROTATIONS[k % 3]
+        inverted = k >= 3
+        base = cube.inverse() if inverted else cube
+        view = s_k.multiply(base).multiply(s_k_inv)
+        if any(view == other for other in seen_views):
+            continue  # a symmetric cube looks the same from several views: search each once
+        seen_views.append(view)
+        views.append((search(tables, view, bound_ref, deadline, shorten), back, inverted))
+    seen: set[tuple[int, ...]] = set()
+    active = list(views)
+    while active:
+        for entry in list(active):
+            gen, back, inverted = entry
+            try:
+                found = next(gen)
+            except StopIteration:
+                active.remove(entry)
+                continue
+            if found is None:
+                continue
+            moves = tuple(back[m] for m in found)
+            if inverted:
+                moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
+            if moves in seen:
+                continue
+            seen.add(moves)
+            yield moves

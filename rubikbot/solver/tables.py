@@ -1,0 +1,418 @@
+"""Move, symmetry and pruning tables of the two-phase solver: built with numpy, cached on disk.
+
+Naming: `X_move[x * n_moves + m]` is coordinate x after move m; `X_conj[x * 16 + s]` is x conjugated
+by symmetry s; `X_class`, `X_sym` give the symmetry class of a raw coordinate and the symmetry that
+maps it to the class representative, `X_rep` the representative of each class.
+
+Pruning tables hold exact distances (one byte each):
+  phase1_prun[flipslice_class * N_TWIST + twist']  moves to reach H      (64430 * 2187 = 140.9 M)
+  phase2_prun[corner_class * N_UD_EDGES + ud']     phase-2 moves to solve corners and U/D edges
+                                                   (2768 * 40320 = 111.6 M)
+  cornslice_prun[corners * 24 + slice_sorted]      phase-2 moves to solve corners and E-slice edges
+where twist' and ud' are conjugated by the symmetry of the class. This is the table layout of
+Kociemba's current solver, with exact depths instead of depths mod 3 so the search reads them directly.
+
+Build: `build()` (about a minute on two cores: the two big breadth-first searches run in parallel
+processes); `load()` returns the cached tables or builds them. Nothing is built on import.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from rubikbot import cache
+from rubikbot.cube import MOVE_CUBIES
+from rubikbot.solver import coords as C
+from rubikbot.solver import symmetry as S
+
+TABLE_NAME = "twophase"
+TABLE_FORMAT = 1
+
+# Phase-2 moves, as indices into the 18 moves: U U2 U' D D2 D' R2 L2 F2 B2.
+PHASE2_MOVES = (0, 1, 2, 9, 10, 11, 4, 13, 7, 16)
+N_PHASE2_MOVES = len(PHASE2_MOVES)
+UNSET = 255
+
+Progress = Callable[[str, int, int], None]
+
+
+def version() -> str:
+    """Hash of everything that defines the tables (the move and symmetry definitions and the
+    source of the modules that build them); it names the cache entry."""
+    from pathlib import Path
+
+    sources = [Path(m.__file__).read_text() for m in (C, S)] + [Path(__file__).read_text()]
+    return cache.definition_hash(TABLE_FORMAT, MOVE_CUBIES, S.SYMS, PHASE2_MOVES, sources)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Move tables
+
+
+def _twist_move() -> np.ndarray:
+    co = C.decode_twist(np.arange(C.N_TWIST))
+    cp = np.tile(np.arange(8), (C.N_TWIST, 1))
+    cols = [C.encode_twist(C.multiply_corners(cp, co, mc[0], mc[1])[1]) for mc in MOVE_CUBIES]
+    return np.stack(cols, axis=1)
+
+
+def _flip_move() -> np.ndarray:
+    eo = C.decode_flip(np.arange(C.N_FLIP))
+    ep = np.tile(np.arange(12), (C.N_FLIP, 1))
+    cols = [C.encode_flip(C.multiply_edges(ep, eo, mc[2], mc[3])[1]) for mc in MOVE_CUBIES]
+    return np.stack(cols, axis=1)
+
+
+def _slice_sorted_move() -> np.ndarray:
+    ep = C.decode_slice_sorted(np.arange(C.N_SLICE_SORTED))
+    eo = np.zeros_like(ep)
+    cols = [C.encode_slice_sorted(C.multiply_edges(ep, eo, mc[2], mc[3])[0]) for mc in MOVE_CUBIES]
+    return np.stack(cols, axis=1)
+
+
+def _edge4_move(first: int) -> np.ndarray:
+    ep = C.decode_edge4_sorted(np.arange(C.N_SLICE_SORTED), first)
+    cols = [C.encode_edge4_sorted(ep[:, np.asarray(mc[2])], first) for mc in MOVE_CUBIES]
+    return np.stack(cols, axis=1)
+
+
+def _ud_edges_from_edge4() -> np.ndarray:
+    """ud_edges[u_edges * 24 + d_edges % 24] for cubes in H (U and D edges in places 0..7)."""
+    table = np.zeros(C.N_SLICE_SORTED * C.N_PERM_4, dtype=np.int64)
+    u_values = np.arange(C.N_SLICE_SORTED)
+    in_ud_layers = (C.SLICE_MASKS[u_values // C.N_PERM_4] & 0xF00) == 0
+    u_values = u_values[in_ud_layers]
+    ep_u = C.decode_edge4_sorted(u_values, 0)
+    for d_order in range(C.N_PERM_4):
+        ep = ep_u.copy()
+        d_places = np.argsort((ep >= 4) & (ep < 8) == 0, axis=1, kind="stable")[:, :4]
+        np.put_along_axis(ep, d_places, np.broadcast_to(C.all_perms(4)[d_order] + 4, d_places.shape), 1)
+        table[u_values * C.N_PERM_4 + d_order] = C.encode_ud_edges(ep)
+    return table
+
+
+def _corners_move(perms: np.ndarray) -> np.ndarray:
+    cols = [C.encode_corners(perms[:, np.asarray(mc[0])]) for mc in MOVE_CUBIES]
+    return np.stack(cols, axis=1)
+
+
+def _ud_edges_move(perms: np.ndarray) -> np.ndarray:
+    ep = np.concatenate([perms, np.tile(np.arange(8, 12), (len(perms), 1))], axis=1)
+    cols = [C.encode_ud_edges(ep[:, np.asarray(MOVE_CUBIES[m][2])]) for m in PHASE2_MOVES]
+    return np.stack(cols, axis=1)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Symmetry tables
+
+
+def _twist_conj() -> np.ndarray:
+    table = np.empty((C.N_TWIST, S.N_SYM), dtype=np.int64)
+    co_all = C.decode_twist(np.arange(C.N_TWIST))
+    identity_perm = tuple(range(8))
+    for t in range(C.N_TWIST):
+        x = (identity_perm, tuple(int(v) for v in co_all[t]), tuple(range(12)), (0,) * 12)
+        for s in range(S.N_SYM):
+            co = S.conj(x, s)[1]
+            table[t, s] = sum(co[i] * 3 ** (6 - i) for i in range(7))
+    return table
+
+
+def _ud_edges_conj(perms: np.ndarray) -> np.ndarray:
+    ep = np.concatenate([perms, np.tile(np.arange(8, 12), (len(perms), 1))], axis=1)
+    eo = np.zeros_like(ep)
+    cols = [C.encode_ud_edges(S.conj_edges(ep, eo, s)[0]) for s in range(S.N_SYM)]
+    return np.stack(cols, axis=1)
+
+
+def _classes(conj_values: np.ndarray):
+    """From conj_values[x, s] = coordinate of conj(x, s): class of x, its symmetry, the
+    representatives, and each class's stabiliser as a 16-bit mask."""
+    rep_of = conj_values.min(axis=1)
+    sym = conj_values.argmin(axis=1)
+    reps, cls = np.unique(rep_of, return_inverse=True)
+    stabiliser_bits = (conj_values[reps] == reps[:, None]) @ (1 << np.arange(S.N_SYM))
+    return cls, sym, reps, stabiliser_bits
+
+
+def _flipslice_classes():
+    raw = np.arange(C.N_FLIPSLICE)
+    ep, eo = C.decode_flipslice(raw)
+    conj_values = np.empty((C.N_FLIPSLICE, S.N_SYM), dtype=np.int64)
+    for s in range(S.N_SYM):
+        cep, ceo = S.conj_edges(ep, eo, s)
+        conj_values[:, s] = C.encode_slice(cep) * C.N_FLIP + C.encode_flip(ceo)
+    return _classes(conj_values)
+
+
+def _corner_classes(perms: np.ndarray):
+    conj_values = np.stack([C.encode_corners(S.conj_corner_perm(perms, s)) for s in range(S.N_SYM)],
+                           axis=1)
+    return _classes(conj_values)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Pruning tables: breadth-first search over symmetry-reduced coordinates
+
+
+def _sym_bfs(class_move: np.ndarray, sym_move: np.ndarray, move2: np.ndarray, conj2: np.ndarray,
+             stabiliser: np.ndarray, label: str, progress: Progress | None = None) -> np.ndarray:
+    """Exact distances over index = class * n2 + x2, where a move takes class c to
+    class_move[c, m] with symmetry sym_move[c, m] and x2 to conj2[move2[x2, m], sym]."""
+    n_class, n_moves = class_move.shape
+    n2 = move2.shape[0]
+    size = n_class * n2
+    depth = np.full(size, UNSET, dtype=np.uint8)
+    depth[0] = 0
+    # int32 throughout: numpy divides int32 by a constant far faster than int64.
+    class_move = (class_move.astype(np.int32) * np.int32(n2)).astype(np.int32)  # premultiplied
+    sym_move = sym_move.astype(np.int32)
+    move2 = move2.astype(np.int32)
+    conj2 = conj2.astype(np.int32)
+    stabiliser = stabiliser.astype(np.int32)
+    symmetric = stabiliser != 1
+    n2_32 = np.int32(n2)
+    chunk = 1 << 22
+    done = 1
+    d = 0
+
+    def split(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        idx = idx.astype(np.int32)
+        c = idx // n2_32
+        return c, idx - c * n2_32
+
+    def neighbours(c: np.ndarray, x: np.ndarray, m: int) -> np.ndarray:
+        return class_move[c, m] + conj2[move2[x, m], sym_move[c, m]]
+
+    def fill_symmetric(d_new: int) -> None:
+        c, x = split(np.flatnonzero(depth == d_new))
+        keep = symmetric[c]
+        c, x = c[keep], x[keep]
+        bits = stabiliser[c]
+        for s in range(1, 16):
+            sel = ((bits >> s) & 1) == 1
+            if sel.any():
+                idx = c[sel] * n2_32 + conj2[x[sel], s]
+                idx = idx[depth[idx] == UNSET]
+                depth[idx] = d_new
+
+    while done < size:
+        frontier_size = int(np.count_nonzero(depth == d))
+        if frontier_size == 0:
+            break
+        unvisited_size = size - done
+        if frontier_size < unvisited_size // 2:
+            frontier = np.flatnonzero(depth == d)
+            for start in range(0, len(frontier), chunk):
+                c, x = split(frontier[start:start + chunk])
+                for m in range(n_moves):
+                    nb = neighbours(c, x, m)
+                    nb = nb[depth[nb] == UNSET]
+                    depth[nb] = d + 1
+        else:
+            unvisited = np.flatnonzero(depth == UNSET)
+            for start in range(0, len(unvisited), chunk):
+                part = unvisited[start:start + chunk].astype(np.int32)
+                c, x = split(part)
+                for m in range(n_moves):
+                    if len(part) == 0:
+                        break
+                    hit = depth[neighbours(c, x, m)] == d
+                    depth[part[hit]] = d + 1
+                    miss = ~hit
+                    part, c, x = part[miss], c[miss], x[miss]
+        fill_symmetric(d + 1)
+        d += 1
+        done = size - int(np.count_nonzero(depth == UNSET))
+        if progress is not None:
+            progress(label, done, size)
+    return depth
+
+
+def _plain_bfs(move_a: np.ndarray, move_b: np.ndarray) -> np.ndarray:
+    """Exact distances over index = a * n_b + b for two coordinates moved independently."""
+    n_a, n_moves = move_a.shape
+    n_b = move_b.shape[0]
+    depth = np.full(n_a * n_b, UNSET, dtype=np.uint8)
+    depth[0] = 0
+    d = 0
+    while True:
+        frontier = np.flatnonzero(depth == d)
+        if len(frontier) == 0:
+            break
+        a, b = np.divmod(frontier, n_b)
+        for m in range(n_moves):
+            nb = move_a[a, m] * n_b + move_b[b, m]
+            nb = nb[depth[nb] == UNSET]
+            depth[nb] = d + 1
+        d += 1
+    return depth
+
+
+def _phase1_prun(small: dict[str, np.ndarray], progress: Progress | None = None) -> np.ndarray:
+    reps = small["flipslice_rep"]
+    fl, sl = reps % C.N_FLIP, reps // C.N_FLIP
+    slice_move = small["slice_sorted_move"][sl * C.N_PERM_4] // C.N_PERM_4
+    raw_next = slice_move * C.N_FLIP + small["flip_move"][fl]
+    class_move = small["flipslice_class"][raw_next]
+    sym_move = small["flipslice_sym"][raw_next]
+    return _sym_bfs(class_move, sym_move, small["twist_move"], small["twist_conj"],
+                    small["flipslice_stabiliser"], "phase 1 pruning", progress)
+
+
+def _phase2_prun(small: dict[str, np.ndarray], progress: Progress | None = None) -> np.ndarray:
+    reps = small["corner_rep"]
+    raw_next = small["corners_move"][reps][:, list(PHASE2_MOVES)]
+    class_move = small["corner_class"][raw_next]
+    sym_move = small["corner_sym"][raw_next]
+    return _sym_bfs(class_move, sym_move, small["ud_edges_move"], small["ud_edges_conj"],
+                    small["corner_stabiliser"], "phase 2 pruning", progress)
+
+
+def _cornslice_prun(small: dict[str, np.ndarray]) -> np.ndarray:
+    corners = small["corners_move"][:, list(PHASE2_MOVES)]
+    slices = small["slice_sorted_move"][:C.N_PERM_4][:, list(PHASE2_MOVES)]
+    return _plain_bfs(corners, slices)
+
+
+def _build_small() -> dict[str, np.ndarray]:
+    perms8 = C.all_perms(8)
+    fs_class, fs_sym, fs_rep, fs_stab = _flipslice_classes()
+    c_class, c_sym, c_rep, c_stab = _corner_classes(perms8)
+    small = {
+        "twist_move": _twist_move(),
+        "flip_move": _flip_move(),
+        "slice_sorted_move": _slice_sorted_move(),
+        "corners_move": _corners_move(perms8),
+        "u_edges_move": _edge4_move(0),
+        "d_edges_move": _edge4_move(4),
+        "ud_edges_from_edge4": _ud_edges_from_edge4(),
+        "ud_edges_move": _ud_edges_move(perms8),
+        "twist_conj": _twist_conj(),
+        "ud_edges_conj": _ud_edges_conj(perms8),
+        "flipslice_class": fs_class, "flipslice_sym": fs_sym, "flipslice_rep": fs_rep,
+        "flipslice_stabiliser": fs_stab,
+        "corner_class": c_class, "corner_sym": c_sym, "corner_rep": c_rep,
+        "corner_stabiliser": c_stab,
+    }
+    small["cornslice_prun"] = _cornslice_prun(small)
+    return small
+
+
+def _compact(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Smallest integer dtype for each table (smaller cache files, faster loads)."""
+    out = {}
+    for key, arr in arrays.items():
+        if arr.dtype == np.uint8:
+            out[key] = arr
+            continue
+        top = int(arr.max()) if arr.size else 0
+        out[key] = arr.astype(np.uint16 if top < 1 << 16 else np.int32)
+    return out
+
+
+def _worker(which: str, small: dict[str, np.ndarray]) -> np.ndarray:
+    return _phase1_prun(small) if which == "phase1" else _phase2_prun(small)
+
+
+def build(progress: Progress | None = None, processes: int | None = None) -> dict[str, np.ndarray]:
+    """Build every table from scratch. The two big searches run in parallel processes when
+    more than one core is available; `progress(label, done, total)` is called along the way."""
+    small = _build_small()
+    if processes is None:
+        processes = min(2, os.cpu_count() or 1)
+    if processes > 1:
+        with ProcessPoolExecutor(max_workers=2) as pool:
+            f1 = pool.submit(_worker, "phase1", small)
+            f2 = pool.submit(_worker, "phase2", small)
+            phase1, phase2 = f1.result(), f2.result()
+    else:
+        phase1 = _phase1_prun(small, progress)
+        phase2 = _phase2_prun(small, progress)
+    tables = dict(small)
+    tables["phase1_prun"] = phase1
+    tables["phase2_prun"] = phase2
+    return _compact(tables)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Loaded form used by the search
+
+
+@dataclass(frozen=True)
+class Tables:
+    """Tables in the form the pure-Python search reads fastest: flat lists and bytes."""
+
+    twist_move: list
+    flip_move: list
+    slice_sorted_move: list
+    corners_move: list
+    u_edges_move: list
+    d_edges_move: list
+    ud_edges_from_edge4: list
+    ud_edges_move: list
+    twist_conj: list
+    ud_edges_conj: list
+    flipslice_class: list
+    flipslice_sym: list
+    corner_class: list
+    corner_sym: list
+    phase1_prun: bytes
+    phase2_prun: bytes
+    cornslice_prun: bytes
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> "Tables":
+        def flat(key: str) -> list:
+            return a[key].astype(np.int64).ravel().tolist()
+
+        return cls(
+            twist_move=flat("twist_move"), flip_move=flat("flip_move"),
+            slice_sorted_move=flat("slice_sorted_move"), corners_move=flat("corners_move"),
+            u_edges_move=flat("u_edges_move"), d_edges_move=flat("d_edges_move"),
+            ud_edges_from_edge4=flat("ud_edges_from_edge4"),
+            ud_edges_move=flat("ud_edges_move"), twist_conj=flat("twist_conj"),
+            ud_edges_conj=flat("ud_edges_conj"), flipslice_class=flat("flipslice_class"),
+            flipslice_sym=flat("flipslice_sym"), corner_class=flat("corner_class"),
+            corner_sym=flat("corner_sym"),
+            phase1_prun=a["phase1_prun"].tobytes(), phase2_prun=a["phase2_prun"].tobytes(),
+            cornslice_prun=a["cornslice_prun"].tobytes(),
+        )
+
+
+_loaded: Tables | None = None
+
+
+def load_arrays(progress: Progress | None = None) -> dict[str, np.ndarray]:
+    """The cached arrays, built (and cached) first if needed."""
+    return cache.load_or_build(TABLE_NAME, version(), lambda: build(progress))
+
+
+def load(progress: Progress | None = None) -> Tables:
+    """The tables for the search, loaded once per process."""
+    global _loaded
+    if _loaded is None:
+        _loaded = Tables.from_arrays(load_arrays(progress))
+    return _loaded
+
+
+def is_cached() -> bool:
+    return cache.entry_path(TABLE_NAME, version()).exists()
+
+
+def describe() -> dict[str, object]:
+    path = cache.entry_path(TABLE_NAME, version())
+    return {"name": TABLE_NAME, "version": version(), "path": str(path), "cached": path.exists(),
+            "bytes": path.stat().st_size if path.exists() else 0}
+
+
+if __name__ == "__main__":  # pragma: no cover - manual timing aid
+    t0 = time.perf_counter()
+    small = _build_small()
+    print("small tables", time.perf_counter() - t0)
