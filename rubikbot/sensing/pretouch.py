@@ -21,7 +21,7 @@ directions the beams cannot see (e.g. sliding along t) stay at the prior instead
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
 
@@ -101,10 +101,14 @@ class Estimate:
 
 @dataclass(frozen=True)
 class GraspCorrection:
-    """Shift of the gripper's grasp target (in G) and extra wrist roll about h before closing."""
+    """Shift of the gripper's grasp target and re-alignment of its jaws (in G) before closing."""
 
     translation_mm: np.ndarray
     roll_rad: float
+    """Extra wrist roll about h (squares the jaws to the layer)."""
+    rotation_rad: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    """The full jaw re-alignment (about h, p, t); its h component is roll_rad. A wrist that can tilt
+    as well as roll applies all three, so both pads land at the same depth."""
 
 
 def parse_pretouch(mapping: Any, source: str = "<profile>") -> PretouchConfig:
@@ -291,8 +295,9 @@ def estimate(readings: np.ndarray, grasp: GraspGeometry, config: PretouchConfig,
 def correct_grasp(est: Estimate) -> GraspCorrection:
     """Move the grasp target onto the cube where it was seen, and roll the jaws square to its faces."""
     if not est.seen:
-        return GraspCorrection(np.zeros(3), 0.0)
-    return GraspCorrection(np.array(est.translation_mm, dtype=float), float(est.rotation_rad[0]))
+        return GraspCorrection(np.zeros(3), 0.0, np.zeros(3))
+    rot = np.array(est.rotation_rad, dtype=float)
+    return GraspCorrection(np.array(est.translation_mm, dtype=float), float(rot[0]), rot)
 
 
 def frame_block(frame: np.ndarray) -> np.ndarray:

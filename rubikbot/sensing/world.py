@@ -181,7 +181,7 @@ class ErrorWorld:
                           prior)
         corr = pt.correct_grasp(est)
         g.position = g.position + frame @ corr.translation_mm
-        g.rotation = g.rotation + frame[:, 0] * corr.roll_rad
+        g.rotation = g.rotation + frame @ corr.rotation_rad
         shift, self.cov = pt.update_belief(self.cov, self._gripper_cov, est, frame)
         self.belief = self.belief + shift
         self.sensing_log.append(est)
