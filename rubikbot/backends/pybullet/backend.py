@@ -40,7 +40,7 @@ TABLE_Z = 0.75
 STANDOFF = 0.050                        # pre-grasp pose: this far back along h from the grasp pose
 JAW_OPEN = 0.040                        # pad inner face from the centre line, open
 SQUEEZE = 0.002                         # the jaw target this far inside the cube's face when closing
-GRIP_FORCE = 80.0                       # N, grasp constraint of a good grip
+GRIP_FORCE = 1000.0                     # N, grasp constraint of a good grip
 WEAK_GRIP_FORCE = 0.02                  # N, a grip too near the edge to carry the cube
 TURN_MISS_DEG = 20.0                    # a layer this far short of the commanded roll did not turn
 _SPAN_LATERAL = {"L": -1.0, "C": 0.0, "R": 1.0, "LC": -0.5, "CR": 0.5}
@@ -106,8 +106,16 @@ class PybulletBackend(Backend):
             self.world = None
 
     def reset(self, cube: Cube, seed: int | None = None) -> None:
-        """Build the scene: the cube in `cube`'s state held by the profile's start grasp(s)."""
+        """Build the scene: the cube in `cube`'s state held by the profile's start grasp(s).
+
+        Right after `inspect()` the next reset keeps the scene as it is (the robot already holds the
+        cube it has just looked at), so `run(plan)` continues from the inspection.
+        """
+        if getattr(self, "_keep_scene", False):
+            self._keep_scene = False
+            return
         self.open()
+        self.inspection = None
         self._t0 = time.perf_counter()
         w = self.world
         p = w.p
@@ -143,6 +151,12 @@ class PybulletBackend(Backend):
             grip = Gripper(w, name, self._urdf, home[0], home[1], jaw_force=15.0)
             grip.reset_jaws(JAW_OPEN)
             self.arms[name] = _Arm(grip, home)
+        # The transition table keeps the grippers apart; their simplified boxes (palm, open fingers on a
+        # kinematic transit) are not checked against each other.
+        la, ra = self.arms["left"].gripper.body, self.arms["right"].gripper.body
+        for i in range(-1, p.getNumJoints(la)):
+            for j in range(-1, p.getNumJoints(ra)):
+                p.setCollisionFilterPair(la, ra, i, j, 0)
         # the start holders close on their grasps (the cube is where they hold it)
         for name, gi in zip(("left", "right"), self.profile.start.grasps):
             if gi is None:
@@ -168,6 +182,7 @@ class PybulletBackend(Backend):
             arm.closed = True
         w.step(20)
         w.sim_time = 0.0
+        self._run_t0 = 0.0
         self._record()
 
     # -- poses ---------------------------------------------------------------------------------------
@@ -370,8 +385,16 @@ class PybulletBackend(Backend):
             self.failures_pending = "pad on the wrong layer"
         if grasp.depth >= 2 and min(depths) < -self.errors.tolerance.hold_mm / 1000.0:
             force = WEAK_GRIP_FORCE  # too near the edge to carry the cube: it slides out when alone
-        grip.grip(touched, force)
+        # A holding grasp holds the cubies it touches, which are fixed to the core: one stiff constraint
+        # to the core is equivalent and keeps the chain of soft constraints short. A turning grasp holds
+        # the cubies it touches (they turn with the layer; a wrongly touched one holds the layer back).
+        grip.grip(touched if grasp.depth == 1 else [self.cube.core], force)
         arm.grip_force = force
+        # once gripped, the fingers hold their place instead of squeezing on (the squeeze would load
+        # the cube's soft internal constraints and let it sag in the hand)
+        for j, q in zip(grip.jaws, grip.jaw_positions()):
+            self.world.p.setJointMotorControl2(grip.body, j, self.world.p.POSITION_CONTROL,
+                                               targetPosition=q + 0.0005, force=grip.jaw_force)
         return cause
 
     def _turn(self, arm: _Arm, action: Action) -> str | None:
@@ -489,6 +512,43 @@ class PybulletBackend(Backend):
             return DROPPED_CUBE
         return None
 
+    # -- camera inspection ---------------------------------------------------------------------------
+
+    def inspect(self) -> tuple[str, list[Action], float]:
+        """Show every face to the head camera and read the stickers (the robot does not know the cube).
+
+        Returns (facelets read, the actions executed, robot seconds). Raises
+        `rubikbot.sensing.vision.UnreadableFaceletError` (names the facelet) or InvalidCubeError when
+        the images do not give a valid cube, RuntimeError when a motion of the tour fails.
+        """
+        from rubikbot.backends.pybullet.inspection import plan_inspection
+        from rubikbot.sensing import vision
+
+        steps = plan_inspection(self.model.table, pretouch=self.use_pretouch)
+        camera = Camera(self.world, WORKSPACE + np.array([-0.30, 0.0, 0.0]), WORKSPACE, up=(0, 0, 1),
+                        fov_deg=20.0, width=160, height=160, lighting=self.lighting)
+        images: dict[str, np.ndarray] = {}
+        actions: list[Action] = []
+        t0 = self.world.sim_time
+        for step in steps:
+            if isinstance(step, str):
+                face = step.split()[1]
+                images[face] = camera.face_view(camera.render(), self.cube, face)
+                continue
+            result = self.execute(step)
+            actions.append(step)
+            if not result.ok:
+                raise RuntimeError(f"inspection failed at {step}: {result.cause}")
+        seconds = self.world.sim_time - t0
+        self.face_images = images
+        reading = vision.read_faces(images)
+        self.inspection = {"inspected_facelets": reading.facelets, "inspection_time_s": round(seconds, 3),
+                           "inspection_actions": len(actions)}
+        self._keep_scene = True
+        self.failures = []
+        self._run_t0 = self.world.sim_time
+        return reading.facelets, actions, seconds
+
     # -- state and reporting -------------------------------------------------------------------------
 
     def final_facelets(self) -> str:
@@ -505,7 +565,9 @@ class PybulletBackend(Backend):
             final = self.final_facelets()
         except ValueError:
             final = None
-        return {"final_facelets": final, "simulated_time_s": round(self.world.sim_time, 3),
+        extra = dict(self.inspection or {})
+        return {**extra, "final_facelets": final,
+                "simulated_time_s": round(self.world.sim_time - getattr(self, "_run_t0", 0.0), 3),
                 "wall_time_s": round(time.perf_counter() - self._t0, 3), "physics_steps": self.world.steps,
                 "pretouch_scans": len(self.sensing_log),
                 "pretouch_seen": sum(e.seen for e in self.sensing_log)}

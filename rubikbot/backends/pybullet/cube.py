@@ -50,7 +50,7 @@ class CubeSpec:
     inertia_scale: float = 6.0         # multiplies the true box inertia m s²/6
     sticker_fraction: float = 0.86     # sticker width / cubie width
     lateral_friction: float = 1.2
-    constraint_force: float = 400.0    # N, the cube's internal constraints
+    constraint_force: float = 2000.0   # N, the cube's internal constraints
     snap_tolerance_deg: float = 12.0   # a layer within this of a quarter turn snaps back to the lattice
     turn_tolerance_deg: float = 10.0   # misalignment across a turn boundary beyond which a turn jams
     lattice_tolerance: float = 0.2     # position error (pitches) beyond which a cubie is off the lattice
@@ -68,7 +68,11 @@ class PhysicalCube:
         half = s.pitch / 2.0
         # Hidden core: mass, no collision shape, no visual.
         self.core = p.createMultiBody(s.core_mass, -1, -1, pos.tolist(), g.quat_from_matrix(rot))
-        p.changeDynamics(self.core, -1, linearDamping=0.0, angularDamping=0.0)
+        # A body without a collision shape gets no inertia of its own: give the core that of a solid
+        # cube, or it cannot be turned by its constraints (and nor can the cube it holds together).
+        core_inertia = s.core_mass * (3 * s.pitch) ** 2 / 6.0
+        p.changeDynamics(self.core, -1, linearDamping=0.0, angularDamping=0.0,
+                         localInertiaDiagonal=[core_inertia] * 3)
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[half * 0.995] * 3)
         self.body: dict[tuple[int, int, int], int] = {}
         self.home_of: dict[int, tuple[int, int, int]] = {}
