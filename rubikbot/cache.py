@@ -1,7 +1,7 @@
 """On-disk cache for generated tables (solver pruning tables, compiled transition tables).
 
 Location: `$RUBIKBOT_CACHE_DIR`, else `$XDG_CACHE_HOME/rubikbot`, else `~/.cache/rubikbot`.
-Each entry is one `.npz` file whose name carries a hash of the definition that produced it; writes go
+Each entry is one `.tables` file (a JSON header and raw arrays) whose name carries a hash of the definition that produced it; writes go
 to a temporary file that is renamed into place, so concurrent first runs cannot corrupt an entry. A
 checksum stored inside the file detects truncation or corruption, in which case the entry is rebuilt
 with a warning. If the directory cannot be written, tables stay in memory with a warning.
@@ -42,33 +42,69 @@ def definition_hash(*parts: object) -> str:
     return digest[:12]
 
 
+MAGIC = b"RUBIKBOT-TABLES\x01"
+
+
 def entry_path(name: str, version: str) -> Path:
-    return cache_dir() / f"{name}-{version}.npz"
+    return cache_dir() / f"{name}-{version}.tables"
 
 
 def _checksum(arrays: Mapping[str, np.ndarray]) -> int:
-    crc = 0
+    """A fast content checksum: names, dtypes, shapes, and the 64-bit word sum of each array's
+    bytes (position-insensitive, but any truncation or changed byte alters it)."""
+    header = repr([(k, str(arrays[k].dtype), arrays[k].shape) for k in sorted(arrays)]).encode()
+    total = zlib.crc32(header)
+    for key in sorted(arrays):
+        raw = np.ascontiguousarray(arrays[key]).reshape(-1).view(np.uint8)
+        body = len(raw) // 8 * 8
+        words = int(raw[:body].view(np.uint64).sum(dtype=np.uint64))
+        tail = int(raw[body:].astype(np.uint64).sum())
+        total = (total * 1_000_003 + words + tail + len(raw)) % (1 << 63)
+    return total
+
+
+def _encode(arrays: Mapping[str, np.ndarray]) -> tuple[bytes, list[np.ndarray]]:
+    """File layout: MAGIC, 8-byte header length, JSON header, then each array's bytes at an
+    8-byte-aligned offset."""
+    import json
+
+    entries = []
+    offset = 0
+    blobs = []
     for key in sorted(arrays):
         arr = np.ascontiguousarray(arrays[key])
-        crc = zlib.crc32(key.encode(), crc)
-        crc = zlib.crc32(str(arr.dtype).encode() + str(arr.shape).encode(), crc)
-        crc = zlib.crc32(arr.view(np.uint8).reshape(-1), crc)
-    return crc
+        entries.append({"name": key, "dtype": arr.dtype.str, "shape": list(arr.shape),
+                        "offset": offset, "nbytes": arr.nbytes})
+        blobs.append(arr)
+        offset += (arr.nbytes + 7) // 8 * 8
+    header = json.dumps({"arrays": entries, "checksum": _checksum(arrays), "size": offset}).encode()
+    header += b" " * (-(len(MAGIC) + 8 + len(header)) % 8)
+    return MAGIC + len(header).to_bytes(8, "little") + header, blobs
 
 
 def load(name: str, version: str) -> Arrays | None:
     """The cached arrays, or None if absent; a corrupt entry warns, is removed, and gives None."""
+    import json
+
     path = entry_path(name, version)
     if not path.exists():
         return None
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-        stored = int(arrays.pop("__checksum__"))
-        if stored != _checksum(arrays):
+        with open(path, "rb") as fh:
+            if fh.read(len(MAGIC)) != MAGIC:
+                raise ValueError("not a rubikbot table file")
+            header = json.loads(fh.read(int.from_bytes(fh.read(8), "little")))
+            data = np.empty(header["size"], dtype=np.uint8)
+            if fh.readinto(memoryview(data)) != header["size"] or fh.read(1):
+                raise ValueError("wrong length (truncated?)")
+        arrays = {}
+        for e in header["arrays"]:
+            chunk = data[e["offset"]:e["offset"] + e["nbytes"]]
+            arrays[e["name"]] = chunk.view(np.dtype(e["dtype"])).reshape(e["shape"])
+        if header["checksum"] != _checksum(arrays):
             raise ValueError("checksum mismatch")
         return arrays
-    except Exception as exc:  # truncated zip, bad header, missing checksum, ...
+    except Exception as exc:  # truncated file, bad header, bad checksum, ...
         warnings.warn(f"cache entry {path} is corrupt ({exc}); rebuilding it", CacheWarning, stacklevel=2)
         try:
             path.unlink()
@@ -84,8 +120,13 @@ def save(name: str, version: str, arrays: Mapping[str, np.ndarray]) -> Path | No
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         try:
+            head, blobs = _encode(arrays)
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, __checksum__=np.int64(_checksum(arrays)), **arrays)
+                fh.write(head)
+                for arr in blobs:
+                    fh.write(memoryview(arr.reshape(-1).view(np.uint8)))
+                    fh.write(b"\0" * (-arr.nbytes % 8))
+            os.chmod(tmp, 0o644)
             os.replace(tmp, path)
         except BaseException:
             try:
@@ -115,7 +156,7 @@ def entries() -> list[Path]:
     directory = cache_dir()
     if not directory.is_dir():
         return []
-    return sorted(directory.glob("*.npz"))
+    return sorted(directory.glob("*.tables"))
 
 
 def clear() -> int:

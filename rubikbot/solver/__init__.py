@@ -60,8 +60,10 @@ def _check_limits(max_length: int, timeout: float) -> None:
 
 
 def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
-              timeout: float = 10.0) -> Iterator[Solution]:
-    """Successively shorter solutions, each at most `max_length` moves, until `timeout` seconds."""
+              timeout: float = 10.0, deadline: list[float] | None = None) -> Iterator[Solution]:
+    """Successively shorter solutions, each at most `max_length` moves, until `timeout` seconds.
+    `deadline`, if given, is a one-element list holding the `time.perf_counter()` at which to stop;
+    it is set from `timeout` here and may be moved earlier by the caller while iterating."""
     from rubikbot.solver.search import multi_search
 
     _check_limits(max_length, timeout)
@@ -71,7 +73,10 @@ def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
         yield Solution((), 0.0)
         return
     tables = _load_tables()
-    for found in multi_search(tables, c, max_length, started + timeout, shorten=True):
+    if deadline is None:
+        deadline = [0.0]
+    deadline[:] = [started + timeout]
+    for found in multi_search(tables, c, max_length, deadline, shorten=True):
         yield _verified(c, found, started)
 
 
@@ -87,22 +92,28 @@ def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
         yield Solution((), 0.0)
         return
     tables = _load_tables()
-    for found in multi_search(tables, c, max_length, started + timeout, shorten=False):
+    for found in multi_search(tables, c, max_length, [started + timeout], shorten=False):
         yield _verified(c, found, started)
 
 
 def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: float = 10.0,
-          target_length: int | None = None) -> Solution:
+          target_length: int | None = None, improve: float = 0.0) -> Solution:
     """A solution of at most `max_length` moves.
 
-    Returns the first one found, or with `target_length` the shortest found before either a
-    solution of at most `target_length` moves turns up or `timeout` runs out.
+    By default returns the first one found. With `improve` (seconds), keeps looking that long
+    after the first solution for shorter ones; with `target_length`, keeps looking until one of at
+    most that many moves turns up. Both end at `timeout`; the shortest found is returned.
     Raises NoSolutionError if none is found within the limits.
     """
     best: Solution | None = None
-    for sol in solutions(cube, max_length, timeout):
+    deadline = [0.0]
+    for sol in solutions(cube, max_length, timeout, deadline):
+        if best is None and target_length is None:
+            if improve <= 0:
+                return sol
+            deadline[0] = min(deadline[0], time.perf_counter() + improve)
         best = sol
-        if target_length is None or len(sol) <= target_length:
+        if target_length is not None and len(sol) <= target_length:
             break
     if best is None:
         raise NoSolutionError(f"no solution of at most {max_length} moves found within {timeout:g} s")

@@ -82,14 +82,14 @@ class Deadline(Exception):
     """Raised inside the search when its time is up."""
 
 
-def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: float,
+def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[float],
            shorten: bool = True) -> Iterator[tuple[int, ...] | None]:
     """Yield move-index tuples that solve `cube`, each no longer than `bound_ref[0]`.
 
     With `shorten`, each solution lowers the shared bound below its length; without, every
     solution the two-phase search meets within the bound is yielded (distinct phase-1 paths give
     distinct solutions). Every 64 phase-1 paths it yields None, so that several searches can take
-    turns. Stops at `deadline` (a `time.perf_counter()` value).
+    turns. Stops at `deadline[0]` (a `time.perf_counter()` value; the caller may move it).
     """
     twist_move = tables.twist_move
     flip_move = tables.flip_move
@@ -138,7 +138,7 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: float,
         or -1."""
         nonlocal counter
         counter += 1
-        if counter & 255 == 0 and clock() > deadline:
+        if counter & 255 == 0 and clock() > deadline[0]:
             raise Deadline
         limit = bound_ref[0] - depth
         d2 = cornslice[corners * 24 + slc]
@@ -232,7 +232,7 @@ _ROTATIONS = _rotations()
 _INVERSE_MOVE = tuple((m // 3) * 3 + 2 - m % 3 for m in range(18))
 
 
-def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: float,
+def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: list[float],
                  shorten: bool = True, directions: int = 6) -> Iterator[tuple[int, ...]]:
     """Run up to six searches in turn (three axes, each for the cube and its inverse), sharing
     one length bound, and yield the solutions of `cube` they find (in `cube`'s own moves).

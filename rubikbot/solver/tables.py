@@ -12,15 +12,13 @@ Pruning tables hold exact distances (one byte each):
 where twist' and ud' are conjugated by the symmetry of the class. This is the table layout of
 Kociemba's current solver, with exact depths instead of depths mod 3 so the search reads them directly.
 
-Build: `build()` (about a minute on two cores: the two big breadth-first searches run in parallel
-processes); `load()` returns the cached tables or builds them. Nothing is built on import.
+Build: `build()` (well under a minute on two cores: the two big breadth-first searches run in
+parallel processes); `load()` returns the cached tables or builds them. Nothing is built on import.
 """
 
 from __future__ import annotations
 
 import os
-import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Callable
 
@@ -43,12 +41,14 @@ Progress = Callable[[str, int, int], None]
 
 
 def version() -> str:
-    """Hash of everything that defines the tables (the move and symmetry definitions and the
-    source of the modules that build them); it names the cache entry."""
-    from pathlib import Path
+    """Hash of what defines the tables: the format number (bump it when a table's meaning
+    changes), the move and symmetry definitions, and the names of the tables; it names the cache
+    entry, so a changed definition never reads a stale file."""
+    from dataclasses import fields
 
-    sources = [Path(m.__file__).read_text() for m in (C, S)] + [Path(__file__).read_text()]
-    return cache.definition_hash(TABLE_FORMAT, MOVE_CUBIES, S.SYMS, PHASE2_MOVES, sources)
+    names = [f.name for f in fields(Tables)]
+    return cache.definition_hash(TABLE_FORMAT, MOVE_CUBIES, S.SYMS, PHASE2_MOVES,
+                                 C.SLICE_MASKS.tolist(), names)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -142,12 +142,32 @@ def _classes(conj_values: np.ndarray):
 
 
 def _flipslice_classes():
+    # Edge orientations and slice places as 12-bit masks (bit i: place i); a symmetry permutes
+    # places and may flip the edges it moves, depending only on whether they are slice edges.
+    bits = np.arange(12)
+    all_masks = np.arange(1 << 12)
+    mask_bits = (all_masks[:, None] >> bits) & 1
+    flip_to_eo = C.decode_flip(np.arange(C.N_FLIP)) @ (1 << bits)
+    eo_to_flip = (mask_bits[:, :11] @ (1 << np.arange(10, -1, -1)))
     raw = np.arange(C.N_FLIPSLICE)
-    ep, eo = C.decode_flipslice(raw)
+    eo = flip_to_eo[raw & (C.N_FLIP - 1)]
+    slice_mask = C.SLICE_MASKS[raw >> 11]
     conj_values = np.empty((C.N_FLIPSLICE, S.N_SYM), dtype=np.int64)
     for s in range(S.N_SYM):
-        cep, ceo = S.conj_edges(ep, eo, s)
-        conj_values[:, s] = C.encode_slice(cep) * C.N_FLIP + C.encode_flip(ceo)
+        sym, inv = S.SYMS[s], S.SYMS[S.INV[s]]
+        flip_slice_edge = sym[3][8]
+        flip_other_edge = sym[3][0]
+        assert all(sym[3][e] == flip_slice_edge for e in range(8, 12))
+        assert all(sym[3][e] == flip_other_edge for e in range(8))
+        # permute[m]: mask whose bit i is bit inv.ep[i] of m.
+        permute = mask_bits[:, list(inv[2])] @ (1 << bits)
+        moved_slice = permute[slice_mask]
+        new_eo = permute[eo] ^ (sum(b << i for i, b in enumerate(inv[3])))
+        if flip_slice_edge:
+            new_eo ^= moved_slice
+        if flip_other_edge:
+            new_eo ^= moved_slice ^ 0xFFF
+        conj_values[:, s] = C.MASK_TO_SLICE[moved_slice] * C.N_FLIP + eo_to_flip[new_eo]
     return _classes(conj_values)
 
 
@@ -162,13 +182,16 @@ def _corner_classes(perms: np.ndarray):
 
 
 def _sym_bfs(class_move: np.ndarray, sym_move: np.ndarray, move2: np.ndarray, conj2: np.ndarray,
-             stabiliser: np.ndarray, label: str, progress: Progress | None = None) -> np.ndarray:
+             stabiliser: np.ndarray, label: str, progress: Progress | None = None,
+             out: np.ndarray | None = None) -> np.ndarray:
     """Exact distances over index = class * n2 + x2, where a move takes class c to
-    class_move[c, m] with symmetry sym_move[c, m] and x2 to conj2[move2[x2, m], sym]."""
+    class_move[c, m] with symmetry sym_move[c, m] and x2 to conj2[move2[x2, m], sym].
+    Written into `out` (uint8, filled here) if given."""
     n_class, n_moves = class_move.shape
     n2 = move2.shape[0]
     size = n_class * n2
-    depth = np.full(size, UNSET, dtype=np.uint8)
+    depth = np.empty(size, dtype=np.uint8) if out is None else out
+    depth[:] = UNSET
     depth[0] = 0
     # int32 throughout: numpy divides int32 by a constant far faster than int64.
     class_move = (class_move.astype(np.int32) * np.int32(n2)).astype(np.int32)  # premultiplied
@@ -255,7 +278,12 @@ def _plain_bfs(move_a: np.ndarray, move_b: np.ndarray) -> np.ndarray:
     return depth
 
 
-def _phase1_prun(small: dict[str, np.ndarray], progress: Progress | None = None) -> np.ndarray:
+PHASE1_SIZE = 64430 * C.N_TWIST
+PHASE2_SIZE = 2768 * C.N_UD_EDGES
+
+
+def _phase1_prun(small: dict[str, np.ndarray], progress: Progress | None = None,
+                 out: np.ndarray | None = None) -> np.ndarray:
     reps = small["flipslice_rep"]
     fl, sl = reps % C.N_FLIP, reps // C.N_FLIP
     slice_move = small["slice_sorted_move"][sl * C.N_PERM_4] // C.N_PERM_4
@@ -263,16 +291,17 @@ def _phase1_prun(small: dict[str, np.ndarray], progress: Progress | None = None)
     class_move = small["flipslice_class"][raw_next]
     sym_move = small["flipslice_sym"][raw_next]
     return _sym_bfs(class_move, sym_move, small["twist_move"], small["twist_conj"],
-                    small["flipslice_stabiliser"], "phase 1 pruning", progress)
+                    small["flipslice_stabiliser"], "phase 1 pruning", progress, out)
 
 
-def _phase2_prun(small: dict[str, np.ndarray], progress: Progress | None = None) -> np.ndarray:
+def _phase2_prun(small: dict[str, np.ndarray], progress: Progress | None = None,
+                 out: np.ndarray | None = None) -> np.ndarray:
     reps = small["corner_rep"]
     raw_next = small["corners_move"][reps][:, list(PHASE2_MOVES)]
     class_move = small["corner_class"][raw_next]
     sym_move = small["corner_sym"][raw_next]
     return _sym_bfs(class_move, sym_move, small["ud_edges_move"], small["ud_edges_conj"],
-                    small["corner_stabiliser"], "phase 2 pruning", progress)
+                    small["corner_stabiliser"], "phase 2 pruning", progress, out)
 
 
 def _cornslice_prun(small: dict[str, np.ndarray]) -> np.ndarray:
@@ -317,21 +346,28 @@ def _compact(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return out
 
 
-def _worker(which: str, small: dict[str, np.ndarray]) -> np.ndarray:
-    return _phase1_prun(small) if which == "phase1" else _phase2_prun(small)
+def _worker(which: str, small: dict[str, np.ndarray], buffer, queue) -> None:
+    out = np.frombuffer(buffer, dtype=np.uint8)
+    report = lambda label, done, total: queue.put((label, done, total))  # noqa: E731
+    if which == "phase1":
+        _phase1_prun(small, report, out)
+    else:
+        _phase2_prun(small, report, out)
+    queue.put((which, -1, -1))
 
 
 def build(progress: Progress | None = None, processes: int | None = None) -> dict[str, np.ndarray]:
-    """Build every table from scratch. The two big searches run in parallel processes when
-    more than one core is available; `progress(label, done, total)` is called along the way."""
+    """Build every table from scratch; `progress(label, done, total)` is called along the way.
+    The two big breadth-first searches run in two processes when two cores are available."""
+    if progress is not None:
+        progress("move and symmetry tables", 0, 1)
     small = _build_small()
+    if progress is not None:
+        progress("move and symmetry tables", 1, 1)
     if processes is None:
         processes = min(2, os.cpu_count() or 1)
     if processes > 1:
-        with ProcessPoolExecutor(max_workers=2) as pool:
-            f1 = pool.submit(_worker, "phase1", small)
-            f2 = pool.submit(_worker, "phase2", small)
-            phase1, phase2 = f1.result(), f2.result()
+        phase1, phase2 = _build_pruning_in_parallel(small, progress)
     else:
         phase1 = _phase1_prun(small, progress)
         phase2 = _phase2_prun(small, progress)
@@ -341,13 +377,46 @@ def build(progress: Progress | None = None, processes: int | None = None) -> dic
     return _compact(tables)
 
 
+def _build_pruning_in_parallel(small, progress):
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
+    queue = ctx.Queue()
+    buffers = {"phase1": ctx.RawArray("B", PHASE1_SIZE), "phase2": ctx.RawArray("B", PHASE2_SIZE)}
+    workers = [ctx.Process(target=_worker, args=(which, small, buffers[which], queue), daemon=True)
+               for which in buffers]
+    for w in workers:
+        w.start()
+    finished = 0
+    try:
+        while finished < len(workers):
+            try:
+                label, done, total = queue.get(timeout=1.0)
+            except Exception:  # queue.Empty: check that the workers are alive
+                if any(w.exitcode not in (None, 0) for w in workers):
+                    raise RuntimeError("a table-building process failed")
+                continue
+            if done < 0:
+                finished += 1
+            elif progress is not None:
+                progress(label, done, total)
+    finally:
+        for w in workers:
+            w.join(timeout=5)
+            if w.is_alive():
+                w.terminate()
+    return (np.frombuffer(buffers["phase1"], dtype=np.uint8),
+            np.frombuffer(buffers["phase2"], dtype=np.uint8))
+
+
 # ---------------------------------------------------------------------------------------------------
 # Loaded form used by the search
 
 
 @dataclass(frozen=True)
 class Tables:
-    """Tables in the form the pure-Python search reads fastest: flat lists and bytes."""
+    """Tables in the form the pure-Python search reads fastest: flat lists, and memoryviews of
+    the byte tables (indexing one is as fast as indexing bytes, and needs no copy)."""
 
     twist_move: list
     flip_move: list
@@ -363,14 +432,14 @@ class Tables:
     flipslice_sym: list
     corner_class: list
     corner_sym: list
-    phase1_prun: bytes
-    phase2_prun: bytes
-    cornslice_prun: bytes
+    phase1_prun: memoryview
+    phase2_prun: memoryview
+    cornslice_prun: memoryview
 
     @classmethod
     def from_arrays(cls, a: dict[str, np.ndarray]) -> "Tables":
         def flat(key: str) -> list:
-            return a[key].astype(np.int64).ravel().tolist()
+            return a[key].ravel().tolist()
 
         return cls(
             twist_move=flat("twist_move"), flip_move=flat("flip_move"),
@@ -381,8 +450,9 @@ class Tables:
             ud_edges_conj=flat("ud_edges_conj"), flipslice_class=flat("flipslice_class"),
             flipslice_sym=flat("flipslice_sym"), corner_class=flat("corner_class"),
             corner_sym=flat("corner_sym"),
-            phase1_prun=a["phase1_prun"].tobytes(), phase2_prun=a["phase2_prun"].tobytes(),
-            cornslice_prun=a["cornslice_prun"].tobytes(),
+            phase1_prun=memoryview(np.ascontiguousarray(a["phase1_prun"])),
+            phase2_prun=memoryview(np.ascontiguousarray(a["phase2_prun"])),
+            cornslice_prun=memoryview(np.ascontiguousarray(a["cornslice_prun"])),
         )
 
 
@@ -410,9 +480,3 @@ def describe() -> dict[str, object]:
     path = cache.entry_path(TABLE_NAME, version())
     return {"name": TABLE_NAME, "version": version(), "path": str(path), "cached": path.exists(),
             "bytes": path.stat().st_size if path.exists() else 0}
-
-
-if __name__ == "__main__":  # pragma: no cover - manual timing aid
-    t0 = time.perf_counter()
-    small = _build_small()
-    print("small tables", time.perf_counter() - t0)

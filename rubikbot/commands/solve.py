@@ -1,0 +1,150 @@
+"""`rubikbot solve` and `rubikbot scramble`."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Iterable, Iterator
+
+import click
+
+from rubikbot.console import EXIT_BAD_INPUT, EXIT_FAILED, die, print_json
+
+
+def _inputs(cubes: tuple[str, ...], file: str | None) -> Iterator[str]:
+    """Cube descriptions from the arguments, `-` (stdin) or --file, one per line for streams."""
+    if file is not None:
+        try:
+            with open(file, encoding="utf-8") as fh:
+                yield from _lines(fh)
+        except OSError as exc:
+            die(f"cannot read {file}: {exc.strerror}")
+    for cube in cubes:
+        if cube == "-":
+            yield from _lines(sys.stdin)
+        else:
+            yield cube
+
+
+def _lines(stream: Iterable[str]) -> Iterator[str]:
+    for line in stream:
+        text = line.strip()
+        if text and not text.startswith("#"):
+            yield text
+
+
+def table_progress():
+    """A context manager giving a progress callback for building the solver tables (rich bar on a
+    terminal, silent otherwise)."""
+    from contextlib import contextmanager
+
+    from rubikbot.console import is_interactive, stderr_console
+
+    @contextmanager
+    def manager():
+        from rubikbot.solver import tables
+
+        if tables.is_cached() or not is_interactive():
+            yield None
+            return
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        with Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
+                      console=stderr_console(), transient=True) as bar:
+            tasks: dict[str, int] = {}
+
+            def report(label: str, done: int, total: int) -> None:
+                if label not in tasks:
+                    tasks[label] = bar.add_task(f"building {label}", total=total)
+                bar.update(tasks[label], completed=done, total=total)
+
+            yield report
+
+    return manager()
+
+
+@click.command()
+@click.argument("cubes", nargs=-1, metavar="[CUBE]...")
+@click.option("--file", "-f", "file", type=click.Path(dir_okay=False), default=None,
+              help="Read one cube per line from this file.")
+@click.option("--max-length", "-n", type=click.IntRange(0, 30), default=20, show_default=True,
+              help="Longest solution accepted.")
+@click.option("--timeout", "-t", type=click.FloatRange(min=0.001), default=10.0, show_default=True,
+              help="Seconds allowed per cube.")
+@click.option("--improve", type=click.FloatRange(min=0.0), default=0.1, show_default=True,
+              help="After the first solution, keep looking this many seconds for a shorter one.")
+@click.option("--json", "as_json", is_flag=True, help="One JSON object per cube per line.")
+def solve(cubes: tuple[str, ...], file: str | None, max_length: int, timeout: float, improve: float,
+          as_json: bool) -> None:
+    """Solve each CUBE: a scramble ("R U R' U'") or a 54-symbol facelet string in URFDLB order
+    (any six symbols, named by the centres). `-` reads one cube per line from stdin.
+
+    Exit codes: 0 all solved; 1 some cube had no solution within the limits; 2 bad input.
+    """
+    from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError
+    from rubikbot.solver import NoSolutionError, solve as solve_cube
+    from rubikbot.solver import tables
+
+    if not cubes and file is None:
+        die("give at least one CUBE, '-' for stdin, or --file FILE")
+    status = 0
+    loaded = False
+    for text in _inputs(cubes, file):
+        try:
+            cube = Cube.parse(text)
+        except (InvalidCubeError, InvalidMoveError) as exc:
+            status = max(status, EXIT_BAD_INPUT)
+            _report_error(text, str(exc), as_json)
+            continue
+        if not loaded:
+            with table_progress() as report:
+                tables.load(report)
+            loaded = True
+        started = time.perf_counter()
+        try:
+            solution = solve_cube(cube, max_length=max_length, timeout=timeout,
+                                  improve=min(improve, timeout))
+        except NoSolutionError as exc:
+            status = max(status, EXIT_FAILED)
+            _report_error(text, str(exc), as_json)
+            continue
+        seconds = time.perf_counter() - started
+        if as_json:
+            print_json({"input": text, "facelets": cube.facelets, "solution": str(solution),
+                        "length": len(solution), "seconds": round(seconds, 4)})
+        else:
+            click.echo(f"{solution}  ({len(solution)} moves, {seconds * 1000:.0f} ms)"
+                       if sys.stdout.isatty() else str(solution))
+    if status:
+        sys.exit(status)
+
+
+def _report_error(text: str, message: str, as_json: bool) -> None:
+    if as_json:
+        print_json({"input": text, "error": message})
+    else:
+        click.echo(f"Error: {text!r}: {message}", err=True)
+
+
+@click.command()
+@click.option("--seed", type=int, default=None, help="Seed for reproducible scrambles.")
+@click.option("--count", "-k", type=click.IntRange(min=1), default=1, show_default=True,
+              help="How many scrambles.")
+@click.option("--json", "as_json", is_flag=True, help="One JSON object per scramble per line.")
+def scramble(seed: int | None, count: int, as_json: bool) -> None:
+    """Print random-state scrambles: each state is uniformly random among all 4.3e19, and the
+    scramble is a move sequence that produces it (the inverse of a solution)."""
+    import random
+
+    from rubikbot.solver import random_scramble, tables
+
+    with table_progress() as report:
+        tables.load(report)
+    rng = random.Random(seed)
+    for index in range(count):
+        moves, cube = random_scramble(rng.getrandbits(64))
+        if as_json:
+            print_json({"index": index, "scramble": moves, "facelets": cube.facelets,
+                        "length": len(moves.split())})
+        else:
+            click.echo(f"{moves}\t{cube.facelets}")
