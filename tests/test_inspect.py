@@ -1,0 +1,85 @@
+"""Sticker reading from rendered face images, and the `rubikbot inspect` command."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from rubikbot.cli import main
+from rubikbot.cube import FACES, Cube
+from rubikbot.sensing import vision
+
+
+@pytest.fixture(scope="module")
+def rendered():
+    """Six face images of a rendered random cube (pybullet TinyRenderer), under a warm light."""
+    from rubikbot.backends.pybullet import geometry as g
+    from rubikbot.backends.pybullet.camera import Camera, Lighting
+    from rubikbot.backends.pybullet.cube import PhysicalCube
+    from rubikbot.backends.pybullet.world import World
+
+    cube = Cube.random(7)
+    with World() as w:
+        pc = PhysicalCube(w, [0, 0, 1.0])
+        pc.set_facelet_poses(g.poses_from_facelets(cube.facelets))
+        images = {}
+        for k, f in enumerate(FACES):
+            up = [g.UPS[f], g.right_of(f), -g.UPS[f]][k % 3]  # the crop is turned upright by face_view
+            cam = Camera(w, pc.world_point(g.NORMALS[f] * 0.25), pc.world_point([0, 0, 0]), up=up,
+                         width=96, height=96, lighting=Lighting(direction=(0.3, -0.5, 1.0),
+                                                                colour=(1.0, 0.9, 0.75)))
+            images[f] = cam.face_view(cam.render(), pc, f)
+    return cube, images
+
+
+def test_reads_rendered_cube(rendered):
+    cube, images = rendered
+    assert vision.read_faces(images).facelets == cube.facelets
+
+
+def test_hidden_sticker_is_named_not_guessed(rendered):
+    cube, images = rendered
+    hidden = dict(images)
+    img = images["F"].copy()
+    h, w, _ = img.shape
+    img[2 * h // 3 + 2:, 2:w // 3 - 2] = 5  # paint the bottom-left sticker (F7) black
+    hidden["F"] = img
+    with pytest.raises(vision.UnreadableFaceletError) as info:
+        vision.read_faces(hidden)
+    assert info.value.facelets == ["F7"]
+
+
+def test_png_round_trip(tmp_path, rendered):
+    _cube, images = rendered
+    path = tmp_path / "f.png"
+    vision.save_png(path, images["U"])
+    assert np.array_equal(vision.load_image(path), images["U"])
+
+
+def test_inspect_command(tmp_path, rendered):
+    cube, images = rendered
+    paths = []
+    for f in FACES:
+        p = tmp_path / f"{f}.png"
+        vision.save_png(p, images[f])
+        paths.append(str(p))
+    runner = CliRunner()
+    res = runner.invoke(main, ["inspect", *paths])
+    assert res.exit_code == 0, res.output
+    assert cube.facelets in res.output
+    # named by face, in any order, JSON
+    res = runner.invoke(main, ["inspect", "--json", *[f"{f}={p}" for f, p in zip(FACES, paths)][::-1]])
+    assert res.exit_code == 0, res.output
+    assert f'"facelets": "{cube.facelets}"' in res.output
+
+
+def test_inspect_bad_input(tmp_path):
+    runner = CliRunner()
+    res = runner.invoke(main, ["inspect", "a.png", "b.png"])
+    assert res.exit_code == 2 and "six face images" in res.output
+    bad = tmp_path / "x.png"
+    bad.write_bytes(b"not an image")
+    res = runner.invoke(main, ["inspect", *[f"{f}={bad}" for f in FACES]])
+    assert res.exit_code == 2 and "not a PNG" in res.output
+    assert "Traceback" not in res.output
