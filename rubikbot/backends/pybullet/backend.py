@@ -42,6 +42,8 @@ JAW_OPEN = 0.040                        # pad inner face from the centre line, o
 SQUEEZE = 0.002                         # the jaw target this far inside the cube's face when closing
 GRIP_FORCE = 1000.0                     # N, grasp constraint of a good grip
 WEAK_GRIP_FORCE = 0.02                  # N, a grip too near the edge to carry the cube
+TURN_GRIP_FORCE = 40.0                  # N, a turner's pads on a layer: plenty to turn a free layer,
+                                        # and they slip (not the cube) when the layer is blocked
 TURN_MISS_DEG = 20.0                    # a layer this far short of the commanded roll did not turn
 _SPAN_LATERAL = {"L": -1.0, "C": 0.0, "R": 1.0, "LC": -0.5, "CR": 0.5}
 
@@ -376,7 +378,7 @@ class PybulletBackend(Backend):
         intended = {tuple(int(v) for v in delta.T @ np.array(c)) for c in grasp.touches}
         rim = [d for d in depths if -d > (0.5 * self.pitch * grasp.depth - 0.5 * self.pad) + 1e-4]
         cause = None
-        force = GRIP_FORCE
+        force = GRIP_FORCE if grasp.depth >= 2 else TURN_GRIP_FORCE
         if grasp.depth == 1 and rim:
             cause = MISSED_LAYER  # the pad rides on the rounded rim of the layer and slips off
             force = WEAK_GRIP_FORCE
@@ -414,6 +416,8 @@ class PybulletBackend(Backend):
         arm.turned = True
         arm.grasp = arm.grasp.rolled(action.angle)
         if not ok:
+            arm.gripper.release()  # the pads slipped on the blocked layer
+            self.world.step(self._steps(0.2))
             return JAMMED_TURN
         turned = cube.layer_angle(face) - start_angle
         commanded = -math.degrees(g.turn_angle({90: 1, -90: 3, 180: 2, -180: 2}[action.angle]))
