@@ -103,7 +103,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             plan = Plan(planner=plan.planner, robot=plan.robot, turns=plan.turns,
                         actions=tuple(a for a in plan.actions if a.kind != "pretouch"),
                         scramble=plan.scramble, facelets=plan.facelets)
-        start = backends_cube(plan)
+        start = _cube_of_plan(plan)
     else:
         if protocol_mn:
             turns = montecarlo.random_turns(protocol_mn[1], seed)
@@ -156,7 +156,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         _render(doc, np)
 
 
-def backends_cube(plan):
+def _cube_of_plan(plan):
     from rubikbot.backends.base import cube_of_plan
 
     return cube_of_plan(plan)
