@@ -133,3 +133,15 @@ def test_gui_without_display_is_a_clear_error(model, monkeypatch):
     b = backends.get("pybullet")(model, gui=True)
     with pytest.raises(BackendUnavailable, match="display"):
         b.open()
+
+
+def test_record_writes_frames_and_a_contact_sheet(model, tmp_path):
+    from rubikbot import backends
+
+    cube, plan = _plan(model, "F")
+    with backends.get("pybullet")(model, errors=False, record=tmp_path) as b:
+        report = b.run(plan, cube, seed=0)
+    assert report.success
+    frames = sorted(tmp_path.glob("frame_*.png"))
+    assert len(frames) == len(plan.actions) + 1  # the start and one per action
+    assert (tmp_path / "contact_sheet.png").exists()

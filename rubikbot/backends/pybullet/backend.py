@@ -570,6 +570,9 @@ class PybulletBackend(Backend):
         except ValueError:
             final = None
         extra = dict(self.inspection or {})
+        sheet = self.write_contact_sheet()
+        if sheet is not None:
+            extra["contact_sheet"] = str(sheet)
         return {**extra, "final_facelets": final,
                 "simulated_time_s": round(self.world.sim_time - getattr(self, "_run_t0", 0.0), 3),
                 "wall_time_s": round(time.perf_counter() - self._t0, 3), "physics_steps": self.world.steps,
@@ -582,7 +585,29 @@ class PybulletBackend(Backend):
         if not hasattr(self, "_scene_cam"):
             self._scene_cam = Camera(self.world, WORKSPACE + np.array([-0.45, 0.25, 0.28]), WORKSPACE,
                                      width=200, height=150, fov_deg=45, lighting=self.lighting)
-        self.frames.append(self._scene_cam.render())
+        from rubikbot.sensing.vision import save_png
+
+        frame = self._scene_cam.render()
+        self.frames.append(frame)
+        self.record_dir.mkdir(parents=True, exist_ok=True)
+        save_png(self.record_dir / f"frame_{len(self.frames) - 1:04d}.png", frame)
+
+    def write_contact_sheet(self, columns: int = 10, scale: int = 2) -> Path | None:
+        """A grid of every recorded frame (shrunk by `scale`) as DIR/contact_sheet.png."""
+        if self.record_dir is None or not self.frames:
+            return None
+        from rubikbot.sensing.vision import save_png
+
+        small = [f[::scale, ::scale] for f in self.frames]
+        h, w, _ = small[0].shape
+        rows = (len(small) + columns - 1) // columns
+        sheet = np.full((rows * (h + 2), columns * (w + 2), 3), 255, dtype=np.uint8)
+        for i, f in enumerate(small):
+            r, c = divmod(i, columns)
+            sheet[r * (h + 2):r * (h + 2) + h, c * (w + 2):c * (w + 2) + w] = f
+        path = self.record_dir / "contact_sheet.png"
+        save_png(path, sheet)
+        return path
 
 
 def _rotvec(v) -> np.ndarray:
