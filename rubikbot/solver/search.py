@@ -29,6 +29,7 @@ _NEXT_MOVES2 = tuple(
     for last in range(7))
 # A phase-1 path must end with a quarter turn of R, F, L or B (otherwise a shorter one ends in H).
 _PHASE1_LAST = frozenset(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
+_LAST_MOVES = tuple(tuple(m for m in moves if m in _PHASE1_LAST) for moves in _NEXT_MOVES)
 
 
 
@@ -88,7 +89,7 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
 
     With `shorten`, each solution lowers the shared bound below its length; without, every
     solution the two-phase search meets within the bound is yielded (distinct phase-1 paths give
-    distinct solutions). Every 64 phase-1 paths it yields None, so that several searches can take
+    distinct solutions). Every 8 phase-1 nodes it yields None, so that several searches can take
     turns. Stops at `deadline[0]` (a `time.perf_counter()` value; the caller may move it).
     """
     twist_move = tables.twist_move
@@ -98,7 +99,8 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
     ud_move = tables.ud_edges_move
     twist_conj = tables.twist_conj
     ud_conj = tables.ud_edges_conj
-    fs_class = tables.flipslice_class
+    fs_class = tables.flipslice_class_offset
+    slice_fs = tables.slice_sorted_flipslice
     fs_sym = tables.flipslice_sym
     c_class = tables.corner_class
     c_sym = tables.corner_sym
@@ -108,6 +110,7 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
     next_moves = _NEXT_MOVES
     next_moves2 = _NEXT_MOVES2
     phase1_last = _PHASE1_LAST
+    last_moves = _LAST_MOVES
     clock = time.perf_counter
 
     u_move = tables.u_edges_move
@@ -120,12 +123,15 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
         if togo == 0:
             return corners == 0 and ud == 0 and slc == 0
         togo -= 1
+        cb = corners * 18
+        sb = slc * 18
+        ub = ud * 10
         for i, m in next_moves2[last]:
-            c2 = corners_move[corners * 18 + m]
-            s2 = slice_move[slc * 18 + m]
+            c2 = corners_move[cb + m]
+            s2 = slice_move[sb + m]
             if cornslice[c2 * 24 + s2] > togo:
                 continue
-            u2 = ud_move[ud * 10 + i]
+            u2 = ud_move[ub + i]
             if prun2[c_class[c2] * 40320 + ud_conj[u2 * 16 + c_sym[c2]]] > togo:
                 continue
             moves[depth] = m
@@ -136,14 +142,8 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
     def start_phase2(corners: int, slc: int, ue: int, de: int, depth: int) -> int:
         """Length of the whole solution with an optimal phase-2 continuation within the bound,
         or -1."""
-        nonlocal counter
-        counter += 1
-        if counter & 255 == 0 and clock() > deadline[0]:
-            raise Deadline
         limit = bound_ref[0] - depth
         d2 = cornslice[corners * 24 + slc]
-        if d2 > limit:
-            return -1
         ud = ud_from_edge4[ue * 24 + de % 24]
         d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
         if d_ud > d2:
@@ -156,39 +156,58 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
 
     def phase1(twist: int, flip: int, slc: int, corners: int, ue: int, de: int, depth: int,
                togo: int, last: int) -> Iterator[tuple[int, ...] | None]:
+        nonlocal counter
+        counter += 1
+        if counter & 1023 == 0 and clock() > deadline[0]:
+            raise Deadline
         togo -= 1
-        for m in (next_moves[last] if depth else root_moves):
-            tw = twist_move[twist * 18 + m]
-            fl = flip_move[flip * 18 + m]
-            sl = slice_move[slc * 18 + m]
-            fs = (sl // 24) * 2048 + fl
-            if prun1[fs_class[fs] * 2187 + twist_conj[tw * 16 + fs_sym[fs]]] > togo:
-                continue
-            moves[depth] = m
-            if togo:
-                yield from phase1(tw, fl, sl, corners_move[corners * 18 + m],
-                                  u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo, m // 3)
-                if depth + togo >= bound_ref[0]:
-                    # The bound dropped below this phase-1 length: no longer path can beat it.
-                    return
-            elif m in phase1_last:
-                # In H after a quarter turn of R, F, L or B: phase 1 ends here.
-                length = start_phase2(corners_move[corners * 18 + m], sl, u_move[ue * 18 + m],
-                                      d_move[de * 18 + m], depth + 1)
+        tb = twist * 18
+        fb = flip * 18
+        sb = slc * 18
+        if togo == 0:
+            # Last phase-1 move: a quarter turn of R, F, L or B that lands in H (twist, flip
+            # and slice all solved), checked without the pruning table.
+            for m in (last_moves[last] if depth else root_last_moves):
+                if twist_move[tb + m] or flip_move[fb + m]:
+                    continue
+                sl = slice_move[sb + m]
+                if sl >= 24:
+                    continue
+                # Most ends are too far from solved for the bound, as corners and slice show.
+                c2 = corners_move[corners * 18 + m]
+                if cornslice[c2 * 24 + sl] > bound_ref[0] - depth - 1:
+                    continue
+                moves[depth] = m
+                length = start_phase2(c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1)
                 if length >= 0:
                     if shorten:
                         bound_ref[0] = length - 1
                     yield tuple(moves[:length])
                     if depth + 1 > bound_ref[0]:
                         return
-                elif counter & 63 == 0:
-                    yield None
+            if counter & 7 == 0:
+                yield None
+            return
+        for m in (next_moves[last] if depth else root_moves):
+            tw = twist_move[tb + m]
+            fl = flip_move[fb + m]
+            sl = slice_move[sb + m]
+            fs = slice_fs[sl] + fl
+            if prun1[fs_class[fs] + twist_conj[tw * 16 + fs_sym[fs]]] > togo:
+                continue
+            moves[depth] = m
+            yield from phase1(tw, fl, sl, corners_move[corners * 18 + m],
+                              u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo, m // 3)
+            if depth + togo >= bound_ref[0]:
+                # The bound dropped below this phase-1 length: no longer path can beat it.
+                return
 
     twist, flip, slc, corners = start_coordinates(cube)
     ue, de = start_edge4(cube)
     root_moves = _root_moves(cube)
-    fs = (slc // 24) * 2048 + flip
-    dist1 = prun1[fs_class[fs] * 2187 + twist_conj[twist * 16 + fs_sym[fs]]]
+    root_last_moves = tuple(m for m in root_moves if m in phase1_last)
+    fs = slice_fs[slc] + flip
+    dist1 = prun1[fs_class[fs] + twist_conj[twist * 16 + fs_sym[fs]]]
     try:
         if dist1 == 0:
             length = start_phase2(corners, slc, ue, de, 0)

@@ -39,16 +39,22 @@ UNSET = 255
 
 Progress = Callable[[str, int, int], None]
 
+# Every array that `build()` returns and the cache stores.
+STORED_TABLES = (
+    "twist_move", "flip_move", "slice_sorted_move", "corners_move", "u_edges_move", "d_edges_move",
+    "ud_edges_from_edge4", "ud_edges_move", "twist_conj", "ud_edges_conj",
+    "flipslice_class", "flipslice_sym", "flipslice_rep", "flipslice_stabiliser",
+    "corner_class", "corner_sym", "corner_rep", "corner_stabiliser",
+    "cornslice_prun", "phase1_prun", "phase2_prun",
+)
+
 
 def version() -> str:
     """Hash of what defines the tables: the format number (bump it when a table's meaning
     changes), the move and symmetry definitions, and the names of the tables; it names the cache
     entry, so a changed definition never reads a stale file."""
-    from dataclasses import fields
-
-    names = [f.name for f in fields(Tables)]
     return cache.definition_hash(TABLE_FORMAT, MOVE_CUBIES, S.SYMS, PHASE2_MOVES,
-                                 C.SLICE_MASKS.tolist(), names)
+                                 C.SLICE_MASKS.tolist(), STORED_TABLES)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -374,6 +380,7 @@ def build(progress: Progress | None = None, processes: int | None = None) -> dic
     tables = dict(small)
     tables["phase1_prun"] = phase1
     tables["phase2_prun"] = phase2
+    assert sorted(tables) == sorted(STORED_TABLES)
     return _compact(tables)
 
 
@@ -428,7 +435,8 @@ class Tables:
     ud_edges_move: list
     twist_conj: list
     ud_edges_conj: list
-    flipslice_class: list
+    flipslice_class_offset: list  # flipslice_class * N_TWIST: the row of phase1_prun
+    slice_sorted_flipslice: list  # slice_sorted -> slice * N_FLIP, the flipslice of zero flip
     flipslice_sym: list
     corner_class: list
     corner_sym: list
@@ -447,7 +455,9 @@ class Tables:
             u_edges_move=flat("u_edges_move"), d_edges_move=flat("d_edges_move"),
             ud_edges_from_edge4=flat("ud_edges_from_edge4"),
             ud_edges_move=flat("ud_edges_move"), twist_conj=flat("twist_conj"),
-            ud_edges_conj=flat("ud_edges_conj"), flipslice_class=flat("flipslice_class"),
+            ud_edges_conj=flat("ud_edges_conj"),
+            flipslice_class_offset=(a["flipslice_class"].astype(np.int64) * C.N_TWIST).tolist(),
+            slice_sorted_flipslice=((np.arange(C.N_SLICE_SORTED) // C.N_PERM_4) * C.N_FLIP).tolist(),
             flipslice_sym=flat("flipslice_sym"), corner_class=flat("corner_class"),
             corner_sym=flat("corner_sym"),
             phase1_prun=memoryview(np.ascontiguousarray(a["phase1_prun"])),
