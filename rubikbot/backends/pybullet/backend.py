@@ -132,6 +132,8 @@ class PybulletBackend(Backend):
         self.failures = []
         self.sensing_log = []
         self.sensing_s = 0.0
+        if hasattr(self, "cov"):
+            del self.cov  # the belief covariance starts again from the initial error
         o = self.profile.start.orientation
         self.orientation = o
         rot = np.array(ROTATIONS[o], dtype=float)
