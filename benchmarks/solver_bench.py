@@ -1,0 +1,190 @@
+"""Solver benchmark: table build and load, time to a <= 20-move solution, length under a budget.
+
+Runs rubikbot's solver and, when they are installed, Kociemba's pure-Python `RubikTwoPhase`
+(module `twophase`) and the C `kociemba` package on the same random states in this process,
+and prints the ratios.
+
+    python benchmarks/solver_bench.py                       # 1000 states, 100 with a 1 s budget
+    python benchmarks/solver_bench.py --cold                # also time a cold table build
+    python benchmarks/solver_bench.py --states 200 --budget-states 30 --json
+
+RubikTwoPhase keeps its tables in ./twophase of the working directory (and builds them there on
+first import, which takes minutes): pass --twophase-dir to point at a folder where they exist.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+
+
+def percentile(values, q):
+    ordered = sorted(values)
+    k = min(len(ordered) - 1, max(0, int(round(q / 100 * (len(ordered) - 1)))))
+    return ordered[k]
+
+
+def summary(times, lengths):
+    return {"median_ms": 1000 * statistics.median(times), "mean_ms": 1000 * statistics.fmean(times),
+            "p95_ms": 1000 * percentile(times, 95), "max_ms": 1000 * max(times),
+            "mean_length": statistics.fmean(lengths), "max_length": max(lengths)}
+
+
+def time_cold_build():
+    from rubikbot import cache
+    from rubikbot.solver import tables
+
+    with tempfile.TemporaryDirectory() as tmp:
+        old = os.environ.get("RUBIKBOT_CACHE_DIR")
+        os.environ["RUBIKBOT_CACHE_DIR"] = tmp
+        try:
+            started = time.perf_counter()
+            cache.load_or_build(tables.TABLE_NAME, tables.version(), tables.build)
+            return time.perf_counter() - started
+        finally:
+            if old is None:
+                os.environ.pop("RUBIKBOT_CACHE_DIR")
+            else:
+                os.environ["RUBIKBOT_CACHE_DIR"] = old
+
+
+def time_warm_load():
+    """Seconds to load the cached tables into the search's form, in a fresh interpreter."""
+    import subprocess
+
+    code = ("import time; t=time.perf_counter(); from rubikbot.solver import tables; tables.load(); "
+            "print(time.perf_counter()-t)")
+    subprocess.run([sys.executable, "-c", "from rubikbot.solver import tables; tables.load()"], check=True)
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return float(out.stdout.strip())
+
+
+def peers(twophase_dir):
+    found = {}
+    try:
+        import kociemba  # noqa: F401
+
+        found["kociemba"] = lambda facelets, budget: kociemba.solve(facelets)
+    except ImportError:
+        pass
+    if twophase_dir and os.path.isdir(os.path.join(twophase_dir, "twophase")):
+        cwd = os.getcwd()
+        os.chdir(twophase_dir)
+        try:
+            import io
+            from contextlib import redirect_stdout
+
+            with redirect_stdout(io.StringIO()):
+                import twophase.solver as tp  # loads its tables from ./twophase
+        finally:
+            os.chdir(cwd)
+
+        def run_twophase(facelets, budget, max_length=20):
+            answer = tp.solve(facelets, max_length, budget)
+            return answer.split("(")[0]
+
+        found["RubikTwoPhase"] = run_twophase
+    return found
+
+
+def peer_moves(text):
+    """Moves from a peer's answer (RubikTwoPhase prints U1/U3, kociemba U/U')."""
+    return [t for t in text.split() if t]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--states", type=int, default=1000, help="random states for time-to-20")
+    parser.add_argument("--budget-states", type=int, default=100, help="states for the budget run")
+    parser.add_argument("--budget", type=float, default=1.0, help="seconds per cube for length")
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--cold", action="store_true", help="also time a cold table build")
+    parser.add_argument("--no-peers", action="store_true", help="skip kociemba / RubikTwoPhase")
+    parser.add_argument("--twophase-dir", default=os.environ.get("TWOPHASE_DIR", os.getcwd()),
+                        help="folder holding RubikTwoPhase's ./twophase tables")
+    parser.add_argument("--json", action="store_true", help="print one JSON document")
+    args = parser.parse_args(argv)
+
+    from rubikbot.cube import Cube, parse_moves
+    from rubikbot.solver import solutions, solve, tables
+
+    figures = {"machine": f"{os.cpu_count()}-core {platform.machine()}, Python {platform.python_version()}"}
+    if args.cold:
+        figures["cold_build_s"] = time_cold_build()
+    figures["warm_load_s"] = time_warm_load()
+    tables.load()
+
+    states = [Cube.random(args.seed * 100_003 + i) for i in range(args.states)]
+    runners = {"rubikbot": lambda facelets, budget: str(solve(facelets, 20, timeout=60.0))}
+    if not args.no_peers:
+        runners.update(peers(args.twophase_dir))
+
+    results = {}
+    for name, run in runners.items():
+        times, lengths = [], []
+        for cube in states:
+            started = time.perf_counter()
+            answer = run(cube.facelets, 60.0)
+            times.append(time.perf_counter() - started)
+            moves = parse_moves(peer_moves(answer))
+            assert cube.apply(moves).is_solved(), (name, cube.facelets, answer)
+            lengths.append(len(moves))
+        results[name] = summary(times, lengths)
+        print(f"{name:14s} <=20: median {results[name]['median_ms']:.1f} ms, "
+              f"mean {results[name]['mean_ms']:.1f} ms, max {results[name]['max_ms']:.0f} ms, "
+              f"mean length {results[name]['mean_length']:.2f}", file=sys.stderr)
+    figures["to_20"] = results
+
+    budget_states = states[:args.budget_states]
+    lengths = []
+    for cube in budget_states:
+        best = None
+        for sol in solutions(cube, 20, args.budget):
+            best = sol
+        lengths.append(len(best) if best is not None else 21)
+    figures["budget"] = {"seconds": args.budget, "states": len(budget_states),
+                         "mean_length": statistics.fmean(lengths), "unsolved": lengths.count(21)}
+    if "RubikTwoPhase" in runners:
+        tp_lengths = []
+        for cube in budget_states:
+            # max_length 0 cannot be reached, so RubikTwoPhase searches for the whole budget and
+            # returns the shortest solution it found.
+            tp_lengths.append(len(peer_moves(runners["RubikTwoPhase"](cube.facelets, args.budget, 0))))
+        figures["budget"]["RubikTwoPhase_mean_length"] = statistics.fmean(tp_lengths)
+
+    ratios = {}
+    ours = results["rubikbot"]
+    for name, res in results.items():
+        if name != "rubikbot":
+            ratios[name] = {k: res[k] / ours[k] for k in ("median_ms", "mean_ms", "max_ms")}
+    figures["peer_time_over_rubikbot"] = ratios
+
+    if args.json:
+        print(json.dumps(figures, indent=2))
+        return
+    print(f"machine: {figures['machine']}")
+    if "cold_build_s" in figures:
+        print(f"cold table build: {figures['cold_build_s']:.1f} s")
+    print(f"warm table load:  {figures['warm_load_s']:.2f} s")
+    print(f"{'solver':14s} {'median':>9s} {'mean':>9s} {'p95':>9s} {'max':>9s} {'mean len':>9s}")
+    for name, res in results.items():
+        print(f"{name:14s} {res['median_ms']:7.1f}ms {res['mean_ms']:7.1f}ms {res['p95_ms']:7.1f}ms "
+              f"{res['max_ms']:7.0f}ms {res['mean_length']:9.2f}")
+    for name, r in ratios.items():
+        print(f"{name} / rubikbot time: median x{r['median_ms']:.2f}, mean x{r['mean_ms']:.2f}, "
+              f"max x{r['max_ms']:.2f}")
+    b = figures["budget"]
+    line = f"{b['seconds']:g} s budget over {b['states']} states: mean length {b['mean_length']:.2f}"
+    if "RubikTwoPhase_mean_length" in b:
+        line += f" (RubikTwoPhase {b['RubikTwoPhase_mean_length']:.2f})"
+    print(line + (f", {b['unsolved']} unsolved" if b["unsolved"] else ""))
+
+
+if __name__ == "__main__":
+    main()
