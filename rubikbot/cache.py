@@ -113,6 +113,16 @@ def load(name: str, version: str) -> Arrays | None:
         return None
 
 
+def _remove_stale(name: str, keep: Path) -> None:
+    """Delete entries of the same table with another version: they can never be read again."""
+    for other in keep.parent.glob(f"{name}-*.tables"):
+        if other != keep and other.name[len(name) + 1:-len(".tables")].isalnum():
+            try:
+                other.unlink()
+            except OSError:
+                pass
+
+
 def save(name: str, version: str, arrays: Mapping[str, np.ndarray]) -> Path | None:
     """Write arrays atomically; returns the path, or None (with a warning) if the cache is unwritable."""
     path = entry_path(name, version)
@@ -128,6 +138,7 @@ def save(name: str, version: str, arrays: Mapping[str, np.ndarray]) -> Path | No
                     fh.write(b"\0" * (-arr.nbytes % 8))
             os.chmod(tmp, 0o644)
             os.replace(tmp, path)
+            _remove_stale(name, keep=path)
         except BaseException:
             try:
                 os.unlink(tmp)
