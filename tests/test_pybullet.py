@@ -145,3 +145,11 @@ def test_record_writes_frames_and_a_contact_sheet(model, tmp_path):
     frames = sorted(tmp_path.glob("frame_*.png"))
     assert len(frames) == len(plan.actions) + 1  # the start and one per action
     assert (tmp_path / "contact_sheet.png").exists()
+
+
+def test_reset_after_inspection_with_another_cube_rebuilds(model, backend):
+    backend.reset(Cube.random(3), seed=0)
+    backend.inspect()
+    other = Cube.random(4)
+    backend.reset(other, seed=0)
+    assert backend.final_facelets() == other.facelets

@@ -110,11 +110,12 @@ class PybulletBackend(Backend):
     def reset(self, cube: Cube, seed: int | None = None) -> None:
         """Build the scene: the cube in `cube`'s state held by the profile's start grasp(s).
 
-        Right after `inspect()` the next reset keeps the scene as it is (the robot already holds the
-        cube it has just looked at), so `run(plan)` continues from the inspection.
+        Right after `inspect()` a reset with the same cube keeps the scene as it is (the robot already
+        holds the cube it has just looked at), so `run(plan, cube)` continues from the inspection.
         """
-        if getattr(self, "_keep_scene", False):
-            self._keep_scene = False
+        keep = getattr(self, "_keep_scene", None)
+        self._keep_scene = None
+        if keep is not None and keep == cube.facelets:
             return
         self.open()
         self.inspection = None
@@ -550,7 +551,7 @@ class PybulletBackend(Backend):
         reading = vision.read_faces(images)
         self.inspection = {"inspected_facelets": reading.facelets, "inspection_time_s": round(seconds, 3),
                            "inspection_actions": len(actions)}
-        self._keep_scene = True
+        self._keep_scene = self.expected.facelets  # a reset with this same cube continues from here
         self.failures = []
         self._run_t0 = self.world.sim_time
         return reading.facelets, actions, seconds
