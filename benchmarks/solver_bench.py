@@ -121,7 +121,7 @@ def main(argv=None):
     tables.load()
 
     states = [Cube.random(args.seed * 100_003 + i) for i in range(args.states)]
-    runners = {"rubikbot": lambda facelets, budget: str(solve(facelets, 20, timeout=60.0))}
+    runners = {"rubikbot": lambda facelets, budget: str(solve(facelets, 20, timeout=60.0, improve=0.0))}
     if not args.no_peers:
         runners.update(peers(args.twophase_dir))
 

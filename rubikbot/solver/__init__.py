@@ -97,12 +97,12 @@ def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
 
 
 def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: float = 10.0,
-          target_length: int | None = None, improve: float = 0.0) -> Solution:
+          target_length: int | None = None, improve: float = 0.1) -> Solution:
     """A solution of at most `max_length` moves.
 
-    By default returns the first one found. With `improve` (seconds), keeps looking that long
-    after the first solution for shorter ones; with `target_length`, keeps looking until one of at
-    most that many moves turns up. Both end at `timeout`; the shortest found is returned.
+    After the first solution it keeps looking `improve` seconds for shorter ones (0: return the
+    first; a short scramble gets a short solution within the default 0.1 s); with `target_length`,
+    it keeps looking until one of at most that many moves turns up. Both end at `timeout`; the shortest found is returned.
     Raises NoSolutionError if none is found within the limits.
     """
     best: Solution | None = None
@@ -123,5 +123,5 @@ def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: fl
 def random_scramble(seed: int | None = None) -> tuple[str, Cube]:
     """A random-state scramble: (moves that produce a uniformly random state, that state)."""
     cube = Cube.random(seed)
-    solution = solve(cube, max_length=22, timeout=30.0)
+    solution = solve(cube, max_length=22, timeout=30.0, improve=0.0)
     return format_moves(invert_moves(solution.moves)), cube
