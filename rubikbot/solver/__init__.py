@@ -59,11 +59,8 @@ def _check_limits(max_length: int, timeout: float) -> None:
         raise ValueError(f"timeout must be positive, got {timeout!r}")
 
 
-def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
-              timeout: float = 10.0, deadline: list[float] | None = None) -> Iterator[Solution]:
-    """Successively shorter solutions, each at most `max_length` moves, until `timeout` seconds.
-    `deadline`, if given, is a one-element list holding the `time.perf_counter()` at which to stop;
-    it is set from `timeout` here and may be moved earlier by the caller while iterating."""
+def _run(cube, max_length: int, timeout: float, deadline: list[float] | None,
+         shorten: bool) -> Iterator[Solution]:
     from rubikbot.solver.search import multi_search
 
     _check_limits(max_length, timeout)
@@ -76,24 +73,23 @@ def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
     if deadline is None:
         deadline = [0.0]
     deadline[:] = [started + timeout]
-    for found in multi_search(tables, c, max_length, deadline, shorten=True):
+    for found in multi_search(tables, c, max_length, deadline, shorten=shorten):
         yield _verified(c, found, started)
+
+
+def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
+              timeout: float = 10.0, deadline: list[float] | None = None) -> Iterator[Solution]:
+    """Successively shorter solutions, each at most `max_length` moves, until `timeout` seconds.
+    `deadline`, if given, is a one-element list holding the `time.perf_counter()` at which to stop;
+    it is set from `timeout` here and may be moved earlier by the caller while iterating."""
+    return _run(cube, max_length, timeout, deadline, shorten=True)
 
 
 def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
-                 timeout: float = 10.0) -> Iterator[Solution]:
-    """Different solutions of at most `max_length` moves, in the order the search meets them."""
-    from rubikbot.solver.search import multi_search
-
-    _check_limits(max_length, timeout)
-    c = as_cube(cube)
-    started = time.perf_counter()
-    if c.is_solved():
-        yield Solution((), 0.0)
-        return
-    tables = _load_tables()
-    for found in multi_search(tables, c, max_length, [started + timeout], shorten=False):
-        yield _verified(c, found, started)
+                 timeout: float = 10.0, deadline: list[float] | None = None) -> Iterator[Solution]:
+    """Different solutions of at most `max_length` moves, in the order the search meets them
+    (`deadline` as for `solutions`)."""
+    return _run(cube, max_length, timeout, deadline, shorten=False)
 
 
 def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: float = 10.0,
