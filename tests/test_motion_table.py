@@ -31,7 +31,7 @@ def test_compiler_is_deterministic_and_cache_matches(tmp_path, monkeypatch):
         assert np.array_equal(a[key], b[key]), key
     monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path))
     built = compile_table(profile).arrays          # builds and writes the cache
-    assert list(tmp_path.glob("motion-pr2-*.npz"))
+    assert list(tmp_path.glob("motion-pr2-*.tables"))
     loaded = compile_table(profile).arrays         # reads it back
     for key in a:
         assert np.array_equal(loaded[key], a[key]) and np.array_equal(built[key], a[key])
