@@ -1,0 +1,491 @@
+"""The two-phase solver: public API, solutions verified by replay, and the tables checked cheaply
+against the cubie-level model (coordinates, symmetries, move tables, pruning distances)."""
+
+from __future__ import annotations
+
+import itertools
+import random
+import time
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rubikbot.cube import (
+    ALL_MOVES, FACES, MOVE_CUBIES, Cube, InvalidCubeError, InvalidMoveError, Move, format_moves,
+    permutation_parity,
+)
+from rubikbot.solver import (
+    NoSolutionError, Solution, alternatives, random_scramble, solutions, solve,
+)
+from rubikbot.solver import coords as C
+from rubikbot.solver import symmetry as S
+from rubikbot.solver.tables import PHASE2_MOVES
+
+SUPERFLIP = "U R2 F B R B2 R U2 L B2 R U' D' R2 F R' L B2 U2 F2"
+FIXED_SEEDS = list(range(1, 21))
+
+solver_settings = settings(max_examples=6, deadline=None,
+                           suppress_health_check=[HealthCheck.too_slow])
+
+
+def replays(cube: Cube, solution: Solution) -> bool:
+    return cube.apply(solution.moves).is_solved()
+
+
+# ---------------------------------------------------------------------------------------------------
+# Public API
+
+
+@pytest.mark.parametrize("seed", FIXED_SEEDS)
+def test_fixed_random_states_solved(solver_tables, seed):
+    cube = Cube.random(seed)
+    sol = solve(cube)
+    assert len(sol) <= 20
+    assert replays(cube, sol)
+    assert all(isinstance(m, str) for m in sol.moves)
+    assert str(sol) == " ".join(sol.moves)
+    # Canonical sequences: never the same face twice in a row.
+    assert all(a[0] != b[0] for a, b in zip(sol.moves, sol.moves[1:]))
+
+
+@solver_settings
+@given(st.integers(min_value=0, max_value=2**64))
+def test_random_states_solved_hypothesis(solver_tables, seed):
+    cube = Cube.random(seed)
+    sol = solve(cube)
+    assert len(sol) <= 20
+    assert replays(cube, sol)
+
+
+@solver_settings
+@given(st.lists(st.sampled_from([str(m) for m in ALL_MOVES]), min_size=1, max_size=30))
+def test_scramble_then_solution_is_solved(solver_tables, tokens):
+    sol = solve(" ".join(tokens))
+    assert len(sol) <= 20
+    assert Cube.from_scramble(tokens).apply(sol.moves).is_solved()
+
+
+def test_solved_cube_gives_empty_solution(solver_tables):
+    for cube in (Cube.solved(), Cube.solved().facelets, "", "R R'", []):
+        sol = solve(cube)
+        assert sol.moves == ()
+        assert str(sol) == "" and len(sol) == 0
+    assert solve(Cube.solved(), max_length=0).moves == ()
+    assert [s.moves for s in solutions(Cube.solved())] == [()]
+    assert [s.moves for s in alternatives(Cube.solved(), 5)] == [()]
+
+
+@pytest.mark.parametrize("move", ALL_MOVES, ids=str)
+def test_one_move_scrambles_give_the_inverse_move(solver_tables, move):
+    assert solve(str(move)).moves == (str(move.inverse()),)
+
+
+def test_superflip_in_twenty(solver_tables):
+    cube = Cube.from_scramble(SUPERFLIP)
+    # The scramble really is the superflip: every edge flipped in place, nothing else changed.
+    assert cube.cp == tuple(range(8)) and cube.co == (0,) * 8
+    assert cube.ep == tuple(range(12)) and cube.eo == (1,) * 12
+    sol = solve(cube, timeout=120.0)
+    assert replays(cube, sol)
+    assert len(sol) == 20  # the superflip is at distance exactly 20
+
+
+def test_symmetric_cubes(solver_tables):
+    for scramble in ("U2 D2 R2 L2 F2 B2", "R2 L2 U2 D2", "U D'", "R L' U D' F B' R L'"):
+        cube = Cube.from_scramble(scramble)
+        sol = solve(cube)
+        assert replays(cube, sol) and len(sol) <= 20
+
+
+def test_improve_finds_a_short_solution(solver_tables):
+    sol = solve("R U", improve=0.2)
+    assert sol.moves == ("U'", "R'")
+    sol = solve("R U F' L2 D", improve=0.5)
+    assert len(sol) == 5 and replays(Cube.from_scramble("R U F' L2 D"), sol)
+
+
+def test_target_length(solver_tables):
+    scramble = "F R U' L B"
+    sol = solve(scramble, target_length=5, timeout=10.0)
+    assert len(sol) <= 5
+    assert replays(Cube.from_scramble(scramble), sol)
+
+
+def _shorter_solutions(cube, max_length=20, extra=0.7):
+    """Every solution `solutions` yields until `extra` seconds after the first one."""
+    deadline = [0.0]
+    found = []
+    for sol in solutions(cube, max_length=max_length, timeout=10.0, deadline=deadline):
+        if not found:
+            deadline[0] = min(deadline[0], time.perf_counter() + extra)
+        found.append(sol)
+    return found
+
+
+def test_solutions_strictly_shorter(solver_tables):
+    for seed in (11, 12):
+        cube = Cube.random(seed)
+        found = _shorter_solutions(cube)
+        assert found, "no solution at all within 10 s"
+        lengths = [len(s) for s in found]
+        assert lengths[0] <= 20
+        assert all(a > b for a, b in zip(lengths, lengths[1:])), lengths
+        assert all(replays(cube, s) for s in found)
+        assert all(s.seconds <= 5.0 for s in found)
+
+
+def test_solutions_of_a_short_scramble_end_optimal(solver_tables):
+    found = list(solutions("R U", timeout=10.0))
+    assert found[-1].moves == ("U'", "R'")
+    lengths = [len(s) for s in found]
+    assert all(a > b for a, b in zip(lengths, lengths[1:]))
+    assert all(replays(Cube.from_scramble("R U"), s) for s in found)
+
+
+def test_solutions_respect_max_length(solver_tables):
+    cube = Cube.random(4)
+    found = _shorter_solutions(cube, max_length=21, extra=0.3)
+    assert found
+    assert all(len(sol) <= 21 and replays(cube, sol) for sol in found)
+
+
+def test_alternatives_distinct_and_valid(solver_tables):
+    for seed, bound, at_least in ((2, 20, 3), (0, 22, 20)):
+        cube = Cube.random(seed)
+        found = list(itertools.islice(alternatives(cube, max_length=bound, timeout=3.0), 30))
+        assert len(found) >= at_least
+        moves = [s.moves for s in found]
+        assert len(set(moves)) == len(moves)
+        assert all(len(m) <= bound for m in moves)
+        assert all(replays(cube, s) for s in found)
+
+
+def test_alternatives_of_a_short_scramble(solver_tables):
+    found = [s.moves for s in alternatives("R U F", max_length=5, timeout=5.0)]
+    assert ("F'", "U'", "R'") in found
+    assert len(set(found)) == len(found)
+    assert all(len(m) <= 5 and Cube.from_scramble("R U F").apply(m).is_solved() for m in found)
+
+
+def test_no_solution_for_an_impossible_bound(solver_tables):
+    with pytest.raises(NoSolutionError, match=r"at most 3 moves"):
+        solve(Cube.random(3), max_length=3, timeout=1.0)
+    with pytest.raises(NoSolutionError):
+        solve("R U F", max_length=2, timeout=1.0)
+    with pytest.raises(NoSolutionError):
+        solve("R", max_length=0, timeout=1.0)
+    assert list(solutions("R U F", max_length=2, timeout=1.0)) == []
+
+
+def test_every_input_form(solver_tables):
+    scramble = "R U2 F' L D B2"
+    cube = Cube.from_scramble(scramble)
+    coloured = cube.facelets.translate(str.maketrans("URFDLB", "wrgyob"))
+    inputs = [cube, cube.facelets, coloured, scramble, scramble.split(),
+              [Move.parse(t) for t in scramble.split()]]
+    for value in inputs:
+        sol = solve(value)
+        assert replays(cube, sol), value
+
+
+def test_bad_inputs_and_limits_raise():
+    with pytest.raises(InvalidMoveError):
+        solve("R U X")
+    with pytest.raises(InvalidCubeError):
+        solve("U" * 54)
+    with pytest.raises(ValueError, match="max_length"):
+        solve("R", max_length=-1)
+    with pytest.raises(ValueError, match="timeout"):
+        solve("R", timeout=0)
+    with pytest.raises(ValueError, match="max_length"):
+        next(solutions("R", max_length=1.5))
+
+
+def test_random_scramble_produces_its_state(solver_tables):
+    for seed in (1, 2, 3):
+        moves, cube = random_scramble(seed)
+        assert cube == Cube.random(seed)
+        assert Cube.from_scramble(moves) == cube
+        assert format_moves(moves) == moves
+        assert len(moves.split()) <= 22
+        assert random_scramble(seed) == (moves, cube)
+    assert random_scramble(1)[1] != random_scramble(2)[1]
+
+
+# ---------------------------------------------------------------------------------------------------
+# Symmetries
+
+
+def test_symmetry_group():
+    syms = S.SYMS
+    assert len(syms) == S.N_SYM == 16 == len(set(syms))
+    identity = (tuple(range(8)), (0,) * 8, tuple(range(12)), (0,) * 12)
+    assert syms[0] == identity
+    index = {s: i for i, s in enumerate(syms)}
+    for a in syms:
+        for b in syms:
+            assert S.multiply(a, b) in index  # closed
+    for i, s in enumerate(syms):
+        assert S.multiply(s, syms[S.INV[i]]) == identity
+        assert S.multiply(syms[S.INV[i]], s) == identity
+    # Eight rotations and eight reflections (mirrored corner orientations 3..5).
+    mirrored = [all(o >= 3 for o in s[1]) for s in syms]
+    assert sum(mirrored) == 8
+    assert all(all(o < 3 for o in s[1]) or all(o >= 3 for o in s[1]) for s in syms)
+
+
+def test_conjugated_moves_are_moves():
+    lookup = {mc: i for i, mc in enumerate(MOVE_CUBIES)}
+    table = S.move_conj_table(MOVE_CUBIES)
+    assert table.shape == (18, 16)
+    for s in range(16):
+        assert sorted(table[:, s]) == list(range(18))  # a permutation of the moves
+        for m, mc in enumerate(MOVE_CUBIES):
+            conjugated = S.conj(mc, s)
+            assert conjugated in lookup
+            assert table[m, s] == lookup[conjugated]
+            # The symmetries keep the U-D axis, and quarter turns stay quarter turns.
+            if m // 3 in (0, 3):
+                assert table[m, s] // 3 in (0, 3)
+            assert (table[m, s] % 3 == 1) == (m % 3 == 1)
+    assert list(table[:, 0]) == list(range(18))
+
+
+def test_conjugating_a_cube_keeps_it_valid():
+    rng = random.Random(5)
+    for _ in range(10):
+        cube = Cube.random(rng=rng)
+        for s in range(16):
+            c = Cube(*S.conj(cube.cubies, s))
+            Cube.from_cubies(*c.cubies)  # real orientations 0..2, reachable
+            back = Cube(*S.conj(c.cubies, S.INV[s]))
+            assert back == cube
+
+
+# ---------------------------------------------------------------------------------------------------
+# Coordinates
+
+
+def batch(cubes):
+    return (np.array([c.cp for c in cubes]), np.array([c.co for c in cubes]),
+            np.array([c.ep for c in cubes]), np.array([c.eo for c in cubes]))
+
+
+def random_cubes(n, seed):
+    rng = random.Random(seed)
+    return [Cube.random(rng=rng) for _ in range(n)]
+
+
+def random_h_cube(rng: random.Random) -> Cube:
+    """A uniformly random element of H = <U, D, R2, L2, F2, B2>."""
+    cp = list(range(8))
+    ud = list(range(8))
+    sl = list(range(8, 12))
+    rng.shuffle(cp)
+    rng.shuffle(ud)
+    rng.shuffle(sl)
+    ep = ud + sl
+    if permutation_parity(cp) != permutation_parity(ep):
+        ep[10], ep[11] = ep[11], ep[10]
+    return Cube.from_cubies(cp, (0,) * 8, ep, (0,) * 12)
+
+
+def test_orientation_coordinates_round_trip():
+    values = np.arange(C.N_TWIST)
+    co = C.decode_twist(values)
+    assert (co.sum(axis=1) % 3 == 0).all()
+    assert (C.encode_twist(co) == values).all()
+    values = np.arange(C.N_FLIP)
+    eo = C.decode_flip(values)
+    assert (eo.sum(axis=1) % 2 == 0).all()
+    assert (C.encode_flip(eo) == values).all()
+
+
+@pytest.mark.parametrize("n", [4, 5, 8])
+def test_permutation_ranks(n):
+    perms = C.all_perms(n)
+    assert (C.perm_rank(perms) == np.arange(len(perms))).all()
+
+
+def test_slice_coordinates_round_trip():
+    values = np.arange(C.N_SLICE_SORTED)
+    ep = C.decode_slice_sorted(values)
+    assert (np.sort(ep, axis=1) == np.arange(12)).all()
+    assert (C.encode_slice_sorted(ep) == values).all()
+    assert (C.encode_slice(ep) == values // 24).all()
+    for first in (0, 4):
+        ep = C.decode_edge4_sorted(values, first)
+        assert (np.sort(ep, axis=1) == np.arange(12)).all()
+        assert (C.encode_edge4_sorted(ep, first) == values).all()
+    raw = np.arange(0, C.N_FLIPSLICE, 97)
+    ep, eo = C.decode_flipslice(raw)
+    assert (C.encode_slice(ep) * C.N_FLIP + C.encode_flip(eo) == raw).all()
+
+
+def test_coordinates_of_the_solved_cube_are_zero():
+    cp, co, ep, eo = batch([Cube.solved()])
+    assert C.encode_twist(co)[0] == C.encode_flip(eo)[0] == 0
+    assert C.encode_slice_sorted(ep)[0] == C.encode_corners(cp)[0] == C.encode_ud_edges(ep)[0] == 0
+
+
+def test_coordinates_of_random_cubes_round_trip():
+    cubes = random_cubes(200, 1)
+    cp, co, ep, eo = batch(cubes)
+    assert (C.decode_twist(C.encode_twist(co)) == co).all()
+    assert (C.decode_flip(C.encode_flip(eo)) == eo).all()
+    assert (C.all_perms(8)[C.encode_corners(cp)] == cp).all()
+    # Decoding slice_sorted puts the slice edges back where they were.
+    back = C.decode_slice_sorted(C.encode_slice_sorted(ep))
+    assert ((back >= 8) == (ep >= 8)).all()
+    assert (np.where(ep >= 8, back, -1) == np.where(ep >= 8, ep, -1)).all()
+
+
+def test_batch_multiplication_matches_cube_model():
+    cubes = random_cubes(20, 2)
+    cp, co, ep, eo = batch(cubes)
+    for m, mc in enumerate(MOVE_CUBIES):
+        moved = batch([c.apply_indices([m]) for c in cubes])
+        ncp, nco = C.multiply_corners(cp, co, mc[0], mc[1])
+        nep, neo = C.multiply_edges(ep, eo, mc[2], mc[3])
+        for got, want in zip((ncp, nco, nep, neo), moved):
+            assert (got == want).all()
+
+
+# ---------------------------------------------------------------------------------------------------
+# Tables against the cube model (cheap: a few dozen random cubes)
+
+
+def coordinates(cube: Cube) -> dict[str, int]:
+    cp, co, ep, eo = batch([cube])
+    return {"twist": int(C.encode_twist(co)[0]), "flip": int(C.encode_flip(eo)[0]),
+            "slice_sorted": int(C.encode_slice_sorted(ep)[0]), "corners": int(C.encode_corners(cp)[0]),
+            "u_edges": int(C.encode_edge4_sorted(ep, 0)[0]),
+            "d_edges": int(C.encode_edge4_sorted(ep, 4)[0]),
+            "ud_edges": int(C.encode_ud_edges(ep)[0]),
+            "flipslice": int(C.encode_slice(ep)[0]) * C.N_FLIP + int(C.encode_flip(eo)[0])}
+
+
+def in_h(cube: Cube) -> bool:
+    return not any(cube.co) and not any(cube.eo) and all(e >= 8 for e in cube.ep[8:])
+
+
+def phase1_distance(t, cube: Cube) -> int:
+    x = coordinates(cube)
+    fs = x["flipslice"]
+    return t.phase1_prun[t.flipslice_class_offset[fs] + t.twist_conj[x["twist"] * 16 + t.flipslice_sym[fs]]]
+
+
+def phase2_distance(t, cube: Cube) -> int:
+    x = coordinates(cube)
+    c = x["corners"]
+    return t.phase2_prun[t.corner_class[c] * C.N_UD_EDGES + t.ud_edges_conj[x["ud_edges"] * 16 + t.corner_sym[c]]]
+
+
+def cornslice_distance(t, cube: Cube) -> int:
+    x = coordinates(cube)
+    return t.cornslice_prun[x["corners"] * 24 + x["slice_sorted"]]
+
+
+def test_move_tables_agree_with_cubie_moves(solver_tables):
+    t = solver_tables
+    tables = {"twist": t.twist_move, "flip": t.flip_move, "slice_sorted": t.slice_sorted_move,
+              "corners": t.corners_move, "u_edges": t.u_edges_move, "d_edges": t.d_edges_move}
+    for cube in random_cubes(15, 3):
+        x = coordinates(cube)
+        assert t.slice_sorted_flipslice[x["slice_sorted"]] + x["flip"] == x["flipslice"]
+        for m in range(18):
+            y = coordinates(cube.apply_indices([m]))
+            for name, table in tables.items():
+                assert table[x[name] * 18 + m] == y[name], (name, m)
+
+
+def test_phase2_tables_agree_with_cubie_moves(solver_tables):
+    t = solver_tables
+    rng = random.Random(4)
+    for _ in range(15):
+        cube = random_h_cube(rng)
+        x = coordinates(cube)
+        assert x["slice_sorted"] < 24
+        assert t.ud_edges_from_edge4[x["u_edges"] * 24 + x["d_edges"] % 24] == x["ud_edges"]
+        for i, m in enumerate(PHASE2_MOVES):
+            moved = cube.apply_indices([m])
+            assert in_h(moved)
+            assert t.ud_edges_move[x["ud_edges"] * 10 + i] == coordinates(moved)["ud_edges"]
+
+
+def test_symmetry_tables_agree_with_conjugation(solver_tables):
+    t = solver_tables
+    rng = random.Random(6)
+    for cube in random_cubes(8, 5) + [random_h_cube(rng) for _ in range(8)]:
+        x = coordinates(cube)
+        conjugates = [coordinates(Cube(*S.conj(cube.cubies, s))) for s in range(16)]
+        for s, y in enumerate(conjugates):
+            assert t.twist_conj[x["twist"] * 16 + s] == y["twist"]
+            if in_h(cube):
+                assert t.ud_edges_conj[x["ud_edges"] * 16 + s] == y["ud_edges"]
+        # A class is closed under symmetry, and its symmetry maps onto the smallest member.
+        assert len({t.flipslice_class_offset[y["flipslice"]] for y in conjugates}) == 1
+        assert len({t.corner_class[y["corners"]] for y in conjugates}) == 1
+        fs_rep = coordinates(Cube(*S.conj(cube.cubies, t.flipslice_sym[x["flipslice"]])))["flipslice"]
+        assert fs_rep == min(y["flipslice"] for y in conjugates)
+        c_rep = coordinates(Cube(*S.conj(cube.cubies, t.corner_sym[x["corners"]])))["corners"]
+        assert c_rep == min(y["corners"] for y in conjugates)
+
+
+def near_h_cubes(rng: random.Random, n: int) -> list[Cube]:
+    """Cubes a few moves from H, so the pruning checks also see small distances."""
+    out = []
+    for _ in range(n):
+        cube = random_h_cube(rng)
+        out.append(cube.apply_indices([rng.randrange(18) for _ in range(rng.randrange(1, 5))]))
+    return out
+
+
+def test_phase1_pruning_is_a_consistent_distance(solver_tables):
+    t = solver_tables
+    rng = random.Random(7)
+    cubes = random_cubes(12, 8) + near_h_cubes(rng, 12) + [random_h_cube(rng) for _ in range(3)]
+    for cube in cubes:
+        d = phase1_distance(t, cube)
+        assert (d == 0) == in_h(cube)
+        assert d <= 12
+        neighbours = [phase1_distance(t, cube.apply_indices([m])) for m in range(18)]
+        assert all(abs(n - d) <= 1 for n in neighbours), (d, neighbours)
+        if d > 0:
+            assert min(neighbours) == d - 1
+        # Symmetric images are as far from H.
+        for s in range(16):
+            assert phase1_distance(t, Cube(*S.conj(cube.cubies, s))) == d
+
+
+def test_phase2_pruning_is_a_consistent_distance(solver_tables):
+    t = solver_tables
+    rng = random.Random(9)
+    cubes = [random_h_cube(rng) for _ in range(15)]
+    cubes += [Cube.solved().apply_indices([rng.choice(PHASE2_MOVES) for _ in range(k)]) for k in (1, 2, 3)]
+    assert phase2_distance(t, Cube.solved()) == 0 == cornslice_distance(t, Cube.solved())
+    assert phase2_distance(t, Cube.from_scramble("U")) == 1
+    assert phase2_distance(t, Cube.from_scramble("R2 U")) == 2
+    for cube in cubes:
+        x = coordinates(cube)
+        d2 = phase2_distance(t, cube)
+        dc = cornslice_distance(t, cube)
+        assert (d2 == 0) == (x["corners"] == 0 and x["ud_edges"] == 0)
+        assert (dc == 0) == (x["corners"] == 0 and x["slice_sorted"] == 0)
+        assert d2 <= 18 and dc <= 18
+        moved = [cube.apply_indices([m]) for m in PHASE2_MOVES]
+        for dist, value in ((phase2_distance, d2), (cornslice_distance, dc)):
+            neighbours = [dist(t, c) for c in moved]
+            assert all(abs(n - value) <= 1 for n in neighbours), (value, neighbours)
+            if value > 0:
+                assert min(neighbours) == value - 1
+        for s in range(16):
+            assert phase2_distance(t, Cube(*S.conj(cube.cubies, s))) == d2
+
+
+def test_phase2_moves_are_the_h_generators():
+    names = [str(Move.from_index(m)) for m in PHASE2_MOVES]
+    assert names == ["U", "U2", "U'", "D", "D2", "D'", "R2", "L2", "F2", "B2"]
+    assert set(FACES) == {n[0] for n in names}
