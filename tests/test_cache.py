@@ -1,0 +1,421 @@
+"""The on-disk table cache: round trips, versioned names, corruption detection and rebuild,
+unwritable directories, concurrent writers, and where the cache lives. Small arrays only: the
+solver's real tables are never rebuilt here."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import subprocess
+import sys
+import threading
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rubikbot import cache
+from rubikbot.cache import CacheWarning
+
+
+@pytest.fixture
+def cache_dir(tmp_path, monkeypatch):
+    directory = tmp_path / "cache"
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(directory))
+    return directory
+
+
+def sample_arrays(seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {
+        "bytes13": rng.integers(0, 256, 13).astype(np.uint8),      # odd length: padded on disk
+        "grid": rng.integers(-2**31, 2**31 - 1, (3, 5)).astype(np.int32),
+        "floats": rng.standard_normal(4),
+        "empty": np.zeros(0, dtype=np.int64),
+        "cube3d": rng.integers(0, 2**16, (2, 3, 4)).astype(np.uint16),
+        "flags": rng.integers(0, 2, 7).astype(bool),
+        "zlast": rng.integers(0, 256, 64).astype(np.uint8),
+    }
+
+
+def assert_same(got: dict[str, np.ndarray], want: dict[str, np.ndarray]) -> None:
+    assert sorted(got) == sorted(want)
+    for key in want:
+        assert got[key].dtype == want[key].dtype, key
+        assert got[key].shape == want[key].shape, key
+        assert np.array_equal(got[key], want[key]), key
+
+
+class Builder:
+    """A build function that counts its calls."""
+
+    def __init__(self, arrays):
+        self.arrays = arrays
+        self.calls = 0
+
+    def __call__(self):
+        self.calls += 1
+        return dict(self.arrays)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Round trips and names
+
+
+def test_save_load_round_trip(cache_dir):
+    arrays = sample_arrays()
+    path = cache.save("demo", "v1", arrays)
+    assert path == cache_dir / "demo-v1.tables"
+    assert path.is_file()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        loaded = cache.load("demo", "v1")
+    assert_same(loaded, arrays)
+
+
+def test_missing_entry_is_none_without_warning(cache_dir):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cache.load("demo", "v1") is None
+
+
+def test_file_names_carry_the_version(cache_dir):
+    assert cache.entry_path("demo", "abc123").name == "demo-abc123.tables"
+    assert cache.entry_path("demo", "abc123").parent == cache_dir
+    cache.save("demo", "v1", sample_arrays(1))
+    cache.save("other", "v1", sample_arrays(3))
+    cache.save("demo-x", "v1", sample_arrays(4))
+    assert_same(cache.load("demo", "v1"), sample_arrays(1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cache.load("demo", "v2") is None  # a new version never reads an old entry
+    # Saving a new version replaces the stale one of the same table, and only that.
+    cache.save("demo", "v2", sample_arrays(2))
+    assert [p.name for p in cache.entries()] == ["demo-v2.tables", "demo-x-v1.tables", "other-v1.tables"]
+    assert_same(cache.load("demo", "v2"), sample_arrays(2))
+    assert_same(cache.load("other", "v1"), sample_arrays(3))
+    assert_same(cache.load("demo-x", "v1"), sample_arrays(4))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cache.load("demo", "v1") is None
+
+
+def test_definition_hash():
+    h = cache.definition_hash(1, (0, 1, 2), "names", [3, 4])
+    assert h == cache.definition_hash(1, (0, 1, 2), "names", [3, 4])
+    assert len(h) == 12 and all(c in "0123456789abcdef" for c in h)
+    assert h != cache.definition_hash(2, (0, 1, 2), "names", [3, 4])
+    assert h != cache.definition_hash(1, (0, 2, 1), "names", [3, 4])
+    assert h != cache.definition_hash(1, (0, 1, 2), "names")
+
+
+def test_solver_table_version_is_stable_across_processes():
+    """The cache entry's name must not depend on the interpreter run (hash seeds, set order)."""
+    from rubikbot.solver import tables
+
+    code = "from rubikbot.solver import tables; print(tables.version())"
+    env = dict(os.environ, PYTHONHASHSEED="12345")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True).stdout.strip()
+    assert out == tables.version()
+
+
+def test_load_or_build_builds_once(cache_dir):
+    builder = Builder(sample_arrays())
+    first = cache.load_or_build("demo", "v1", builder)
+    assert builder.calls == 1
+    assert_same(first, sample_arrays())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        second = cache.load_or_build("demo", "v1", builder)
+    assert builder.calls == 1
+    assert_same(second, sample_arrays())
+
+
+def test_load_or_build_accepts_lists(cache_dir):
+    arrays = cache.load_or_build("lists", "v1", lambda: {"a": [1, 2, 3], "b": [[1.5, 2.5]]})
+    assert isinstance(arrays["a"], np.ndarray) and arrays["a"].tolist() == [1, 2, 3]
+    assert cache.load("lists", "v1")["b"].tolist() == [[1.5, 2.5]]
+
+
+# ---------------------------------------------------------------------------------------------------
+# Corruption
+
+
+@pytest.mark.parametrize("keep", ["empty", "magic", "header", "half", "one-short"])
+def test_truncated_file_is_detected_and_rebuilt(cache_dir, keep):
+    arrays = sample_arrays()
+    path = cache.save("demo", "v1", arrays)
+    data = path.read_bytes()
+    size = {"empty": 0, "magic": 10, "header": 30, "half": len(data) // 2,
+            "one-short": len(data) - 1}[keep]
+    path.write_bytes(data[:size])
+    builder = Builder(arrays)
+    with pytest.warns(CacheWarning, match=r"corrupt"):
+        rebuilt = cache.load_or_build("demo", "v1", builder)
+    assert builder.calls == 1
+    assert_same(rebuilt, arrays)
+    # The entry was rewritten whole.
+    assert path.read_bytes() == data
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert_same(cache.load("demo", "v1"), arrays)
+
+
+def test_trailing_bytes_are_detected(cache_dir):
+    path = cache.save("demo", "v1", sample_arrays())
+    with open(path, "ab") as fh:
+        fh.write(b"\0" * 8)
+    with pytest.warns(CacheWarning):
+        assert cache.load("demo", "v1") is None
+    assert not path.exists()  # the corrupt entry is removed
+
+
+def test_flipped_data_byte_is_detected_and_rebuilt(cache_dir):
+    arrays = sample_arrays()
+    path = cache.save("demo", "v1", arrays)
+    data = bytearray(path.read_bytes())
+    data[-10] ^= 0x01  # inside "zlast", the last array, which fills its 64 bytes exactly
+    path.write_bytes(bytes(data))
+    builder = Builder(arrays)
+    with pytest.warns(CacheWarning, match=r"checksum"):
+        rebuilt = cache.load_or_build("demo", "v1", builder)
+    assert builder.calls == 1
+    assert_same(rebuilt, arrays)
+    assert_same(cache.load("demo", "v1"), arrays)
+
+
+def test_no_flipped_byte_goes_unnoticed(cache_dir):
+    """Flip each byte of an entry in turn: the load either warns and gives None, or gives exactly
+    the arrays that were saved (a flip in alignment padding). Never silently different data."""
+    arrays = sample_arrays(3)
+    path = cache.save("demo", "v1", arrays)
+    original = path.read_bytes()
+    detected = 0
+    for i in range(len(original)):
+        corrupt = bytearray(original)
+        corrupt[i] ^= 0xFF
+        path.write_bytes(bytes(corrupt))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            loaded = cache.load("demo", "v1")
+        if loaded is None:
+            assert any(issubclass(w.category, CacheWarning) for w in caught), i
+            detected += 1
+        else:
+            assert not caught, i
+            assert_same(loaded, arrays)
+    assert detected > len(original) // 2
+
+
+def test_foreign_file_is_detected(cache_dir):
+    path = cache.entry_path("demo", "v1")
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"this is not a table file at all" * 10)
+    with pytest.warns(CacheWarning, match=r"not a rubikbot table file"):
+        assert cache.load("demo", "v1") is None
+
+
+# ---------------------------------------------------------------------------------------------------
+# Unwritable directory
+
+
+def test_unwritable_directory_keeps_tables_in_memory(tmp_path, monkeypatch):
+    blocker = tmp_path / "a-regular-file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(blocker / "cache"))
+    arrays = sample_arrays()
+    with pytest.warns(CacheWarning, match=r"cannot write the cache.*in memory"):
+        assert cache.save("demo", "v1", arrays) is None
+    builder = Builder(arrays)
+    with pytest.warns(CacheWarning, match=r"cannot write"):
+        got = cache.load_or_build("demo", "v1", builder)
+    assert builder.calls == 1
+    assert_same(got, arrays)
+    assert cache.entries() == []
+    assert blocker.read_text() == "not a directory"
+
+
+@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root ignores permissions")
+def test_read_only_directory_keeps_tables_in_memory(tmp_path, monkeypatch):
+    directory = tmp_path / "ro"
+    directory.mkdir()
+    directory.chmod(0o500)
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(directory))
+    try:
+        with pytest.warns(CacheWarning):
+            got = cache.load_or_build("demo", "v1", Builder(sample_arrays()))
+        assert_same(got, sample_arrays())
+    finally:
+        directory.chmod(0o700)
+
+
+def test_failed_write_leaves_no_temporary_file(cache_dir, monkeypatch):
+    def refuse(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cache.os, "replace", refuse)
+    with pytest.warns(CacheWarning, match=r"No space left"):
+        assert cache.save("demo", "v1", sample_arrays()) is None
+    assert list(cache_dir.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------------------------------
+# Concurrent writers
+
+
+def big_arrays() -> dict[str, np.ndarray]:
+    """Large enough (8 MB) that two writes overlap in time."""
+    return {"big": np.arange(1 << 20, dtype=np.int64) * 7 + 3, "small": np.arange(5, dtype=np.uint8)}
+
+
+def _process_writer(barrier, rounds: int) -> None:
+    barrier.wait(timeout=30)
+    want = big_arrays()
+    for _ in range(rounds):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            got = cache.load_or_build("shared", "v1", big_arrays)
+            cache.save("shared", "v1", want)
+        for key in want:
+            if not np.array_equal(got[key], want[key]):
+                os._exit(3)
+    os._exit(0)
+
+
+def _fork_context():
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("needs the fork start method")
+    return mp.get_context("fork")
+
+
+def test_concurrent_processes_leave_a_valid_entry(cache_dir):
+    ctx = _fork_context()
+    barrier = ctx.Barrier(3)
+    workers = [ctx.Process(target=_process_writer, args=(barrier, 3)) for _ in range(3)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join(timeout=120)
+    assert [w.exitcode for w in workers] == [0, 0, 0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert_same(cache.load("shared", "v1"), big_arrays())
+    assert [p.name for p in cache_dir.iterdir()] == ["shared-v1.tables"]  # no temporary files left
+
+
+def test_readers_never_see_a_partial_entry(cache_dir):
+    """While other processes keep rewriting an entry, a reader sees either no entry or a whole one."""
+    ctx = _fork_context()
+    barrier = ctx.Barrier(3)
+    workers = [ctx.Process(target=_process_writer, args=(barrier, 4)) for _ in range(2)]
+    for w in workers:
+        w.start()
+    barrier.wait(timeout=30)
+    want = big_arrays()
+    seen = 0
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        while any(w.is_alive() for w in workers):
+            got = cache.load("shared", "v1")
+            if got is not None:
+                seen += 1
+                assert_same(got, want)
+            time.sleep(0.005)
+    for w in workers:
+        w.join(timeout=60)
+    assert [w.exitcode for w in workers] == [0, 0]
+    assert not [w for w in caught if issubclass(w.category, CacheWarning)]
+    assert_same(cache.load("shared", "v1"), want)
+
+
+def test_concurrent_threads(cache_dir):
+    results = []
+    errors = []
+    barrier = threading.Barrier(4)
+
+    def slow_build():
+        time.sleep(0.05)
+        return big_arrays()
+
+    def run():
+        try:
+            barrier.wait(timeout=30)
+            results.append(cache.load_or_build("threads", "v1", slow_build))
+        except Exception as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=run) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    assert not errors
+    assert len(results) == 4
+    for r in results:
+        assert_same(r, big_arrays())
+    assert_same(cache.load("threads", "v1"), big_arrays())
+    assert [p.name for p in cache_dir.iterdir()] == ["threads-v1.tables"]
+
+
+# ---------------------------------------------------------------------------------------------------
+# Locations, listing, clearing
+
+
+def test_explicit_cache_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path / "x"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache.cache_dir() == tmp_path / "x"
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", "~/tables")
+    assert cache.cache_dir() == tmp_path / "home" / "tables"
+
+
+def test_xdg_cache_home(tmp_path, monkeypatch):
+    monkeypatch.delenv("RUBIKBOT_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache.cache_dir() == tmp_path / "xdg" / "rubikbot"
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", "")  # empty means unset
+    assert cache.cache_dir() == tmp_path / "xdg" / "rubikbot"
+    path = cache.save("demo", "v1", sample_arrays())
+    assert path == tmp_path / "xdg" / "rubikbot" / "demo-v1.tables"
+
+
+def test_default_location(tmp_path, monkeypatch):
+    monkeypatch.delenv("RUBIKBOT_CACHE_DIR", raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert cache.cache_dir() == tmp_path / ".cache" / "rubikbot"
+    monkeypatch.setenv("XDG_CACHE_HOME", "")
+    assert cache.cache_dir() == tmp_path / ".cache" / "rubikbot"
+
+
+def test_cache_dir_is_not_created_until_a_save(cache_dir):
+    assert cache.cache_dir() == cache_dir
+    assert not cache_dir.exists()
+    assert cache.entries() == []
+    assert cache.clear() == 0
+    assert not cache_dir.exists()
+
+
+def test_entries_and_clear(cache_dir):
+    cache.save("a", "v1", sample_arrays())
+    cache.save("b", "v2", sample_arrays())
+    (cache_dir / "notes.txt").write_text("keep me")
+    assert [p.name for p in cache.entries()] == ["a-v1.tables", "b-v2.tables"]
+    assert cache.clear() == 2
+    assert cache.entries() == []
+    assert (cache_dir / "notes.txt").read_text() == "keep me"
+
+
+def test_solver_table_description_follows_the_cache_dir(cache_dir):
+    from rubikbot.solver import tables
+
+    info = tables.describe()
+    assert info["cached"] is False and info["bytes"] == 0
+    assert Path(info["path"]) == cache_dir / f"twophase-{tables.version()}.tables"
+    assert not tables.is_cached()
+    assert json.loads(json.dumps(info)) == info
