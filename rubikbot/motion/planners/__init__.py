@@ -17,6 +17,8 @@ from typing import Callable
 
 PLANNERS: dict[str, str] = {
     "fsm": "rubikbot.motion.planners.fsm:plan",
+    "joint": "rubikbot.motion.planners.joint:plan",
+    "sequential-optimal": "rubikbot.motion.planners.sequential:plan",
 }
 
 

@@ -1,0 +1,60 @@
+"""The `sequential-optimal` planner (DESIGN §6): the solver's first solution, then the cheapest motions
+for that fixed face-turn sequence — an exact shortest path over the compiled transition table
+(`rubikbot.motion.macro`). No re-ordering, no other solutions: the honest middle baseline between the
+paper's FSM and the joint planner."""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+from rubikbot.cube import Cube, Move, MoveLike, parse_moves
+from rubikbot.motion.compiler import expand_actions
+from rubikbot.motion.plan import Plan
+from rubikbot.motion.schedule import Schedule, ScheduleError
+
+_PLANNERS: dict = {}
+
+
+class PlannerError(ValueError):
+    """The profile cannot perform the plan."""
+
+
+def macro_planner(model, pretouch: bool = True):
+    """The memoised `MacroPlanner` of a model's table."""
+    from rubikbot.motion.macro import MacroPlanner
+
+    table = model.table
+    key = (id(table), pretouch)
+    mp = _PLANNERS.get(key)
+    if mp is None or mp.table is not table:
+        mp = _PLANNERS[key] = MacroPlanner(table, pretouch)
+    return mp
+
+
+def plan_of(name: str, model, schedule: Schedule, cube: Cube | None, scramble: str | None,
+            pretouch: bool) -> Plan:
+    """A Plan from a schedule: replay its macro steps into table edges, then into actions."""
+    table = model.table
+    edges, _, performed = schedule.edges()
+    actions, _ = expand_actions(table, schedule.start, edges, pretouch=pretouch)
+    return Plan(planner=name, robot=model.profile.name, turns=tuple(str(Move.from_index(m)) for m in performed),
+                actions=tuple(actions), scramble=scramble, facelets=cube.facelets if cube is not None else None)
+
+
+def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
+         pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
+         timeout: float = 10.0) -> Plan:
+    """The cheapest motions for `turns` (default: the solver's first solution of `cube`)."""
+    if turns is None:
+        if cube is None:
+            raise PlannerError("the sequential-optimal planner needs a cube or a sequence of turns")
+        from rubikbot.solver import solve
+
+        turns = solve(cube, max_length=max_length, timeout=timeout).moves
+    moves = [m.index for m in parse_moves(turns)]
+    try:
+        sched = macro_planner(model, pretouch).schedule(moves)
+    except ScheduleError as exc:
+        raise PlannerError(str(exc)) from None
+    assert sched is not None
+    return plan_of("sequential-optimal", model, sched, cube, scramble, pretouch)
