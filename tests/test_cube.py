@@ -464,3 +464,65 @@ def test_piece_names_are_consistent_with_facelets():
         assert "".join(SOLVED[p] for p in positions) == name
     for name, positions in zip(EDGES, EDGE_FACELETS):
         assert "".join(SOLVED[p] for p in positions) == name
+
+
+# ---------------------------------------------------------------------------------------------------
+# Invalid inputs made from random real cubes by one sticker-level defect
+
+
+def _swap_positions(facelets: str, a, b) -> str:
+    chars = list(facelets)
+    for p, q in zip(a, b):
+        chars[p], chars[q] = facelets[q], facelets[p]
+    return "".join(chars)
+
+
+@given(seeds, st.integers(0, 7), st.sampled_from([(0, 1), (0, 2), (1, 2)]))
+def test_two_stickers_of_a_corner_swapped_is_a_mirror_corner(seed, i, pair):
+    from rubikbot.cube import CORNER_FACELETS
+
+    positions = CORNER_FACELETS[i]
+    text = _swap_positions(Cube.random(seed).facelets, [positions[pair[0]]], [positions[pair[1]]])
+    with pytest.raises(ImpossiblePieceError, match=rf"corner {CORNERS[i]} .*mirror"):
+        Cube.from_facelets(text)
+
+
+@given(seeds, st.integers(0, 7), st.integers(1, 2))
+def test_one_corner_turned_in_place(seed, i, turn):
+    from rubikbot.cube import CORNER_FACELETS
+
+    positions = CORNER_FACELETS[i]
+    f = Cube.random(seed).facelets
+    chars = list(f)
+    for n in range(3):
+        chars[positions[(n + turn) % 3]] = f[positions[n]]
+    with pytest.raises(CornerTwistError):
+        Cube.from_facelets("".join(chars))
+
+
+@given(seeds, st.integers(0, 11))
+def test_one_edge_flipped(seed, i):
+    from rubikbot.cube import EDGE_FACELETS
+
+    a, b = EDGE_FACELETS[i]
+    with pytest.raises(EdgeFlipError):
+        Cube.from_facelets(_swap_positions(Cube.random(seed).facelets, [a], [b]))
+
+
+@given(seeds, st.sampled_from([(a, b) for a in range(12) for b in range(a + 1, 12)]))
+def test_two_edges_swapped(seed, pair):
+    from rubikbot.cube import EDGE_FACELETS
+
+    text = _swap_positions(Cube.random(seed).facelets, EDGE_FACELETS[pair[0]], EDGE_FACELETS[pair[1]])
+    with pytest.raises(ParityError):
+        Cube.from_facelets(text)
+
+
+@given(seeds, st.sampled_from([(a, b) for a in range(8) for b in range(a + 1, 8)]))
+def test_two_corners_swapped(seed, pair):
+    from rubikbot.cube import CORNER_FACELETS
+
+    text = _swap_positions(Cube.random(seed).facelets, CORNER_FACELETS[pair[0]],
+                           CORNER_FACELETS[pair[1]])
+    with pytest.raises(ParityError):
+        Cube.from_facelets(text)
