@@ -81,11 +81,17 @@ def grasps(robot: str | None, as_json: bool) -> None:
               help="Longest task plan the solver may return.")
 @click.option("--timeout", default=10.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
               help="Seconds the solver may search.")
+@click.option("--joint", "joint", is_flag=True, help="Same as --planner joint.")
+@click.option("--time-budget", default=2.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
+              metavar="S", help="Seconds the joint planner may spend.")
+@click.option("--compare", is_flag=True,
+              help="Plan with fsm, sequential-optimal and joint and print them side by side.")
 @click.option("--json", "as_json", is_flag=True, help="Print the plan document as JSON.")
 @click.option("--output", "-o", metavar="FILE", default=None,
               help="Also save the plan document (YAML for .yaml/.yml, JSON otherwise).")
 def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None, pretouch: bool,
-         max_length: int, timeout: float, as_json: bool, output: str | None) -> None:
+         max_length: int, timeout: float, joint: bool, time_budget: float, compare: bool, as_json: bool,
+         output: str | None) -> None:
     """Plan the face turns and the gripper motions that solve CUBE.
 
     CUBE is a scramble ("R U R' U'") or 54 facelets in URFDLB order. The task plan comes from the
@@ -104,6 +110,13 @@ def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None
     except (InvalidCubeError, InvalidMoveError) as exc:
         die(f"bad cube {cube!r}: {exc}")
     scramble = cube.strip() if looks_like_moves(cube) else None
+    if joint:
+        if planner_name not in ("fsm", "joint"):
+            die(f"--joint contradicts --planner {planner_name}")
+        planner_name = "joint"
+    if compare:
+        _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json)
+        return
     try:
         planner_fn = planners.get(planner_name)
     except planners.UnknownPlannerError as exc:
@@ -124,10 +137,13 @@ def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None
             turns = solve(start, max_length=max_length, timeout=timeout).moves
         except NoSolutionError as exc:
             die(str(exc), EXIT_FAILED)
+    from rubikbot.motion.planners.sequential import PlannerError as SeqError
+
+    extra = {"time_budget": time_budget} if planner_name == "joint" else {}
     try:
-        result = planner_fn(model, start, turns, pretouch=pretouch, scramble=scramble)
+        result = planner_fn(model, start, turns, pretouch=pretouch, scramble=scramble, **extra)
         validate(result, model, start)
-    except (PlannerError, ValidationError) as exc:
+    except (PlannerError, SeqError, ValidationError) as exc:
         die(f"planner {planner_name}: {exc}", EXIT_FAILED)
     if output:
         try:
@@ -135,9 +151,70 @@ def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None
         except OSError as exc:
             die(f"cannot write {output}: {exc.strerror or exc}")
     if as_json:
-        print_json(result.to_dict())
+        doc = result.to_dict()
+        if planner_name == "joint":
+            from rubikbot.motion.planners.joint import LAST_STATS
+
+            doc["planner_stats"] = dict(LAST_STATS)
+        print_json(doc)
         return
     _print_plan(stdout_console(), result)
+
+
+def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json) -> None:
+    """fsm, sequential-optimal and joint on the same cube, side by side (all validated)."""
+    import time
+
+    from rubikbot.console import EXIT_FAILED, print_json, stdout_console
+    from rubikbot.cube import InvalidMoveError, parse_moves
+    from rubikbot.motion import planners
+    from rubikbot.motion.model import RobotModel
+    from rubikbot.motion.planners.fsm import PlannerError
+    from rubikbot.motion.planners.sequential import PlannerError as SeqError
+    from rubikbot.motion.validate import ValidationError, validate
+    from rubikbot.solver import NoSolutionError, solve
+
+    model = RobotModel(_profile(robot))
+    if turns_text is not None:
+        try:
+            turns = parse_moves(turns_text)
+        except InvalidMoveError as exc:
+            die(f"bad --turns: {exc}")
+        if not start.apply(turns).is_solved():
+            die("the --turns do not solve the cube")
+    else:
+        try:
+            turns = solve(start, max_length=max_length, timeout=timeout).moves
+        except NoSolutionError as exc:
+            die(str(exc), EXIT_FAILED)
+    rows = []
+    for name in ("fsm", "sequential-optimal", "joint"):
+        fn = planners.get(name)
+        opts = {"time_budget": time_budget} if name == "joint" else {}
+        t0 = time.perf_counter()
+        try:
+            result = fn(model, start, turns, pretouch=pretouch, scramble=scramble, **opts)
+            seconds = time.perf_counter() - t0
+            validate(result, model, start)
+        except (PlannerError, SeqError, ValidationError) as exc:
+            die(f"planner {name}: {exc}", EXIT_FAILED)
+        s = result.summary
+        rows.append({"planner": name, "turns": s.turns, "motions": s.motions,
+                     "primitive_moves": s.primitive_moves, "estimated_time_s": round(s.estimated_time_s, 3),
+                     "planning_time_s": round(seconds, 3), "face_turns": list(result.turns)})
+    if as_json:
+        print_json({"robot": model.profile.name, "scramble": scramble, "facelets": start.facelets,
+                    "planners": rows})
+        return
+    from rich.table import Table
+
+    table = Table(title=f"Planners compared (robot {model.profile.name})")
+    for col in ("planner", "turns", "motions", "primitive moves", "estimated time", "planning time"):
+        table.add_column(col, justify="left" if col == "planner" else "right")
+    for r in rows:
+        table.add_row(r["planner"], str(r["turns"]), str(r["motions"]), str(r["primitive_moves"]),
+                      f"{r['estimated_time_s']:.1f} s", f"{r['planning_time_s']:.2f} s")
+    stdout_console().print(table)
 
 
 def _print_plan(console, result) -> None:
