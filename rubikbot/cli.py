@@ -65,6 +65,17 @@ def main() -> None:
     Typical use: `rubikbot solve "R U R' U'"`, `rubikbot plan --joint SCRAMBLE`,
     `rubikbot simulate SCRAMBLE --trials 100`.
     """
+    _one_line_warnings()
+
+
+def _one_line_warnings() -> None:
+    """Library warnings (e.g. an unwritable cache) print as `warning: message` on stderr."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        click.echo(f"warning: {message}", err=True)
+
+    warnings.showwarning = show
 
 
 if __name__ == "__main__":  # pragma: no cover

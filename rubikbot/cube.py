@@ -363,9 +363,16 @@ class Cube:
     @classmethod
     def parse(cls, text: str) -> "Cube":
         """A scramble or a facelet string, detected automatically."""
-        if looks_like_moves(text):
+        if not looks_like_moves(text):
+            return cls.from_facelets(text)
+        try:
             return cls.from_scramble(text)
-        return cls.from_facelets(text)
+        except InvalidMoveError as exc:
+            tokens = text.split()
+            if len(tokens) == 1 and len(tokens[0]) > 3:
+                raise WrongLengthError("neither moves (separate moves by spaces) nor a facelet "
+                                       f"string (54 symbols, got {len(tokens[0])})") from None
+            raise
 
     @classmethod
     def random(cls, seed: int | None = None, rng: _random.Random | None = None) -> "Cube":

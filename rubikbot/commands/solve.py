@@ -136,13 +136,16 @@ def scramble(seed: int | None, count: int, as_json: bool) -> None:
     scramble is a move sequence that produces it (the inverse of a solution)."""
     import random
 
-    from rubikbot.solver import random_scramble, tables
+    from rubikbot.solver import NoSolutionError, random_scramble, tables
 
     with table_progress() as report:
         tables.load(report)
     rng = random.Random(seed)
     for index in range(count):
-        moves, cube = random_scramble(rng.getrandbits(64))
+        try:
+            moves, cube = random_scramble(rng.getrandbits(64))
+        except NoSolutionError as exc:  # pragma: no cover - 22 moves are always found quickly
+            die(f"could not make a scramble: {exc}", EXIT_FAILED)
         if as_json:
             print_json({"index": index, "scramble": moves, "facelets": cube.facelets,
                         "length": len(moves.split())})
