@@ -2,7 +2,8 @@
 
     python benchmarks/pybullet_backend.py solve   [--trials 3]   # inspection + solve + physical run
     python benchmarks/pybullet_backend.py inspect [--trials 20]  # inspection reads the right state
-    python benchmarks/pybullet_backend.py errors  [--trials 20 --turns 50]  # with / without pre-touch
+    python benchmarks/pybullet_backend.py errors  [--trials 20 --turns 50 --workers 1]  # with / without
+        # pre-touch, and the dry-run backend on the same plans
 
 Prints one line per trial and a summary. DIRECT mode; wall times are of this machine.
 """
@@ -58,22 +59,84 @@ def inspect(args, model):
     print(f"inspection read the right state {right}/{args.trials}")
 
 
+def _errors_trial(pretouch: bool, s: int, turns: int) -> tuple[int, int, str | None]:
+    """One physical trial of `turns` random turns (plan and seeds fixed by s); (s, turns done, cause)."""
+    model = _errors_trial.model if hasattr(_errors_trial, "model") else load_model()
+    _errors_trial.model = model
+    cube, plan = _errors_plan(model, pretouch, s, turns)
+    key = ("pb", pretouch)
+    b = _OPEN.get(key)
+    if b is None:
+        b = _OPEN[key] = backends.get("pybullet")(model, pretouch=pretouch)
+        b.open()
+    report = b.run(plan, cube, seed=s)
+    return s, report.turns_completed, None if report.success else report.failure_cause
+
+
+_OPEN: dict = {}
+
+
+def _errors_plan(model, pretouch: bool, s: int, turns: int):
+    rng = random.Random(s)
+    seq = " ".join(rng.choice("URFDLB") + rng.choice(["", "'", "2"]) for _ in range(turns))
+    cube = Cube.from_scramble(format_moves(invert_moves(seq)))
+    return cube, planner("fsm")(model, cube=cube, turns=seq, pretouch=pretouch)
+
+
+def _dryrun_figures(model, pretouch: bool, trials: int, turns: int, seeds_per_plan: int):
+    """The dry-run backend (same error model) on the same plans: success share, mean turns completed."""
+    from rubikbot import montecarlo
+
+    done, ok, n = [], 0, 0
+    for s in range(trials):
+        cube, plan = _errors_plan(model, pretouch, s, turns)
+        spec = montecarlo.TrialSpec.make("dryrun", plan, cube.facelets, None, {"errors": True})
+        for r in montecarlo.run_trials(spec, seeds_per_plan, s):
+            done.append(r.turns_completed)
+            ok += r.success
+            n += 1
+    return ok, n, statistics.mean(done)
+
+
 def errors(args, model):
+    from concurrent.futures import ProcessPoolExecutor
+
+    lines = []
     for pretouch in (False, True):
-        done, ok = [], 0
-        with backends.get("pybullet")(model, pretouch=pretouch) as b:
+        t0 = time.perf_counter()
+        results = []
+        if args.workers <= 1:
             for s in range(args.trials):
-                rng = random.Random(s)
-                seq = " ".join(rng.choice("URFDLB") + rng.choice(["", "'", "2"]) for _ in range(args.turns))
-                cube = Cube.from_scramble(format_moves(invert_moves(seq)))
-                plan = planner("fsm")(model, cube=cube, turns=seq, pretouch=pretouch)
-                report = b.run(plan, cube, seed=s)
-                ok += report.success
-                done.append(report.turns_completed)
-                print(f"pretouch={pretouch} trial {s}: {report.turns_completed}/{args.turns} turns, "
-                      f"{report.failure_cause or 'success'}")
-        print(f"pretouch={pretouch}: success {ok}/{args.trials}, mean turns before failure "
-              f"{statistics.mean(done):.1f}")
+                results.append(_errors_trial(pretouch, s, args.turns))
+                _, k, cause = results[-1]
+                print(f"pretouch={pretouch} trial {s}: {k}/{args.turns} turns, {cause or 'success'}",
+                      flush=True)
+        else:
+            with ProcessPoolExecutor(max_workers=args.workers) as pool:
+                for s, k, cause in pool.map(_errors_trial, [pretouch] * args.trials, range(args.trials),
+                                            [args.turns] * args.trials):
+                    results.append((s, k, cause))
+                    print(f"pretouch={pretouch} trial {s}: {k}/{args.turns} turns, {cause or 'success'}",
+                          flush=True)
+        wall = time.perf_counter() - t0
+        done = [k for _, k, _ in results]
+        ok = sum(c is None for _, _, c in results)
+        failed = [k for _, k, c in results if c is not None]
+        causes: dict[str, int] = {}
+        for _, _, c in results:
+            if c is not None:
+                causes[c] = causes.get(c, 0) + 1
+        d_ok, d_n, d_mean = _dryrun_figures(model, pretouch, args.trials, args.turns, args.dryrun_seeds)
+        line = (f"pretouch={pretouch}: pybullet success {ok}/{args.trials} ({100 * ok / args.trials:.0f} %), "
+                f"mean turns completed {statistics.mean(done):.1f}"
+                + (f", mean turns before failure {statistics.mean(failed):.1f} over {len(failed)} failures"
+                   if failed else "")
+                + f", causes {causes or '-'}, wall {wall:.0f} s; "
+                f"dry run on the same plans ({args.dryrun_seeds} seeds each): success {d_ok}/{d_n} "
+                f"({100 * d_ok / d_n:.1f} %), mean turns completed {d_mean:.1f}")
+        print(line, flush=True)
+        lines.append(line)
+    print("summary:", *lines, sep="\n  ", flush=True)
 
 
 def main() -> None:
@@ -81,6 +144,8 @@ def main() -> None:
     ap.add_argument("what", choices=["solve", "inspect", "errors"])
     ap.add_argument("--trials", type=int, default=None)
     ap.add_argument("--turns", type=int, default=50)
+    ap.add_argument("--workers", type=int, default=1, help="processes for the errors trials")
+    ap.add_argument("--dryrun-seeds", type=int, default=50, help="dry-run trials per plan (errors)")
     args = ap.parse_args()
     args.trials = args.trials or {"solve": 3, "inspect": 20, "errors": 20}[args.what]
     model = load_model()
