@@ -2,6 +2,12 @@
 
 Trial i runs with the seed `trial_seeds(seed, trials)[i]` (numpy `SeedSequence(seed).spawn`), whatever
 process runs it, so `workers=K` gives exactly the reports of `workers=1`.
+
+With `TrialSpec.inspect` set (the pybullet backend given a CUBE), the robot does not know the cube:
+each trial resets the backend with the true cube, reads it with the backend's `inspect()` (a camera
+tour whose time is costed as the `inspection` kind of the report), plans from the facelets it read
+with the named planner, and executes that plan. A facelet the camera cannot read, or a read cube the
+planner cannot plan, is a `TrialError` (a ValueError naming it), not a guess.
 """
 
 from __future__ import annotations
@@ -27,16 +33,33 @@ class TrialSpec:
     """Backend options (e.g. errors=True)."""
     plan_key: str = ""
     """A digest of the plan document, so worker processes parse each plan once."""
+    inspect: Mapping[str, Any] | None = None
+    """When set, {"planner": name, "pretouch": bool}: inspect the cube first and plan from what was
+    read (`plan` is then unused)."""
+    record: str | None = None
+    """A directory for recorded frames (a backend `record=` option); trial i records into
+    DIR/trial_iiii when there is more than one trial."""
+    trials: int = 1
 
     @classmethod
     def make(cls, backend: str, plan: Any, facelets: str, robot: str | None = None,
-             options: Mapping[str, Any] | None = None) -> "TrialSpec":
+             options: Mapping[str, Any] | None = None, *, inspect: Mapping[str, Any] | None = None,
+             record: str | None = None, trials: int = 1) -> "TrialSpec":
         import hashlib
         import json
 
-        doc = plan.to_dict() if hasattr(plan, "to_dict") else dict(plan)
+        if plan is None:
+            doc: dict[str, Any] = {}
+        else:
+            doc = plan.to_dict() if hasattr(plan, "to_dict") else dict(plan)
         key = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
-        return cls(backend, doc, facelets, robot, dict(options or {}), key)
+        return cls(backend, doc, facelets, robot, dict(options or {}), key,
+                   dict(inspect) if inspect else None, record, trials)
+
+
+class TrialError(ValueError):
+    """A trial cannot go on for a reason that is not a robot failure (an unreadable facelet, a read
+    cube the planner cannot plan). Plain message, so it crosses process boundaries."""
 
 
 def trial_seeds(seed: int, trials: int) -> list[int]:
@@ -66,17 +89,79 @@ _CACHE: dict[Any, Any] = {}
 
 def _backend_for(spec: TrialSpec):
     """One open backend and the plan per process and spec (workers run many chunks)."""
-    key = (spec.backend, spec.robot, tuple(sorted(spec.options.items())))
+    key = (spec.backend, spec.robot, tuple(sorted(spec.options.items())), spec.record)
     entry = _CACHE.get(key)
     if entry is None:
         from rubikbot import backends
         from rubikbot.motion.model import load_model
 
         model = load_model(spec.robot)
-        backend = backends.get(spec.backend)(model, **dict(spec.options))
+        options = dict(spec.options)
+        if spec.record:
+            options["record"] = spec.record
+        backend = backends.get(spec.backend)(model, **options)
         backend.open()
         entry = _CACHE[key] = backend
     return entry
+
+
+def _record_into(spec: TrialSpec, backend: Any, index: int) -> None:
+    if spec.record and spec.trials > 1:
+        from pathlib import Path
+
+        backend.record_dir = Path(spec.record) / f"trial_{index:04d}"
+
+
+def _inspect_and_run(spec: TrialSpec, backend: Any, cube: Any, index: int, seed: int) -> dict[str, Any]:
+    """Reset with the true cube, read it with the camera, plan from the reading, execute the plan."""
+    import dataclasses
+    from types import MappingProxyType
+
+    from rubikbot.backends.base import Report
+    from rubikbot.cube import Cube, InvalidCubeError
+    from rubikbot.motion import planners
+
+    planner_name = spec.inspect["planner"]
+    pretouch = bool(spec.inspect.get("pretouch", True))
+    backend.reset(cube, seed=seed)
+    try:
+        facelets, actions, seconds = backend.inspect()
+    except InvalidCubeError as exc:  # UnreadableFaceletError names the facelet(s)
+        raise TrialError(f"trial {index}: the camera inspection: {exc}") from None
+    except RuntimeError as exc:  # a motion of the tour failed physically: a failed trial
+        cause = backend.failures[-1] if getattr(backend, "failures", None) else str(exc)
+        done = getattr(backend, "inspection_progress", {})
+        extras = dict(backend.report_extras())
+        extras.update({"failed_in": "inspection", "inspection_error": str(exc)})
+        return Report(backend=backend.name, planner=planner_name, robot=backend.model.profile.name,
+                      success=False, failure_cause=cause, failure_step=None, turns_planned=0,
+                      turns_completed=0, total_time_s=round(done.get("seconds", 0.0), 6),
+                      time_by_kind=MappingProxyType({"inspection": round(done.get("seconds", 0.0), 6)}),
+                      motions=0, primitive_moves=0, sensing_time_s=0.0, steps_executed=0, solved=None,
+                      extras=MappingProxyType(extras)).to_dict()
+    pkey = ("plan-of", planner_name, pretouch, spec.robot, facelets)
+    plan = _CACHE.get(pkey)
+    if plan is None:
+        try:
+            plan = planners.get(planner_name)(backend.model, Cube.from_facelets(facelets), None,
+                                              pretouch=pretouch)
+        except ValueError as exc:
+            raise TrialError(f"trial {index}: planner {planner_name} on the inspected cube: {exc}") from None
+        _CACHE[pkey] = plan
+    report = backend.run(plan, cube, seed=seed)
+    sensing = sum(a.duration_s for a in actions if a.kind == "pretouch")
+    by_kind = {"inspection": round(seconds, 6), **report.time_by_kind}
+    extras = dict(report.extras)
+    extras.update({"estimated_time_s": plan.summary.estimated_time_s,
+                   "plan": {"turns": len(plan.turns), "moves": " ".join(str(t) for t in plan.turns),
+                            "motions": plan.summary.motions,
+                            "primitive_moves": plan.summary.primitive_moves,
+                            "estimated_time_s": plan.summary.estimated_time_s}})
+    report = dataclasses.replace(report, total_time_s=round(report.total_time_s + seconds, 6),
+                                 time_by_kind=MappingProxyType(by_kind),
+                                 sensing_time_s=round(report.sensing_time_s + sensing, 6),
+                                 extras=MappingProxyType(extras))
+    return report.to_dict()
 
 
 def run_chunk(spec: TrialSpec, items: Sequence[tuple[int, int]]) -> list[tuple[int, dict[str, Any]]]:
@@ -85,17 +170,27 @@ def run_chunk(spec: TrialSpec, items: Sequence[tuple[int, int]]) -> list[tuple[i
     from rubikbot.motion.plan import Plan
 
     backend = _backend_for(spec)
+    cube = Cube.from_facelets(spec.facelets)
+    if spec.inspect:
+        out = []
+        for i, s in items:
+            _record_into(spec, backend, i)
+            out.append((i, _inspect_and_run(spec, backend, cube, i, s)))
+        return out
     key = ("plan", spec.plan_key or id(spec.plan))
     plan = _CACHE.get(key)
     if plan is None:
         plan = _CACHE[key] = Plan.from_dict(dict(spec.plan))
-    cube = Cube.from_facelets(spec.facelets)
-    return [(i, backend.run(plan, cube, seed=s).to_dict()) for i, s in items]
+    out = []
+    for i, s in items:
+        _record_into(spec, backend, i)
+        out.append((i, backend.run(plan, cube, seed=s).to_dict()))
+    return out
 
 
 def close_all() -> None:
     for key, value in _CACHE.items():
-        if key[0] != "plan":
+        if key[0] not in ("plan", "plan-of"):
             value.close()
     _CACHE.clear()
 

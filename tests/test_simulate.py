@@ -211,3 +211,58 @@ def test_plot_without_matplotlib(tmp_path, monkeypatch):
     r = run("--protocol", "2-5", "--plot", str(tmp_path / "x.png"))
     assert r.exit_code == 2
     assert "--plot needs matplotlib" in r.output and "pip install" in r.output
+
+
+# -- the pybullet backend: inspect, then plan from what the camera read --------------------------------
+
+
+def test_pybullet_reads_the_cube_then_plans_and_executes(tmp_path):
+    from rubikbot.cube import Cube
+
+    rec = tmp_path / "frames"
+    d = run_json("R", "--backend", "pybullet", "--trials", "1", "--seed", "3", "--record", str(rec))
+    # the robot was not told the cube: what it read is the scrambled state
+    assert d["inspected_facelets"] == Cube.from_scramble("R").facelets
+    assert d["final_facelets"] == Cube.solved().facelets
+    assert d["success_rate"] == 1.0 and d["plan"]["turns"] == 1 and d["planner"] == "fsm"
+    # the inspection tour is costed: its robot time is a kind of its own and part of the total
+    assert d["by_kind"]["inspection"] == pytest.approx(d["inspection_time_s"], abs=0.01)
+    assert d["inspection_time_s"] > 10
+    assert d["time_s"]["mean"] == pytest.approx(d["inspection_time_s"] + d["simulated_time_s"], abs=0.05)
+    # physics against the dry-run estimate of the same plan
+    assert d["estimated_time_s"] == pytest.approx(d["plan"]["estimated_time_s"])
+    assert abs(d["simulated_time_s"] - d["estimated_time_s"]) <= 0.1 * d["estimated_time_s"]
+    assert d["wall_time_s"] > 0
+    frames = sorted(rec.glob("frame_*.png"))
+    assert len(frames) > 20 and (rec / "contact_sheet.png").read_bytes()[:4] == b"\x89PNG"
+    assert d["contact_sheets"] == [str(rec / "contact_sheet.png")]
+
+
+def test_pybullet_unreadable_facelet_is_an_error_naming_it(monkeypatch):
+    from rubikbot.backends.pybullet.backend import PybulletBackend
+    from rubikbot.sensing.vision import UnreadableFaceletError
+
+    def blind(self):
+        raise UnreadableFaceletError("cannot read facelet F7: too dark (hidden or shadowed)", ["F7"])
+
+    monkeypatch.setattr(PybulletBackend, "inspect", blind)
+    r = run("R U", "--backend", "pybullet", "--trials", "1")
+    assert r.exit_code == 1, r.output
+    assert "cannot read facelet F7" in r.output
+    assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("flag", [("--gui",), ("--record", "out")])
+def test_viewing_options_need_a_simulator(flag, tmp_path):
+    r = run("R U", *flag)
+    assert r.exit_code == 2, r.output
+    assert f"{flag[0]} needs a simulator backend (--backend pybullet)" in r.output
+    assert len(r.output.strip().splitlines()) == 1
+
+
+def test_gui_without_display_exits_2(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    r = run("R U", "--backend", "pybullet", "--gui")
+    assert r.exit_code == 2, r.output
+    assert "--gui needs a display" in r.output and len(r.output.strip().splitlines()) == 1

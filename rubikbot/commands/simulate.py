@@ -28,20 +28,30 @@ from rubikbot.console import die
               help="Execute a saved plan (JSON or YAML from `rubikbot plan --output`) instead of planning.")
 @click.option("--protocol", metavar="M-N", default=None,
               help="Rubiks-M-N benchmark (Yang et al.): M trials of one fixed sequence of N random turns.")
+@click.option("--gui", is_flag=True, help="pybullet: show the simulation in a window (needs a display).")
+@click.option("--record", "record_dir", metavar="DIR", default=None,
+              help="pybullet: save a PNG frame per action and a contact sheet in DIR "
+                   "(DIR/trial_NNNN/ for several trials).")
 def simulate(cube: str | None, backend_name: str, planner_name: str | None, robot: str | None,
              trials: int | None, seed: int, no_pretouch: bool, no_errors: bool, workers: int,
-             as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None) -> None:
+             as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None,
+             gui: bool, record_dir: str | None) -> None:
     """Execute CUBE's plan (scramble or facelets) many times and report success and timing.
 
     Each trial samples the robot profile's error model (arm actuation error, slip of the cube in the
     holder, sensor noise) from its own seed; a trial stops at its first catastrophic failure (missed
     layer, jammed turn, dropped cube). Pre-touch scans before each approach are on by default.
 
+    With --backend pybullet and a CUBE, the robot does not know the cube: the scramble is applied to
+    the simulated cube only, the robot reads it with its head camera (the tour's time is costed), and
+    solves and plans (--planner) from the facelets it read.
+
     \b
     Examples:
       rubikbot simulate "R U R' U'" --trials 200
       rubikbot simulate --protocol 500-200 --no-pretouch --workers 2 --json
       rubikbot simulate --plan plan.json --plot run.png
+      rubikbot simulate "R U F" --backend pybullet --trials 1 --record frames/
     """
     import numpy as np
 
@@ -62,6 +72,26 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         backend_cls = backends.get(backend_name)
     except backends.UnknownBackendError as exc:
         die(str(exc))
+    physical = bool(getattr(backend_cls, "physical", False))
+    for flag, given in (("--gui", gui), ("--record", record_dir)):
+        if given and not physical:
+            die(f"{flag} needs a simulator backend (--backend pybullet); the {backend_name} backend has "
+                "nothing to show")
+    if gui:
+        from rubikbot.backends.pybullet.world import has_display
+
+        if not has_display():
+            die("--gui needs a display (no DISPLAY or WAYLAND_DISPLAY is set); run without --gui for "
+                "the headless DIRECT mode")
+        if workers > 1:
+            die(f"--gui shows one window: use --workers 1 (got {workers})")
+    if record_dir:
+        from pathlib import Path
+
+        try:
+            Path(record_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            die(f"cannot create --record directory {record_dir}: {exc.strerror or exc}")
     sources = [name for name, given in (("CUBE", cube), ("--plan", plan_file), ("--protocol", protocol))
                if given]
     if len(sources) != 1:
@@ -91,6 +121,10 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     _check_sensing(model, no_errors)
 
     # -- the plan ------------------------------------------------------------------------------------
+    options = {"errors": not no_errors}
+    if physical:
+        options.update(pretouch=not no_pretouch, gui=gui)
+    inspect = None
     if plan_file:
         try:
             plan = Plan.load(plan_file)
@@ -116,25 +150,47 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             except (InvalidCubeError, InvalidMoveError) as exc:
                 die(f"bad CUBE {cube!r}: {exc}")
             turns, scramble = None, (cube if len(cube.replace(" ", "")) != 54 else None)
-        try:
-            plan = planner(model, start, turns, pretouch=not no_pretouch, scramble=scramble)
-        except ValueError as exc:  # PlannerError and friends
-            die(f"planner {planner_name}: {exc}", exit_code=1)
+            if hasattr(backend_cls, "inspect"):
+                # the robot reads the cube itself; it plans in each trial from what it saw
+                inspect = {"planner": planner_name, "pretouch": not no_pretouch}
+        if inspect is None:
+            try:
+                plan = planner(model, start, turns, pretouch=not no_pretouch, scramble=scramble)
+            except ValueError as exc:  # PlannerError and friends
+                die(f"planner {planner_name}: {exc}", exit_code=1)
 
-    spec = montecarlo.TrialSpec.make(backend_name, plan, start.facelets, robot, {"errors": not no_errors})
+    spec = montecarlo.TrialSpec.make(backend_name, None if inspect else plan, start.facelets, robot,
+                                     options, inspect=inspect, record=record_dir, trials=trials)
+    unavailable: tuple = ()
+    if physical:
+        from rubikbot.backends.pybullet.world import BackendUnavailable
+
+        unavailable = (BackendUnavailable,)
     try:
         with progress(f"{backend_name}: {trials} trials", trials) as adv:
             reports = montecarlo.run_trials(spec, trials, seed, workers, adv)
+    except unavailable as exc:
+        die(f"backend {backend_name}: {exc}")
     except ValueError as exc:
         die(f"backend {backend_name}: {exc}", exit_code=1)
 
     summary = stats.summarize(reports)
-    doc = {"backend": backend_name, "planner": plan.planner, "robot": plan.robot,
-           "pretouch": any(a.kind == "pretouch" for a in plan.actions), "errors": not no_errors,
-           "seed": seed, **summary,
-           "plan": {"turns": len(plan.turns), "motions": plan.summary.motions,
+    if inspect:
+        first = reports[0].extras.get("plan")
+        plan_doc = dict(first) if first else {"turns": 0, "motions": 0, "primitive_moves": 0,
+                                               "estimated_time_s": None}
+        plan_doc.pop("moves", None)
+        head = {"planner": planner_name, "robot": model.profile.name, "pretouch": not no_pretouch}
+    else:
+        plan_doc = {"turns": len(plan.turns), "motions": plan.summary.motions,
                     "primitive_moves": plan.summary.primitive_moves,
-                    "estimated_time_s": plan.summary.estimated_time_s}}
+                    "estimated_time_s": plan.summary.estimated_time_s}
+        head = {"planner": plan.planner, "robot": plan.robot,
+                "pretouch": any(a.kind == "pretouch" for a in plan.actions)}
+    doc = {"backend": backend_name, **head, "errors": not no_errors, "seed": seed, **summary,
+           "plan": plan_doc}
+    if physical:
+        doc.update(_physical_figures(reports, None if inspect else plan))
     if protocol_mn:
         doc["protocol"] = stats.protocol(reports, *protocol_mn)
 
@@ -142,6 +198,10 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         from rubikbot.plots import PlotUnavailable, save_figure
 
         failed = [r.turns_completed for r in reports if not r.success]
+        if inspect:  # the plan of trial 0 (made from what its camera read)
+            plan = planners.get(planner_name)(model, Cube.from_facelets(
+                reports[0].extras.get("inspected_facelets") or start.facelets), None,
+                pretouch=not no_pretouch)
         try:
             save_figure(plot, plan.actions, reports[0], failed,
                         title=f"{plan.planner} on {backend_name}")
@@ -154,6 +214,36 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         print_json(doc)
     else:
         _render(doc, np)
+
+
+def _physical_figures(reports, plan) -> dict:
+    """The simulator's own figures: what the camera read, the final state read from the cubie poses,
+    simulated and wall time, and the dry-run estimate of the executed plan (means over trials; the
+    facelet strings are one string when every trial agrees, else one per trial)."""
+    def one_or_all(key):
+        values = [r.extras.get(key) for r in reports]
+        return values[0] if all(v == values[0] for v in values) else values
+
+    def mean(values):
+        values = [v for v in values if v is not None]
+        return round(sum(values) / len(values), 3) if values else None
+
+    estimates = [r.extras.get("estimated_time_s", plan.summary.estimated_time_s if plan else None)
+                 for r in reports]
+    sims = [r.extras.get("simulated_time_s") for r in reports]
+    doc = {"inspected_facelets": one_or_all("inspected_facelets"),
+           "final_facelets": one_or_all("final_facelets"),
+           "simulated_time_s": mean(sims),
+           "wall_time_s": mean([r.extras.get("wall_time_s") for r in reports]),
+           "estimated_time_s": mean(estimates),
+           "inspection_time_s": mean([r.extras.get("inspection_time_s") for r in reports])}
+    agree = [abs(s - e) / e for s, e, r in zip(sims, estimates, reports)
+             if s is not None and e and r.success]
+    doc["simulated_vs_estimate_max"] = round(max(agree), 4) if agree else None
+    sheets = [r.extras["contact_sheet"] for r in reports if r.extras.get("contact_sheet")]
+    if sheets:
+        doc["contact_sheets"] = sheets
+    return doc
 
 
 def _cube_of_plan(plan):
@@ -193,6 +283,14 @@ def _fmt(v, unit: str = "") -> str:
     return f"{v}{unit}"
 
 
+def _facelets(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, str):
+        return value
+    return f"{len(set(value))} different readings over the trials"
+
+
 def _render(doc: dict, np) -> None:
     from rich.table import Table
 
@@ -221,8 +319,18 @@ def _render(doc: dict, np) -> None:
         ("sensing per trial (share)", f"{_fmt(doc['sensing_s']['mean'], ' s')} "
                                       f"({doc['sensing_s']['share'] * 100:.1f} %)"),
         ("plan: motions / primitive moves / estimate",
-         f"{doc['plan']['motions']} / {doc['plan']['primitive_moves']} / {doc['plan']['estimated_time_s']:.1f} s"),
+         f"{doc['plan']['motions']} / {doc['plan']['primitive_moves']} / {_fmt(doc['plan']['estimated_time_s'], ' s')}"),
     ]
+    if "simulated_time_s" in doc:
+        if doc.get("inspected_facelets"):
+            rows.append(("inspected facelets", _facelets(doc["inspected_facelets"])))
+        rows.append(("final facelets", _facelets(doc["final_facelets"])))
+        rows.append(("inspection (robot time)", _fmt(doc["inspection_time_s"], " s")))
+        rows.append(("plan: simulated / dry-run estimate", f"{_fmt(doc['simulated_time_s'], ' s')} / "
+                                                         f"{_fmt(doc['estimated_time_s'], ' s')}"))
+        rows.append(("wall time per trial", _fmt(doc["wall_time_s"], " s")))
+        for sheet in doc.get("contact_sheets", [])[:3]:
+            rows.append(("contact sheet", sheet))
     if "protocol" in doc:
         p = doc["protocol"]
         rows.append((f"{p['name']}: accuracy / all {p['n']} turns",

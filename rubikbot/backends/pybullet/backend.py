@@ -70,6 +70,7 @@ class PybulletBackend(Backend):
     lighting (camera.Lighting), settings (world.PhysicsSettings)."""
 
     name = "pybullet"
+    physical = True  # a simulator: `rubikbot simulate` offers --gui and --record for it
 
     def __init__(self, model: Any, **options: Any) -> None:
         super().__init__(model, **options)
@@ -412,8 +413,11 @@ class PybulletBackend(Backend):
         ok, _why = cube.can_turn(face)
         start_angle = 0.0
         if ok:
-            cube.begin_turn(face)
-            start_angle = cube.layer_angle(face)
+            try:
+                cube.begin_turn(face)
+                start_angle = cube.layer_angle(face)
+            except CubeJammed:  # the cubies are too far off the lattice to make up the layer
+                ok = False
         self._roll_wrist(arm, roll, duration)
         self.world.step(self._steps(0.1))
         arm.turned = True
@@ -537,6 +541,7 @@ class PybulletBackend(Backend):
         images: dict[str, np.ndarray] = {}
         actions: list[Action] = []
         t0 = self.world.sim_time
+        self.inspection_progress = {"seconds": 0.0, "actions": 0}
         for step in steps:
             if isinstance(step, str):
                 face = step.split()[1]
@@ -544,6 +549,7 @@ class PybulletBackend(Backend):
                 continue
             result = self.execute(step)
             actions.append(step)
+            self.inspection_progress = {"seconds": self.world.sim_time - t0, "actions": len(actions)}
             if not result.ok:
                 raise RuntimeError(f"inspection failed at {step}: {result.cause}")
         seconds = self.world.sim_time - t0
