@@ -266,3 +266,31 @@ def test_gui_without_display_exits_2(monkeypatch):
     r = run("R U", "--backend", "pybullet", "--gui")
     assert r.exit_code == 2, r.output
     assert "--gui needs a display" in r.output and len(r.output.strip().splitlines()) == 1
+
+
+def test_pybullet_json_stdout_is_one_clean_document():
+    """pybullet's C code prints `argv[0]=` / `pybullet build time` on fd 1; --json must stay parseable."""
+    import subprocess
+
+    code = "import sys; from rubikbot.cli import main; sys.exit(main())"
+    out = subprocess.run([sys.executable, "-c", code, "simulate", "--protocol", "1-1", "--backend",
+                          "pybullet", "--json"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "argv[0]" not in out.stdout and "build time" not in out.stdout
+    d = json.loads(out.stdout)
+    assert d["backend"] == "pybullet" and d["trials"] == 1 and d["final_facelets"]
+
+
+def test_quiet_stdout_hides_c_level_writes(capfd):
+    import ctypes
+
+    from rubikbot.backends.pybullet.world import quiet_stdout
+
+    libc = ctypes.CDLL(None)
+    with quiet_stdout():
+        libc.printf(b"from C\n")
+        os_write = __import__("os").write
+        os_write(1, b"from fd 1\n")
+    print("after", flush=True)
+    out = capfd.readouterr().out
+    assert "from C" not in out and "from fd 1" not in out and "after" in out

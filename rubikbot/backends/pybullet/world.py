@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 
@@ -25,6 +26,45 @@ class PhysicsSettings:
     max_phase_steps: int = 120
 
 
+def _flush_c_stdout() -> None:
+    """Flush the C library's stdio buffers (pybullet prints with printf; a pipe buffers it)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # pragma: no cover - no C library to flush here
+        pass
+
+
+@contextmanager
+def quiet_stdout(fds: tuple[int, ...] = (1,)):
+    """Send file descriptor 1 (and any other of `fds`) to /dev/null for the duration: pybullet's own
+    `argv[0]=` and `pybullet build time` lines are written by C code, below Python's sys.stdout, and
+    the process's stdout must stay what the CLI prints (one clean JSON document with --json)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, ValueError):  # pragma: no cover - stream closed or replaced
+            pass
+    _flush_c_stdout()
+    saved: list[tuple[int, int]] = []
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        for fd in fds:
+            try:
+                saved.append((fd, os.dup(fd)))
+            except OSError:  # pragma: no cover - fd not open: nothing to protect
+                continue
+            os.dup2(devnull, fd)
+        yield
+    finally:
+        _flush_c_stdout()
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+        os.close(devnull)
+
+
 def has_display() -> bool:
     if sys.platform.startswith(("win", "darwin")):
         return True
@@ -36,8 +76,9 @@ class World:
 
     def __init__(self, gui: bool = False, settings: PhysicsSettings | None = None) -> None:
         try:
-            import pybullet
-            from pybullet_utils import bullet_client
+            with quiet_stdout((1, 2)):  # the import's banner goes to stderr in some builds
+                import pybullet
+                from pybullet_utils import bullet_client
         except ImportError as exc:  # pragma: no cover - pybullet is a dependency
             raise BackendUnavailable(f"pybullet is not installed ({exc}); pip install pybullet") from exc
         if gui and not has_display():
@@ -48,7 +89,8 @@ class World:
         self.pb = pybullet
         mode = pybullet.GUI if gui else pybullet.DIRECT
         try:
-            self.p = bullet_client.BulletClient(connection_mode=mode)
+            with quiet_stdout():
+                self.p = bullet_client.BulletClient(connection_mode=mode)
         except Exception as exc:  # pragma: no cover - depends on the machine's OpenGL
             raise BackendUnavailable(f"cannot open the pybullet {'GUI' if gui else 'DIRECT'} client: {exc}")
         if gui and not self.p.isConnected():  # pragma: no cover
