@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import heapq
 import json
+import os
 
 import pytest
 from click.testing import CliRunner
@@ -54,7 +55,11 @@ def brute_force(table, cube: Cube, max_turns: int, pretouch: bool = True) -> flo
     raise AssertionError("no plan")
 
 
-@pytest.mark.parametrize("scramble", ["R", "U2", "R U", "R L", "F' B2"])
+SLOW = pytest.mark.skipif(not os.environ.get("RUBIKBOT_SLOW"), reason="1.5-2 min each; RUBIKBOT_SLOW=1")
+
+
+@pytest.mark.parametrize("scramble", ["R", "U2", "R L", pytest.param("R U", marks=SLOW),
+                                      pytest.param("F' B2", marks=SLOW)])
 def test_joint_equals_brute_force(model, scramble):
     cube = Cube.from_scramble(scramble)
     expected = brute_force(model.table, cube, len(parse_moves(scramble)))
