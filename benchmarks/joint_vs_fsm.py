@@ -1,0 +1,77 @@
+"""Benchmark: fsm vs sequential-optimal vs joint on random states (PR2 profile), in one run.
+
+    python benchmarks/joint_vs_fsm.py [--states 100] [--seed 0] [--time-budget 2]
+
+Prints, per planner: median / p10 / p90 estimated execution time, motions and regrasps (grasp changes
+that are not turns or reorientations) per turn, planning time median and p95, and the ratios the
+issue's targets name. Every plan is validated. The one-off table loads (solver tables, turn-macro
+classes) happen before the timed runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from rubikbot.cube import Cube
+from rubikbot.motion import planners
+from rubikbot.motion.model import load_model
+from rubikbot.motion.plan import count_motions
+from rubikbot.motion.validate import validate
+
+
+def pct(xs, q):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--states", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--time-budget", type=float, default=2.0)
+    args = ap.parse_args()
+    model = load_model()
+    warm = Cube.random(10 ** 6)
+    planners.get("joint")(model, warm, time_budget=0.5)     # loads solver tables and macro classes
+    names = ("fsm", "sequential-optimal", "joint")
+    rows = {n: [] for n in names}
+    for i in range(args.states):
+        cube = Cube.random(args.seed + i)
+        for n in names:
+            opts = {"time_budget": args.time_budget} if n == "joint" else {}
+            t0 = time.perf_counter()
+            p = planners.get(n)(model, cube, **opts)
+            dt = time.perf_counter() - t0
+            validate(p, model, cube)
+            s = p.summary
+            regrasps = s.motions - s.turns - sum(1 for a in p.actions if a.kind == "reorient")
+            rows[n].append((s.estimated_time_s, s.motions / s.turns, regrasps / s.turns, dt, s.turns))
+        print(f"state {i}: " + ", ".join(f"{n} {rows[n][-1][0]:.1f}s" for n in names), flush=True)
+    print()
+    print(f"{args.states} random states, robot pr2, joint time budget {args.time_budget:g} s")
+    print(f"{'planner':20s} {'exec median':>11s} {'p10':>7s} {'p90':>7s} {'turns':>6s} {'motions/turn':>12s} "
+          f"{'regrasps/turn':>13s} {'plan med':>8s} {'plan p95':>8s}")
+    med = {}
+    for n in names:
+        r = rows[n]
+        ex = [x[0] for x in r]
+        med[n] = statistics.median(ex)
+        print(f"{n:20s} {med[n]:11.1f} {pct(ex, .1):7.1f} {pct(ex, .9):7.1f} "
+              f"{statistics.mean(x[4] for x in r):6.2f} {statistics.mean(x[1] for x in r):12.2f} "
+              f"{statistics.mean(x[2] for x in r):13.2f} {statistics.median(x[3] for x in r):8.2f} "
+              f"{pct([x[3] for x in r], .95):8.2f}")
+    ratios_f = [j[0] / f[0] for j, f in zip(rows["joint"], rows["fsm"])]
+    ratios_s = [j[0] / s[0] for j, s in zip(rows["joint"], rows["sequential-optimal"])]
+    print(f"joint / fsm: median of medians {med['joint'] / med['fsm']:.3f}, median per state "
+          f"{statistics.median(ratios_f):.3f} (target <= 0.5)")
+    print(f"joint / sequential-optimal: {med['joint'] / med['sequential-optimal']:.3f}, per state "
+          f"{statistics.median(ratios_s):.3f} (target <= 0.85)")
+    print(f"sequential-optimal / fsm: {med['sequential-optimal'] / med['fsm']:.3f}")
+    print(f"joint strictly faster than sequential-optimal on {sum(r < 1 - 1e-9 for r in ratios_s)} of "
+          f"{len(ratios_s)} states")
+
+
+if __name__ == "__main__":
+    main()
