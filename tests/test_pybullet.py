@@ -153,3 +153,41 @@ def test_reset_after_inspection_with_another_cube_rebuilds(model, backend):
     other = Cube.random(4)
     backend.reset(other, seed=0)
     assert backend.final_facelets() == other.facelets
+
+
+def test_inspection_tour_is_searched_once_per_model(model, tmp_path, monkeypatch):
+    from rubikbot.backends.pybullet import inspection as ins
+    from rubikbot.motion.plan import Action
+
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(ins, "_TOURS", {})
+    calls = []
+    table = model.table
+    # a real (short) tour: the first grasp-changing edge out of the start state and back
+    edge = next(e for e in table.successors(table.start_state) if e.kind not in (ins.K_TURN, ins.K_PRETOUCH))
+    there = table.action(table.start_state, edge.edge)
+    back_state, back = ins._nearest(table, edge.target, lambda s: s == table.start_state, 0.0, 10_000)
+    tour = ["show F", there] + [table.action(s, e.edge) for s, e in back]
+
+    def search(t, pretouch=True, max_nodes=0):
+        calls.append(pretouch)
+        return list(tour)
+
+    monkeypatch.setattr(ins, "plan_inspection", search)
+    first = ins.cached_inspection(table, pretouch=True)
+    assert first == tour and calls == [True]
+    assert ins.cached_inspection(table, pretouch=True) == tour and calls == [True]   # memory
+    ins._TOURS.clear()
+    assert ins.cached_inspection(table, pretouch=True) == tour and calls == [True]   # disk
+    assert all(isinstance(a, (str, Action)) for a in first)
+    ins.cached_inspection(table, pretouch=False)  # its own entry, not a stale version of the other
+    assert calls == [True, False]
+    ins._TOURS.clear()
+    ins.cached_inspection(table, pretouch=True)
+    assert calls == [True, False]
+    # a cached tour that does not replay on the table is searched again
+    ins._TOURS.clear()
+    tour[1] = Action(gripper=there.gripper, kind="turn", face="U", angle=90, duration_s=1.0)
+    monkeypatch.setattr(ins, "_replays", lambda t, steps: steps == tour)
+    ins.cached_inspection(table, pretouch=True)
+    assert calls == [True, False, True]

@@ -532,10 +532,10 @@ class PybulletBackend(Backend):
         `rubikbot.sensing.vision.UnreadableFaceletError` (names the facelet) or InvalidCubeError when
         the images do not give a valid cube, RuntimeError when a motion of the tour fails.
         """
-        from rubikbot.backends.pybullet.inspection import plan_inspection
+        from rubikbot.backends.pybullet.inspection import cached_inspection
         from rubikbot.sensing import vision
 
-        steps = plan_inspection(self.model.table, pretouch=self.use_pretouch)
+        steps = cached_inspection(self.model.table, pretouch=self.use_pretouch)
         camera = Camera(self.world, WORKSPACE + np.array([-0.30, 0.0, 0.0]), WORKSPACE, up=(0, 0, 1),
                         fov_deg=20.0, width=160, height=160, lighting=self.lighting)
         images: dict[str, np.ndarray] = {}

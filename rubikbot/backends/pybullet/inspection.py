@@ -7,11 +7,17 @@ it). The tour is the cheapest path over the compiled transition table (regrasps,
 reorientations, no face turns) that visits a visible state for each of the six faces and ends in the
 start state, found by Dijkstra over (state, faces seen). Its actions are ordinary plan Actions with the
 profile's durations, so the inspection is costed like any other motion.
+
+The search takes a few seconds of CPU; `cached_inspection` keeps its result per robot model and
+pre-touch setting in memory and on disk (`rubikbot.cache`, versioned by the transition table's
+version and this module's source), so repeated trials and later runs do not search again.
 """
 
 from __future__ import annotations
 
 import heapq
+import json
+from pathlib import Path
 
 from rubikbot.cube import FACES
 from rubikbot.motion.compiler import CLOSED, K_APPROACH, K_PRETOUCH, K_TURN, TransitionTable, \
@@ -19,6 +25,8 @@ from rubikbot.motion.compiler import CLOSED, K_APPROACH, K_PRETOUCH, K_TURN, Tra
 from rubikbot.motion.grasps import GRASPS
 from rubikbot.motion.orientation import DIRECTION_INDEX, FACE_AT
 from rubikbot.motion.plan import Action
+
+_TOURS: dict[tuple, list] = {}
 
 CAMERA_DIRECTION = DIRECTION_INDEX[(-1, 0, 0)]  # the camera sees the face whose normal points here
 ALL = (1 << 6) - 1
@@ -112,3 +120,63 @@ def plan_inspection(table: TransitionTable, pretouch: bool = True,
         state, path = _nearest(table, state, lambda s: s == start, extra, max_nodes)
         emit(path)
     return steps
+
+
+def _encode(steps: list) -> list:
+    return [step if isinstance(step, str) else step.to_dict() for step in steps]
+
+
+def _decode(items: list) -> list:
+    return [item if isinstance(item, str) else Action.from_dict(item) for item in items]
+
+
+def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: int = 200_000,
+                      use_disk: bool = True) -> list:
+    """`plan_inspection(table, pretouch)`, searched once per robot model: memoised in this process and
+    stored in the on-disk cache. A cached tour is checked against the table before use (every action
+    a transition from the state it is taken in, ending at the start state); if not, it is searched
+    again."""
+    import numpy as np
+
+    from rubikbot.cache import definition_hash, load_or_build
+    from rubikbot.motion.compiler import table_version
+
+    profile = table.profile
+    version = definition_hash(table_version(profile), bool(pretouch), max_nodes,
+                              Path(__file__).read_bytes())
+    key = (version,)
+    steps = _TOURS.get(key)
+    if steps is not None:
+        return list(steps)
+
+    def build():
+        tour = _encode(plan_inspection(table, pretouch=pretouch, max_nodes=max_nodes))
+        return {"tour": np.frombuffer(json.dumps(tour).encode(), dtype=np.uint8)}
+
+    steps = None
+    if use_disk:
+        safe = "".join(ch if ch.isalnum() else "_" for ch in profile.name)
+        arrays = load_or_build(f"inspection-{safe}-{'pretouch' if pretouch else 'blind'}", version, build)
+        try:
+            steps = _decode(json.loads(bytes(np.asarray(arrays["tour"], dtype=np.uint8)).decode()))
+        except (KeyError, ValueError, TypeError):
+            steps = None
+        if steps is not None and not _replays(table, steps):
+            steps = None
+    if steps is None:
+        steps = plan_inspection(table, pretouch=pretouch, max_nodes=max_nodes)
+    _TOURS[key] = steps
+    return list(steps)
+
+
+def _replays(table: TransitionTable, steps: list) -> bool:
+    """Whether the tour's actions are transitions of `table` from its start state back to it."""
+    state = table.start_state
+    for step in steps:
+        if isinstance(step, str):
+            continue
+        e = table.find(state, step)
+        if e is None:
+            return False
+        state, _ = table.next_state(state, e)
+    return state == table.start_state
