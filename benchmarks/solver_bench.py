@@ -102,6 +102,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--states", type=int, default=1000, help="random states for time-to-20")
     parser.add_argument("--budget-states", type=int, default=100, help="states for the budget run")
+    parser.add_argument("--peer-states", type=int, default=1000,
+                        help="the peers solve the first this many states (ratios use the same ones)")
     parser.add_argument("--budget", type=float, default=1.0, help="seconds per cube for length")
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--cold", action="store_true", help="also time a cold table build")
@@ -126,9 +128,10 @@ def main(argv=None):
         runners.update(peers(args.twophase_dir))
 
     results = {}
+    per_state = {}
     for name, run in runners.items():
         times, lengths = [], []
-        for cube in states:
+        for cube in (states if name == "rubikbot" else states[:args.peer_states]):
             started = time.perf_counter()
             answer = run(cube.facelets, 60.0)
             times.append(time.perf_counter() - started)
@@ -136,6 +139,7 @@ def main(argv=None):
             assert cube.apply(moves).is_solved(), (name, cube.facelets, answer)
             lengths.append(len(moves))
         results[name] = summary(times, lengths)
+        per_state[name] = (times, lengths)
         print(f"{name:14s} <=20: median {results[name]['median_ms']:.1f} ms, "
               f"mean {results[name]['mean_ms']:.1f} ms, max {results[name]['max_ms']:.0f} ms, "
               f"mean length {results[name]['mean_length']:.2f}", file=sys.stderr)
@@ -159,10 +163,12 @@ def main(argv=None):
         figures["budget"]["RubikTwoPhase_mean_length"] = statistics.fmean(tp_lengths)
 
     ratios = {}
-    ours = results["rubikbot"]
     for name, res in results.items():
         if name != "rubikbot":
+            n = len(per_state[name][0])
+            ours = summary(per_state["rubikbot"][0][:n], per_state["rubikbot"][1][:n])
             ratios[name] = {k: res[k] / ours[k] for k in ("median_ms", "mean_ms", "max_ms")}
+            ratios[name]["states"] = n
     figures["peer_time_over_rubikbot"] = ratios
 
     if args.json:
@@ -177,8 +183,8 @@ def main(argv=None):
         print(f"{name:14s} {res['median_ms']:7.1f}ms {res['mean_ms']:7.1f}ms {res['p95_ms']:7.1f}ms "
               f"{res['max_ms']:7.0f}ms {res['mean_length']:9.2f}")
     for name, r in ratios.items():
-        print(f"{name} / rubikbot time: median x{r['median_ms']:.2f}, mean x{r['mean_ms']:.2f}, "
-              f"max x{r['max_ms']:.2f}")
+        print(f"{name} / rubikbot time on the same {r['states']} states: median x{r['median_ms']:.2f}, "
+              f"mean x{r['mean_ms']:.2f}, max x{r['max_ms']:.2f}")
     b = figures["budget"]
     line = f"{b['seconds']:g} s budget over {b['states']} states: mean length {b['mean_length']:.2f}"
     if "RubikTwoPhase_mean_length" in b:
