@@ -37,7 +37,11 @@ def calibrate(planner_name: str, model, robot: str | None, turns_n: int, blind_t
     start = Cube.from_scramble(scramble)
     out: dict = {"planner": planner_name, "turns": turns_n}
     for label, pretouch, trials in (("blind", False, blind_trials), ("pretouch", True, pretouch_trials)):
-        plan = planner(model, start, turns, pretouch=pretouch, scramble=scramble)
+        # no cube: every planner executes this fixed task sequence (the joint planner would otherwise
+        # look for its own, shorter solution of the start cube)
+        plan = planner(model, None, turns, pretouch=pretouch, scramble=scramble)
+        if len(plan.turns) != turns_n or not start.apply(plan.turns).is_solved():
+            raise RuntimeError(f"planner {planner_name} changed the task: {len(plan.turns)} turns")
         spec = montecarlo.TrialSpec.make("dryrun", plan, start.facelets, robot, {"errors": True})
         t0 = time.perf_counter()
         reports = montecarlo.run_trials(spec, trials, seed, workers)
@@ -78,16 +82,19 @@ def main(argv: list[str] | None = None) -> int:
     from rubikbot.motion.model import load_model
 
     model = load_model(args.robot)
-    results, skipped = [], []
+    results, skipped, failed = [], [], []
     for name in [p.strip() for p in args.planners.split(",") if p.strip()]:
         if name not in planners.names():
             skipped.append(name)
             continue
-        results.append(calibrate(name, model, args.robot, args.turns, args.blind, args.pretouch,
-                                 args.seed, args.workers))
+        try:
+            results.append(calibrate(name, model, args.robot, args.turns, args.blind, args.pretouch,
+                                     args.seed, args.workers))
+        except Exception as exc:  # a planner that cannot plan the sequence: report it, measure the rest
+            failed.append({"planner": name, "error": f"{type(exc).__name__}: {exc}"})
     doc = {"machine": f"{platform.machine()}, Python {platform.python_version()}",
            "robot": model.profile.name, "seed": args.seed, "results": results,
-           "skipped_planners": skipped}
+           "skipped_planners": skipped, "failed_planners": failed}
     if args.json:
         print(json.dumps(doc, indent=1))
         return 0
@@ -107,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
               f"with pre-touch (of which sensing {p['sensing_seconds_per_turn']} s): overhead "
               f"{r['pretouch_overhead_s_per_turn']} s per turn ({r['pretouch_overhead_share'] * 100:.1f} %)")
         print(f"  motions per turn: {b['plan_motions_per_turn']}")
+    for f in failed:
+        print(f"\nplanner {f['planner']}: could not plan the {args.turns}-turn sequence ({f['error']})")
     for name in skipped:
         print(f"\nplanner {name}: not registered yet (known: {', '.join(planners.names())}); skipped")
     return 0
