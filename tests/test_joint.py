@@ -125,3 +125,32 @@ def test_cli_joint_json_and_errors():
     assert r.exit_code == 2
     r = runner.invoke(main, ["plan", "R U", "--compare"])
     assert r.exit_code == 0 and "sequential" in r.output
+
+
+def test_macro_tables_cached_on_disk(model, tmp_path, monkeypatch):
+    """The class tables are built once, saved under a key of the robot model, and loaded (not rebuilt)
+    by a fresh planner; the loaded tables give the same schedules as the built ones."""
+    from rubikbot import cache
+    from rubikbot.motion.macro import MacroPlanner
+
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path))
+    moves = [m.index for m in parse_moves("R U F' D2 L B2 U' R2 F")]
+    built = MacroPlanner(model.table)
+    a = built.schedule(moves, commute=True)
+    files = [p.name for p in cache.entries()]
+    assert len(files) == 1 and files[0].startswith("macro-pr2-pt-") and built.cache_version() in files[0]
+
+    def no_build(self):
+        raise AssertionError("rebuilt although cached")
+
+    monkeypatch.setattr(MacroPlanner, "_build_arrays", no_build)
+    loaded = MacroPlanner(model.table)
+    b = loaded.schedule(moves, commute=True)
+    assert loaded._store is not None and b.cost == pytest.approx(a.cost, abs=1e-9)
+    assert [e.edge for e in b.edges()[0]] == [e.edge for e in a.edges()[0]]
+    for c in list(built._classes)[:5]:
+        assert loaded._class(c).dist == built._classes[c].dist
+        assert loaded._class(c).entries == built._classes[c].entries
+        assert loaded._class(c).parent == built._classes[c].parent
+    # another key (no pre-touch) is a different entry
+    assert MacroPlanner(model.table, pretouch=False).cache_version() != built.cache_version()

@@ -41,6 +41,7 @@ COMP = tuple(tuple(ROTATION_INDEX[matmul(a, b)] for b in ROTATIONS) for a in ROT
 INV = tuple(next(j for j in range(N_ORIENTATIONS) if COMP[i][j] == 0) for i in range(N_ORIENTATIONS))
 ROT_DIR = tuple(tuple(DIRECTION_INDEX[apply(r, v)] for v in DIRECTIONS) for r in ROTATIONS)
 EPS = 1e-9
+MACRO_VERSION = 1     # bump when the layout or meaning of the cached class tables changes
 
 
 def cid_of(yarm: int, gy: int, cls: int) -> int:
@@ -75,6 +76,7 @@ class MacroPlanner:
         self.open_s = self.sched.open_s
         self.lower = self.sched.lower
         self._store: dict | None = None
+        self._store_tried = False
 
     # -- the class graph (orientation independent) -------------------------------------------------
 
@@ -129,7 +131,14 @@ class MacroPlanner:
         cl = self._classes.get(c0)
         if cl is not None:
             return cl
-        if self._store is not None and c0 in self._store:
+        if not self._store_tried:
+            self._store_tried = True
+            if self.use_disk_cache:
+                self._load_store()
+            cl = self._classes.get(c0)
+            if cl is not None:
+                return cl
+        if self._store is not None and c0 in self._store["row"]:
             cl = self._from_store(c0)
             self._classes[c0] = cl
             return cl
@@ -168,6 +177,90 @@ class MacroPlanner:
                     best[tkey] = (d + cost, w, c2, rid, j)
         for key, lst in raw.items():
             cl.entries[key] = self._prune(sorted(lst.values()), 1, 2)
+        return cl
+
+    # -- the on-disk cache of the class tables -------------------------------------------------------
+
+    use_disk_cache = True
+
+    def start_class(self) -> int:
+        t = self.table
+        _, yl, yr = t.split(t.start_state)
+        yarm = 0 if yr == AWAY else 1
+        return cid_of(yarm, status_grasp(yl if yarm == 0 else yr), AWAY_CLS)
+
+    def cache_version(self) -> str:
+        """Hash of what the class tables depend on: the compiled table's definition (robot profile,
+        start state, compiler version), pre-touch, and this module's layout version."""
+        from rubikbot.cache import definition_hash
+        from rubikbot.motion.compiler import table_version
+
+        return definition_hash(MACRO_VERSION, table_version(self.table.profile), self.pretouch)
+
+    def _build_arrays(self) -> dict:
+        """Build every class reachable from the table's start class and pack them into arrays."""
+        import numpy as np
+
+        todo = [self.start_class()]
+        done: set[int] = set()
+        while todo:
+            c = todo.pop()
+            if c in done:
+                continue
+            done.add(c)
+            cl = self._class(c)
+            for lst in cl.entries.values():
+                for it in lst:
+                    if it[2] not in done:
+                        todo.append(it[2])
+        done |= set(self._classes)
+        ids = sorted(done)
+        n = N_ORIENTATIONS * NC
+        dist = np.full((len(ids), n), np.inf)
+        prid = np.full((len(ids), n), -1, dtype=np.int32)
+        pj = np.full((len(ids), n), -1, dtype=np.int32)
+        rows: list[tuple] = []
+        offsets = [0]
+        for i, c in enumerate(ids):
+            cl = self._classes[c]
+            dist[i] = cl.dist
+            for r, par in enumerate(cl.parent):
+                if par is not None:
+                    prid[i, r], pj[i, r] = par
+            for (d, k), lst in sorted(cl.entries.items()):
+                for cost, w, c2, rid, j, *_ in lst:
+                    rows.append((d * 4 + k, cost, w, c2, rid, j))
+            offsets.append(len(rows))
+        cols = list(zip(*rows)) if rows else [()] * 6
+        return {"ids": np.array(ids, dtype=np.int32), "dist": dist, "parent_rid": prid, "parent_j": pj,
+                "offsets": np.array(offsets, dtype=np.int64),
+                "e_key": np.array(cols[0], dtype=np.int16), "e_cost": np.array(cols[1], dtype=np.float64),
+                "e_w": np.array(cols[2], dtype=np.int16), "e_c2": np.array(cols[3], dtype=np.int32),
+                "e_rid": np.array(cols[4], dtype=np.int32), "e_j": np.array(cols[5], dtype=np.int32)}
+
+    def _load_store(self) -> None:
+        """Load the class tables from the disk cache (building and saving them if absent)."""
+        from rubikbot.cache import load_or_build
+
+        safe = "".join(ch if ch.isalnum() else "_" for ch in self.table.profile.name)
+        name = f"macro-{safe}-{'pt' if self.pretouch else 'nopt'}"
+        arrays = load_or_build(name, self.cache_version(), self._build_arrays)
+        ids = arrays["ids"].tolist()
+        self._store = {"row": {c: i for i, c in enumerate(ids)}, "arrays": arrays}
+
+    def _from_store(self, c0: int) -> _Class:
+        a = self._store["arrays"]
+        i = self._store["row"][c0]
+        cl = _Class()
+        cl.dist = a["dist"][i].tolist()
+        cl.parent = [None if r < 0 else (r, j) for r, j in zip(a["parent_rid"][i].tolist(),
+                                                                a["parent_j"][i].tolist())]
+        lo, hi = int(a["offsets"][i]), int(a["offsets"][i + 1])
+        keys = a["e_key"][lo:hi].tolist()
+        rows = zip(a["e_cost"][lo:hi].tolist(), a["e_w"][lo:hi].tolist(), a["e_c2"][lo:hi].tolist(),
+                   a["e_rid"][lo:hi].tolist(), a["e_j"][lo:hi].tolist())
+        for key, row in zip(keys, rows):
+            cl.entries.setdefault(divmod(key, 4), []).append(row)
         return cl
 
     def _prune(self, items: list, wi: int, ci: int) -> list:
