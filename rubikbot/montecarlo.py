@@ -132,7 +132,8 @@ def _inspect_and_run(spec: TrialSpec, backend: Any, cube: Any, index: int, seed:
         cause = backend.failures[-1] if getattr(backend, "failures", None) else str(exc)
         done = getattr(backend, "inspection_progress", {})
         extras = dict(backend.report_extras())
-        extras.update({"failed_in": "inspection", "inspection_error": str(exc)})
+        extras.update({"failed_in": "inspection", "inspection_error": str(exc), "simulated_time_s": None,
+                       "inspection_time_s": round(done.get("seconds", 0.0), 3)})
         return Report(backend=backend.name, planner=planner_name, robot=backend.model.profile.name,
                       success=False, failure_cause=cause, failure_step=None, turns_planned=0,
                       turns_completed=0, total_time_s=round(done.get("seconds", 0.0), 6),

@@ -294,3 +294,22 @@ def test_quiet_stdout_hides_c_level_writes(capfd):
     print("after", flush=True)
     out = capfd.readouterr().out
     assert "from C" not in out and "from fd 1" not in out and "after" in out
+
+
+def test_pybullet_failure_during_the_inspection_is_a_failed_trial(monkeypatch):
+    from rubikbot.backends.pybullet.backend import PybulletBackend
+
+    def drops(self):
+        self.failures.append("dropped cube")
+        self.inspection_progress = {"seconds": 12.5, "actions": 9}
+        raise RuntimeError("inspection failed at a handoff: dropped cube")
+
+    monkeypatch.setattr(PybulletBackend, "inspect", drops)
+    d = run_json("R U", "--backend", "pybullet", "--trials", "2")
+    assert d["success_rate"] == 0.0 and d["failure_causes"] == {"dropped cube": 2}
+    assert d["by_kind"] == {"inspection": 12.5} and d["inspection_time_s"] == 12.5
+    assert d["inspected_facelets"] is None and d["simulated_time_s"] is None
+    assert d["plan"]["turns"] == 0
+    table = run("R U", "--backend", "pybullet", "--trials", "1")
+    assert table.exit_code == 0, table.output
+    assert "inspection (robot time)" in table.output and "dropped cube" in table.output
