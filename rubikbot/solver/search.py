@@ -89,7 +89,7 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
 
     With `shorten`, each solution lowers the shared bound below its length; without, every
     solution the two-phase search meets within the bound is yielded (distinct phase-1 paths give
-    distinct solutions). Every 8 phase-1 nodes it yields None, so that several searches can take
+    distinct solutions). Every 8 next-to-last phase-1 nodes it yields None, so that several searches can take
     turns. Stops at `deadline[0]` (a `time.perf_counter()` value; the caller may move it).
     """
     twist_move = tables.twist_move
@@ -154,40 +154,46 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
                 return depth + togo2
         return -1
 
-    def phase1(twist: int, flip: int, slc: int, corners: int, ue: int, de: int, depth: int,
-               togo: int, last: int) -> Iterator[tuple[int, ...] | None]:
-        nonlocal counter
-        counter += 1
-        if counter & 1023 == 0 and clock() > deadline[0]:
-            raise Deadline
-        togo -= 1
+    def last_move(twist: int, flip: int, slc: int, corners: int, ue: int, de: int, depth: int,
+                  candidates: tuple[int, ...]) -> list[tuple[int, ...]]:
+        """Solutions whose phase 1 ends with one more move: a quarter turn of R, F, L or B that
+        lands in H (twist, flip and slice all solved), checked without the pruning table. A plain
+        function, not a generator: it runs at most phase-1 nodes."""
+        found = []
         tb = twist * 18
         fb = flip * 18
         sb = slc * 18
-        if togo == 0:
-            # Last phase-1 move: a quarter turn of R, F, L or B that lands in H (twist, flip
-            # and slice all solved), checked without the pruning table.
-            for m in (last_moves[last] if depth else root_last_moves):
-                if twist_move[tb + m] or flip_move[fb + m]:
-                    continue
-                sl = slice_move[sb + m]
-                if sl >= 24:
-                    continue
-                # Most ends are too far from solved for the bound, as corners and slice show.
-                c2 = corners_move[corners * 18 + m]
-                if cornslice[c2 * 24 + sl] > bound_ref[0] - depth - 1:
-                    continue
-                moves[depth] = m
-                length = start_phase2(c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1)
-                if length >= 0:
-                    if shorten:
-                        bound_ref[0] = length - 1
-                    yield tuple(moves[:length])
-                    if depth + 1 > bound_ref[0]:
-                        return
-            if counter & 7 == 0:
-                yield None
+        for m in candidates:
+            if twist_move[tb + m] or flip_move[fb + m]:
+                continue
+            sl = slice_move[sb + m]
+            if sl >= 24:
+                continue
+            # Most ends are too far from solved for the bound, as corners and slice show.
+            c2 = corners_move[corners * 18 + m]
+            if cornslice[c2 * 24 + sl] > bound_ref[0] - depth - 1:
+                continue
+            moves[depth] = m
+            length = start_phase2(c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1)
+            if length >= 0:
+                if shorten:
+                    bound_ref[0] = length - 1
+                found.append(tuple(moves[:length]))
+                if depth + 1 > bound_ref[0]:
+                    break
+        return found
+
+    def phase1(twist: int, flip: int, slc: int, corners: int, ue: int, de: int, depth: int,
+               togo: int, last: int) -> Iterator[tuple[int, ...] | None]:
+        """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root)."""
+        nonlocal counter
+        togo -= 1
+        if togo == 0:  # only at the root, when the cube is one move from H
+            yield from last_move(twist, flip, slc, corners, ue, de, depth, root_last_moves)
             return
+        tb = twist * 18
+        fb = flip * 18
+        sb = slc * 18
         for m in (next_moves[last] if depth else root_moves):
             tw = twist_move[tb + m]
             fl = flip_move[fb + m]
@@ -196,8 +202,19 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
             if prun1[fs_class[fs] + twist_conj[tw * 16 + fs_sym[fs]]] > togo:
                 continue
             moves[depth] = m
-            yield from phase1(tw, fl, sl, corners_move[corners * 18 + m],
-                              u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo, m // 3)
+            if togo > 1:
+                yield from phase1(tw, fl, sl, corners_move[corners * 18 + m],
+                                  u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo, m // 3)
+            else:
+                counter += 1
+                found = last_move(tw, fl, sl, corners_move[corners * 18 + m], u_move[ue * 18 + m],
+                                  d_move[de * 18 + m], depth + 1, last_moves[m // 3])
+                if found:
+                    yield from found
+                elif counter & 7 == 0:
+                    yield None
+                    if counter & 63 == 0 and clock() > deadline[0]:
+                        raise Deadline
             if depth + togo >= bound_ref[0]:
                 # The bound dropped below this phase-1 length: no longer path can beat it.
                 return
