@@ -18,23 +18,32 @@ joint plan is never slower than it.
 
 from __future__ import annotations
 
+import heapq
 import time
 from typing import Iterable
 
 from rubikbot.cube import Cube, MoveLike, parse_moves
+from rubikbot.motion.costsearch import QuickPricer
 from rubikbot.motion.plan import Plan
 from rubikbot.motion.planners.sequential import PlannerError, macro_planner, plan_of
 from rubikbot.motion.schedule import ScheduleError
 
-SCREEN_BEAM = 16
-EXACT_TOP = 2
+SCREEN_BEAM = 8         # quick pricing of every candidate: nodes kept per layer / entries per turn
+SCREEN_FAN = 8
+REFINE_BEAM = 16        # the best REFINE_TOP are priced again with a wider beam
+REFINE_TOP = 32
+FINAL_TOP = 3           # ... the best FINAL_TOP of those scheduled with a FINAL_BEAM-wide beam
+FINAL_BEAM = 32
+EXACT_RESERVE = 0.15    # and the winner exactly if this share of the budget is left
+SEARCH_SHARE = 0.5      # share of the budget for generating and screening candidates
+INF = float("inf")
 
 LAST_STATS: dict = {}
 
 
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
-         timeout: float = 10.0, time_budget: float = 2.0, slack: int = 2) -> Plan:
+         timeout: float = 10.0, time_budget: float = 2.0, slack: int = 4) -> Plan:
     """The fastest plan found for `cube` within `time_budget` seconds (see the module docstring).
 
     `turns`, when given, is one more candidate (e.g. a task plan from the command line); with no
@@ -48,11 +57,14 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     cands: list[tuple[int, ...]] = []
     seen: set[tuple[int, ...]] = set()
 
-    def add(moves) -> None:
-        key = tuple(m.index for m in parse_moves(moves))
-        if key not in seen:
-            seen.add(key)
-            cands.append(key)
+    def add(moves) -> bool:
+        key = moves if isinstance(moves, tuple) and all(isinstance(m, int) for m in moves) \
+            else tuple(m.index for m in parse_moves(moves))
+        if key in seen:
+            return False
+        seen.add(key)
+        cands.append(key)
+        return True
 
     if turns is not None:
         add(turns)
@@ -72,34 +84,56 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         raise PlannerError(str(exc)) from None
     assert best is not None
     first_cost = best.cost
-    screened: list[tuple[float, tuple[int, ...]]] = []
     n_screened = 0
+    n_refined = 0
     if cube is not None and not cube.is_solved():
-        shortest = len(cands[-1])
-        search_until = started + 0.45 * time_budget
-        for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, 0.1 * time_budget)):
-            add(sol.moves)
-            shortest = min(shortest, len(sol))
-        for sol in alternatives(cube, max_length=min(max_length, shortest + slack),
-                                timeout=max(0.05, search_until - time.perf_counter())):
-            add(sol.moves)
-        # screen every candidate quickly, then plan the most promising exactly
-        for cand in cands:
-            if time.perf_counter() > started + 0.8 * time_budget:
-                break
-            res = mp.cost(cand, commute=True, beam=SCREEN_BEAM, bound=best.cost)
+        quick = QuickPricer(mp, beam=SCREEN_BEAM, fan=SCREEN_FAN)
+        fine = QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_BEAM)
+        top: list[tuple[float, tuple[int, ...]]] = []      # max-heap (negated) of the best screened
+
+        def screen(cand: tuple[int, ...]) -> None:
+            nonlocal n_screened
             n_screened += 1
-            if res is not None:
-                screened.append((res[0], cand))
-        screened.sort()
-        for _, cand in screened[:EXACT_TOP]:
-            if time.perf_counter() > deadline and _ != screened[0][0]:
+            lim = -top[0][0] if len(top) >= REFINE_TOP else INF
+            v = quick.price(cand, bound=lim)
+            if v < lim:
+                heapq.heappush(top, (-v, cand))
+                if len(top) > REFINE_TOP:
+                    heapq.heappop(top)
+
+        for cand in cands:
+            screen(cand)
+        shortest = min(len(c) for c in cands)
+        dl = [0.0]
+        for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, 0.1 * time_budget),
+                             deadline=dl):
+            cand = tuple(m.index for m in parse_moves(sol.moves))
+            if add(cand):
+                screen(cand)
+            shortest = min(shortest, len(sol))
+        search_until = started + SEARCH_SHARE * time_budget
+        for sol in alternatives(cube, max_length=min(max_length + slack, shortest + slack),
+                                timeout=max(0.05, search_until - time.perf_counter()), deadline=dl):
+            cand = tuple(m.index for m in parse_moves(sol.moves))
+            if add(cand):
+                screen(cand)
+        # refine the best screened with a wider beam, then plan the most promising exactly
+        refined = sorted((fine.price(c), c) for _, c in top)
+        n_refined = len(refined)
+        chosen = None
+        for v, cand in refined[:FINAL_TOP]:
+            if time.perf_counter() > deadline and chosen is not None:
                 break
-            sched = mp.schedule(cand, commute=True, bound=best.cost)
+            sched = mp.schedule(cand, commute=True, beam=FINAL_BEAM, bound=best.cost)
+            if sched is not None and sched.cost < best.cost - 1e-9:
+                best, chosen = sched, cand
+        if chosen is not None and time.perf_counter() < deadline - EXACT_RESERVE * time_budget:
+            # the winner's exact optimum (the beam may have missed a cheaper schedule)
+            sched = mp.schedule(chosen, commute=True, bound=best.cost)
             if sched is not None and sched.cost < best.cost - 1e-9:
                 best = sched
     LAST_STATS.clear()
-    LAST_STATS.update({"candidates": len(cands), "screened": n_screened, "improving": len(screened),
+    LAST_STATS.update({"candidates": len(cands), "screened": n_screened, "refined": n_refined,
                        "first_solution_cost_s": round(first_cost, 3), "joint_cost_s": round(best.cost, 3),
                        "planning_s": round(time.perf_counter() - started, 3)})
     return plan_of("joint", model, best, cube, scramble, pretouch)
