@@ -37,6 +37,7 @@ def main() -> None:
     planners.get("joint")(model, warm, time_budget=0.5)     # loads solver tables and macro classes
     names = ("fsm", "sequential-optimal", "joint")
     rows = {n: [] for n in names}
+    stats = []
     for i in range(args.states):
         cube = Cube.random(args.seed + i)
         for n in names:
@@ -45,6 +46,9 @@ def main() -> None:
             p = planners.get(n)(model, cube, **opts)
             dt = time.perf_counter() - t0
             validate(p, model, cube)
+            if n == "joint":
+                from rubikbot.motion.planners.joint import LAST_STATS
+                stats.append(dict(LAST_STATS))
             s = p.summary
             regrasps = s.motions - s.turns - sum(1 for a in p.actions if a.kind == "reorient")
             rows[n].append((s.estimated_time_s, s.motions / s.turns, regrasps / s.turns, dt, s.turns))
@@ -69,6 +73,8 @@ def main() -> None:
     print(f"joint / sequential-optimal: {med['joint'] / med['sequential-optimal']:.3f}, per state "
           f"{statistics.median(ratios_s):.3f} (target <= 0.85)")
     print(f"sequential-optimal / fsm: {med['sequential-optimal'] / med['fsm']:.3f}")
+    print(f"joint candidates per state: median {statistics.median(x['candidates'] for x in stats):g}, "
+          f"p10 {pct([x['candidates'] for x in stats], .1):g}, p90 {pct([x['candidates'] for x in stats], .9):g}")
     print(f"joint strictly faster than sequential-optimal on {sum(r < 1 - 1e-9 for r in ratios_s)} of "
           f"{len(ratios_s)} states")
 

@@ -154,3 +154,44 @@ def test_macro_tables_cached_on_disk(model, tmp_path, monkeypatch):
         assert loaded._class(c).parent == built._classes[c].parent
     # another key (no pre-touch) is a different entry
     assert MacroPlanner(model.table, pretouch=False).cache_version() != built.cache_version()
+
+
+@pytest.mark.parametrize("text", ["R U F'", "U D' R2", "F R2 B' U L", "R L U2 D"])
+def test_quick_pricer_bounds_and_unlimited_beam_is_exact(model, text):
+    from rubikbot.motion.costsearch import QuickPricer
+
+    mp = macro_planner(model)
+    moves = [m.index for m in parse_moves(text)]
+    exact = mp.cost(moves, commute=True)[0]
+    wide = QuickPricer(mp, beam=10 ** 6, fan=10 ** 6).price(moves)
+    assert wide == pytest.approx(exact, abs=1e-6)
+    narrow = QuickPricer(mp, beam=2, fan=2)
+    assert narrow.price(moves) >= exact - 1e-9
+    assert narrow.price(moves, bound=exact - 1.0) == float("inf") or narrow.price(moves) < exact - 1.0
+
+
+@pytest.mark.parametrize("scramble", ["R U F", "U D R L2 F B'"])
+def test_cost_search_finds_priced_solutions(model, scramble):
+    import time
+
+    from rubikbot.motion.costsearch import QuickPricer, cost_search
+
+    cube = Cube.from_scramble(scramble)
+    quick = QuickPricer(macro_planner(model), beam=8, fan=8)
+    for view in (0, 1, 2):
+        found = cost_search(quick, cube, float("inf"), time.perf_counter() + 5.0, 8, view=view)
+        assert found, view
+        costs = [c for c, _ in found]
+        assert costs == sorted(costs, reverse=True) and len(set(costs)) == len(costs)
+        for cost, moves in found:
+            assert cube.apply([Move.from_index(m) for m in moves]).is_solved()
+            assert quick.price(moves) == pytest.approx(cost, abs=1e-6)
+        assert len(found[-1][1]) <= len(parse_moves(scramble)) + 2
+
+
+def test_joint_with_cost_guided_search_valid(model):
+    cube = Cube.random(2024)
+    seq = planners.get("sequential-optimal")(model, cube)
+    joint = planners.get("joint")(model, cube, time_budget=1.0, cost_search_share=0.3)
+    validate(joint, model, cube)
+    assert joint.summary.estimated_time_s <= seq.summary.estimated_time_s + 1e-6

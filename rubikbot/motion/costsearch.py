@@ -120,7 +120,7 @@ _OPP_OK = tuple(tuple(m for m in range(18) if last == 6 or (m // 3 != last and m
 
 
 def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_length: int,
-                phase1_slack: int = 2):
+                phase1_slack: int = 2, per_move: float | None = None, view: int = 0):
     """A two-phase-style depth-first search over face turns that prices every node with the robot.
 
     Each node carries the cost vector of its prefix (`QuickPricer.step`; a move of the face opposite
@@ -132,6 +132,9 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
     finishes within `max_length` moves in all, not necessarily by a shortest phase-2 path. Returns
     the (priced cost, move indices) of each cheaper solution found, in order, when the search is
     complete or at `deadline` (a `time.perf_counter()` value).
+
+    `view` 1 or 2 searches the cube turned by 120 or 240 degrees about the URF-DBL diagonal (as the
+    solver's views do; other face turns, other phase-1 subgroup), pricing each move as the cube's own.
     """
     import time
 
@@ -149,7 +152,7 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
     p2index = {m: i for i, m in enumerate(PHASE2_MOVES)}
     p2moves = tuple(tuple(m for m in ms if m in p2index) for ms in _OPP_OK)
     quarter_rflb = frozenset(m for m in range(18) if m // 3 in (1, 2, 4, 5) and m % 3 != 1)
-    lower = min(pricer.lower)
+    lower = min(pricer.lower) + pricer.open_s if per_move is None else per_move
     open_s = pricer.open_s
     clock = time.perf_counter
     step = pricer.step
@@ -162,8 +165,8 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
 
     def child_vec(depth: int, m: int) -> list:
         if depth and (moves[depth - 1] // 3) % 3 == (m // 3) % 3:
-            return step(vecs[depth - 1], (moves[depth - 1], m))
-        return step(vecs[depth], (m,))
+            return step(vecs[depth - 1], (own[moves[depth - 1]], own[m]))
+        return step(vecs[depth], (own[m],))
 
     def tick() -> None:
         counter[0] += 1
@@ -185,7 +188,7 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
             cost = vecs[depth][0][0]
             if cost < best[0]:
                 best[0] = cost
-                found.append((cost - open_s, tuple(moves[:depth])))
+                found.append((cost - open_s, tuple(own[x] for x in moves[:depth])))
             return
         left = max_length - depth - 1
         kids = []
@@ -239,8 +242,11 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
             phase1(tw2, fl2, s2, corners_move[c * 18 + m], u_move[ue * 18 + m], d_move[de * 18 + m],
                    depth + 1, togo - 1, m // 3)
 
-    tw, fl, sl, c = S.start_coordinates(cube)
-    ue, de = S.start_edge4(cube)
+    s_k, s_k_inv, back = S._ROTATIONS[view]
+    seen_as = s_k.multiply(cube).multiply(s_k_inv)
+    own = tuple(back)
+    tw, fl, sl, c = S.start_coordinates(seen_as)
+    ue, de = S.start_edge4(seen_as)
     dist1 = p1_dist(tw, fl, sl)
     try:
         for togo in range(dist1, min(max_length, dist1 + phase1_slack) + 1):

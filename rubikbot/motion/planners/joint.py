@@ -23,7 +23,7 @@ import time
 from typing import Iterable
 
 from rubikbot.cube import Cube, MoveLike, parse_moves
-from rubikbot.motion.costsearch import QuickPricer
+from rubikbot.motion.costsearch import QuickPricer, cost_search
 from rubikbot.motion.plan import Plan
 from rubikbot.motion.planners.sequential import PlannerError, macro_planner, plan_of
 from rubikbot.motion.schedule import ScheduleError
@@ -35,7 +35,8 @@ REFINE_TOP = 32
 FINAL_TOP = 3           # ... the best FINAL_TOP of those scheduled with a FINAL_BEAM-wide beam
 FINAL_BEAM = 32
 EXACT_RESERVE = 0.15    # and the winner exactly if this share of the budget is left
-SEARCH_SHARE = 0.5      # share of the budget for generating and screening candidates
+SEARCH_SHARE = 0.6      # share of the budget for generating and screening candidates
+COST_SEARCH_SHARE = 0.0  # share for the cost-guided search after that (measured: no gain; see docs)
 INF = float("inf")
 
 LAST_STATS: dict = {}
@@ -43,7 +44,8 @@ LAST_STATS: dict = {}
 
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
-         timeout: float = 10.0, time_budget: float = 2.0, slack: int = 4) -> Plan:
+         timeout: float = 10.0, time_budget: float = 2.0, slack: int = 4,
+         cost_search_share: float = COST_SEARCH_SHARE) -> Plan:
     """The fastest plan found for `cube` within `time_budget` seconds (see the module docstring).
 
     `turns`, when given, is one more candidate (e.g. a task plan from the command line); with no
@@ -86,6 +88,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     first_cost = best.cost
     n_screened = 0
     n_refined = 0
+    n_guided = 0
     if cube is not None and not cube.is_solved():
         quick = QuickPricer(mp, beam=SCREEN_BEAM, fan=SCREEN_FAN)
         fine = QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_BEAM)
@@ -117,6 +120,17 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
             cand = tuple(m.index for m in parse_moves(sol.moves))
             if add(cand):
                 screen(cand)
+        if cost_search_share > 0 and top:
+            # the robot-cost-guided two-phase search, seeded with the best screened price
+            seed = min(-v for v, _ in top)
+            until = time.perf_counter() + cost_search_share * time_budget
+            for view in range(3):
+                view_until = time.perf_counter() + (until - time.perf_counter()) / (3 - view)
+                for v, cand in cost_search(quick, cube, seed, view_until, shortest + slack, view=view):
+                    n_guided += 1
+                    seed = min(seed, v)
+                    if add(cand):
+                        heapq.heappush(top, (-v, cand))
         # refine the best screened with a wider beam, then plan the most promising exactly
         refined = sorted((fine.price(c), c) for _, c in top)
         n_refined = len(refined)
@@ -133,7 +147,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
             if sched is not None and sched.cost < best.cost - 1e-9:
                 best = sched
     LAST_STATS.clear()
-    LAST_STATS.update({"candidates": len(cands), "screened": n_screened, "refined": n_refined,
+    LAST_STATS.update({"candidates": len(cands), "screened": n_screened, "refined": n_refined, "guided_found": n_guided,
                        "first_solution_cost_s": round(first_cost, 3), "joint_cost_s": round(best.cost, 3),
                        "planning_s": round(time.perf_counter() - started, 3)})
     return plan_of("joint", model, best, cube, scramble, pretouch)
