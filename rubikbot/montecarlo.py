@@ -146,7 +146,7 @@ def _inspect_and_run(spec: TrialSpec, backend: Any, cube: Any, index: int, seed:
         try:
             plan = planners.get(planner_name)(backend.model, Cube.from_facelets(facelets), None,
                                               pretouch=pretouch)
-        except ValueError as exc:
+        except (ValueError, AssertionError) as exc:  # no plan, or the planner's own check failed
             raise TrialError(f"trial {index}: planner {planner_name} on the inspected cube: {exc}") from None
         _CACHE[pkey] = plan
     report = backend.run(plan, cube, seed=seed)

@@ -313,3 +313,16 @@ def test_pybullet_failure_during_the_inspection_is_a_failed_trial(monkeypatch):
     table = run("R U", "--backend", "pybullet", "--trials", "1")
     assert table.exit_code == 0, table.output
     assert "inspection (robot time)" in table.output and "dropped cube" in table.output
+
+
+def test_planner_internal_failure_is_one_line_exit_1(monkeypatch):
+    import rubikbot.motion.planners.fsm as fsm
+
+    def broken(*args, **kwargs):
+        raise AssertionError("schedule replay: no edge")
+
+    monkeypatch.setattr(fsm, "plan", broken)
+    r = run("R U")
+    assert r.exit_code == 1, r.output
+    assert "planner fsm failed (internal check): schedule replay: no edge" in r.output
+    assert len(r.output.strip().splitlines()) == 1

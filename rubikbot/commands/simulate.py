@@ -158,6 +158,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                 plan = planner(model, start, turns, pretouch=not no_pretouch, scramble=scramble)
             except ValueError as exc:  # PlannerError and friends
                 die(f"planner {planner_name}: {exc}", exit_code=1)
+            except AssertionError as exc:  # a planner's own consistency check: its bug, said in one line
+                die(f"planner {planner_name} failed (internal check): {exc}", exit_code=1)
 
     spec = montecarlo.TrialSpec.make(backend_name, None if inspect else plan, start.facelets, robot,
                                      options, inspect=inspect, record=record_dir, trials=trials)
