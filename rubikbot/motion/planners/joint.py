@@ -1,19 +1,23 @@
 """The joint task-motion planner (planner `joint`; DESIGN §6, the paper's §III proposal).
 
-The search runs over cube states x robot states with execution time as the cost, in three levels:
+The search runs over cube states x robot states with execution time as the cost:
 
 1. candidate face-turn sequences: the solver's first solution, its successively shorter solutions
-   (`solutions`), and many different solutions up to the best length + `slack` (`alternatives`) —
-   longer sequences are kept when their motions are cheaper;
-2. for each candidate, the exact cheapest schedule over (progress in the sequence, robot state) on the
-   compiled table (`rubikbot.motion.macro`): any valid grasp, no forced return home, handoffs,
-   regrasps, reorientations, either direction of a half turn the profile allows, and adjacent turns
-   of opposite faces in either order (``R L == L R``);
-3. anytime under `time_budget`: candidates are screened with a beam-limited (fast, upper-bound) run of
-   the same programme, the most promising are re-planned exactly, and the best plan is kept.
+   (`solutions`, six views), and many different solutions up to the shortest length + `slack`
+   (default 4; `alternatives`) — longer sequences are kept when their motions are cheaper;
+2. every candidate is priced by the robot as it arrives (`costsearch.QuickPricer`: the turn-macro
+   programme with a narrow beam, sharing block prefixes between candidates, branch and bound
+   against the best prices so far; about 1 ms per candidate), the best `REFINE_TOP` are priced
+   again with a wider beam;
+3. optionally (`cost_search_share` > 0; off by default, it found nothing the candidates did not) a
+   two-phase depth-first search over face turns priced by the robot at every node
+   (`costsearch.cost_search`), seeded with the best price;
+4. the best few are scheduled on the compiled table (`rubikbot.motion.macro`: any valid grasp, no
+   forced return home, handoffs, regrasps, reorientations, either direction of a half turn the
+   profile allows, adjacent opposite-face turns in either order), the winner exactly if time is left.
 
-The sequential-optimal plan (the first solution in its given order) is always a candidate, so the
-joint plan is never slower than it.
+The sequential-optimal candidate (the first solution, with its commuting re-orderings) is always
+planned exactly first, so the joint plan is never slower than it.
 """
 
 from __future__ import annotations
