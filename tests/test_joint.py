@@ -195,3 +195,13 @@ def test_joint_with_cost_guided_search_valid(model):
     joint = planners.get("joint")(model, cube, time_budget=1.0, cost_search_share=0.3)
     validate(joint, model, cube)
     assert joint.summary.estimated_time_s <= seq.summary.estimated_time_s + 1e-6
+
+
+@pytest.mark.parametrize("text", ["D2 R2 L' R'", "U2 D U'", "F B2 F2"])
+def test_same_face_turns_brought_together_by_commuting_replay(model, text):
+    """A commuted block can put two turns of one face side by side; the planners still replay and
+    validate (the gripper re-closes on the pose it just opened)."""
+    for name in ("joint", "sequential-optimal"):
+        p = planners.get(name)(model, None, text)
+        validate(p, model, Cube.from_scramble(" ".join(str(m.inverse()) for m in reversed(parse_moves(text)))))
+        assert Cube.solved().apply(p.turns) == Cube.solved().apply(text)

@@ -326,7 +326,12 @@ class Schedule:
                 s = t.split(state)[1 + arm]
                 if s != AWAY:
                     take(K_RETREAT, arm)
-                    if via_home:
+                    if status_grasp(t.split(state)[1 + arm]) == g2:
+                        # back onto the pose it just let go (after a half turn that left the grasp
+                        # as it was, when a commuted block puts two turns of one face together):
+                        # already at that pre-grasp pose; the schedule's cost counted a reposition
+                        pass
+                    elif via_home:
                         take(K_TRANSIT, arm, -1)
                         take(K_TRANSIT, arm, g2)
                     else:
