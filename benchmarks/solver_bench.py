@@ -70,7 +70,8 @@ def peers(twophase_dir):
     try:
         import kociemba  # noqa: F401
 
-        found["kociemba"] = lambda facelets, budget: kociemba.solve(facelets)
+        # kociemba's default bound is 24 moves; ask for <= 20 like the others.
+        found["kociemba"] = lambda facelets, budget: kociemba.solve(facelets, max_depth=20)
     except ImportError:
         pass
     if twophase_dir and os.path.isdir(os.path.join(twophase_dir, "twophase")):
