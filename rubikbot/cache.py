@@ -82,6 +82,18 @@ def _encode(arrays: Mapping[str, np.ndarray]) -> tuple[bytes, list[np.ndarray]]:
     return MAGIC + len(header).to_bytes(8, "little") + header, blobs
 
 
+def _map(fd: int, start: int, size: int) -> np.ndarray:
+    """The file's data as a private, pre-faulted memory map: loading is then a matter of
+    milliseconds instead of copying hundreds of megabytes, and writes stay in this process."""
+    import mmap
+
+    if size == 0:
+        return np.empty(0, dtype=np.uint8)
+    flags = mmap.MAP_PRIVATE | getattr(mmap, "MAP_POPULATE", 0)
+    mapped = mmap.mmap(fd, start + size, flags=flags, prot=mmap.PROT_READ | mmap.PROT_WRITE)
+    return np.frombuffer(mapped, dtype=np.uint8, count=size, offset=start)
+
+
 def load(name: str, version: str) -> Arrays | None:
     """The cached arrays, or None if absent; a corrupt entry warns, is removed, and gives None."""
     import json
@@ -94,9 +106,10 @@ def load(name: str, version: str) -> Arrays | None:
             if fh.read(len(MAGIC)) != MAGIC:
                 raise ValueError("not a rubikbot table file")
             header = json.loads(fh.read(int.from_bytes(fh.read(8), "little")))
-            data = np.empty(header["size"], dtype=np.uint8)
-            if fh.readinto(memoryview(data)) != header["size"] or fh.read(1):
+            start = fh.tell()
+            if os.fstat(fh.fileno()).st_size != start + header["size"]:
                 raise ValueError("wrong length (truncated?)")
+            data = _map(fh.fileno(), start, header["size"])
         arrays = {}
         for e in header["arrays"]:
             chunk = data[e["offset"]:e["offset"] + e["nbytes"]]
