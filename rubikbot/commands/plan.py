@@ -99,10 +99,9 @@ def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None
     checked against the robot's compiled transition table before they are shown.
     """
     from rubikbot.console import EXIT_FAILED, print_json, stdout_console
-    from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, looks_like_moves, parse_moves
+    from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, looks_like_moves
     from rubikbot.motion import planners
     from rubikbot.motion.model import RobotModel
-    from rubikbot.motion.planners.fsm import PlannerError
     from rubikbot.motion.validate import ValidationError, validate
 
     try:
@@ -122,28 +121,12 @@ def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None
     except planners.UnknownPlannerError as exc:
         die(str(exc))
     model = RobotModel(_profile(robot))
-    turns = None
-    if turns_text is not None:
-        try:
-            turns = parse_moves(turns_text)
-        except InvalidMoveError as exc:
-            die(f"bad --turns: {exc}")
-        if not start.apply(turns).is_solved():
-            die("the --turns do not solve the cube")
-    else:
-        from rubikbot.solver import NoSolutionError, solve
-
-        try:
-            turns = solve(start, max_length=max_length, timeout=timeout).moves
-        except NoSolutionError as exc:
-            die(str(exc), EXIT_FAILED)
-    from rubikbot.motion.planners.sequential import PlannerError as SeqError
-
+    turns = _task_turns(start, turns_text, max_length, timeout)
     extra = {"time_budget": time_budget} if planner_name == "joint" else {}
     try:
         result = planner_fn(model, start, turns, pretouch=pretouch, scramble=scramble, **extra)
         validate(result, model, start)
-    except (PlannerError, SeqError, ValidationError) as exc:
+    except (planners.PlannerError, ValidationError) as exc:
         die(f"planner {planner_name}: {exc}", EXIT_FAILED)
     if output:
         try:
@@ -161,20 +144,11 @@ def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None
     _print_plan(stdout_console(), result)
 
 
-def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json) -> None:
-    """fsm, sequential-optimal and joint on the same cube, side by side (all validated)."""
-    import time
-
-    from rubikbot.console import EXIT_FAILED, print_json, stdout_console
+def _task_turns(start, turns_text: str | None, max_length: int, timeout: float):
+    """The task plan: `--turns` if given (checked to solve the cube), else the solver's."""
+    from rubikbot.console import EXIT_FAILED
     from rubikbot.cube import InvalidMoveError, parse_moves
-    from rubikbot.motion import planners
-    from rubikbot.motion.model import RobotModel
-    from rubikbot.motion.planners.fsm import PlannerError
-    from rubikbot.motion.planners.sequential import PlannerError as SeqError
-    from rubikbot.motion.validate import ValidationError, validate
-    from rubikbot.solver import NoSolutionError, solve
 
-    model = RobotModel(_profile(robot))
     if turns_text is not None:
         try:
             turns = parse_moves(turns_text)
@@ -182,11 +156,26 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
             die(f"bad --turns: {exc}")
         if not start.apply(turns).is_solved():
             die("the --turns do not solve the cube")
-    else:
-        try:
-            turns = solve(start, max_length=max_length, timeout=timeout).moves
-        except NoSolutionError as exc:
-            die(str(exc), EXIT_FAILED)
+        return turns
+    from rubikbot.solver import NoSolutionError, solve
+
+    try:
+        return solve(start, max_length=max_length, timeout=timeout).moves
+    except NoSolutionError as exc:
+        die(str(exc), EXIT_FAILED)
+
+
+def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json) -> None:
+    """fsm, sequential-optimal and joint on the same cube, side by side (all validated)."""
+    import time
+
+    from rubikbot.console import EXIT_FAILED, print_json, stdout_console
+    from rubikbot.motion import planners
+    from rubikbot.motion.model import RobotModel
+    from rubikbot.motion.validate import ValidationError, validate
+
+    model = RobotModel(_profile(robot))
+    turns = _task_turns(start, turns_text, max_length, timeout)
     rows = []
     for name in ("fsm", "sequential-optimal", "joint"):
         fn = planners.get(name)
@@ -196,7 +185,7 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
             result = fn(model, start, turns, pretouch=pretouch, scramble=scramble, **opts)
             seconds = time.perf_counter() - t0
             validate(result, model, start)
-        except (PlannerError, SeqError, ValidationError) as exc:
+        except (planners.PlannerError, ValidationError) as exc:
             die(f"planner {name}: {exc}", EXIT_FAILED)
         s = result.summary
         rows.append({"planner": name, "turns": s.turns, "motions": s.motions,

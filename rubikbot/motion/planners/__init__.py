@@ -26,6 +26,10 @@ class UnknownPlannerError(ValueError):
     """No planner of that name."""
 
 
+class PlannerError(ValueError):
+    """The profile cannot carry out the plan under the planner's constraints."""
+
+
 def names() -> list[str]:
     return sorted(PLANNERS)
 

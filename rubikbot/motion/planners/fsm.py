@@ -24,10 +24,7 @@ from rubikbot.motion.compiler import AWAY, CLOSED, TransitionTable, status_grasp
 from rubikbot.motion.grasps import GRASPS, Grasp
 from rubikbot.motion.orientation import normal_of
 from rubikbot.motion.plan import GRIPPERS, Action, Plan
-
-
-class PlannerError(ValueError):
-    """The profile cannot carry out the plan under the planner's constraints."""
+from rubikbot.motion.planners import PlannerError
 
 
 TURN_ANGLES = {1: (90,), 3: (-90,), 2: (180, -180)}

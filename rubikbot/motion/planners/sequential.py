@@ -10,13 +10,10 @@ from typing import Iterable
 from rubikbot.cube import Cube, Move, MoveLike, parse_moves
 from rubikbot.motion.compiler import expand_actions
 from rubikbot.motion.plan import Plan
+from rubikbot.motion.planners import PlannerError
 from rubikbot.motion.schedule import Schedule, ScheduleError
 
 _PLANNERS: dict = {}
-
-
-class PlannerError(ValueError):
-    """The profile cannot perform the plan."""
 
 
 def macro_planner(model, pretouch: bool = True):
