@@ -199,7 +199,7 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
 
     table = Table(title=f"Planners compared (robot {model.profile.name})")
     for col in ("planner", "turns", "motions", "primitive moves", "estimated time", "planning time"):
-        table.add_column(col, justify="left" if col == "planner" else "right")
+        table.add_column(col, justify="left" if col == "planner" else "right", no_wrap=col == "planner")
     for r in rows:
         table.add_row(r["planner"], str(r["turns"]), str(r["motions"]), str(r["primitive_moves"]),
                       f"{r['estimated_time_s']:.1f} s", f"{r['planning_time_s']:.2f} s")
