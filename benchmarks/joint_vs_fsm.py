@@ -17,7 +17,6 @@ import time
 from rubikbot.cube import Cube
 from rubikbot.motion import planners
 from rubikbot.motion.model import load_model
-from rubikbot.motion.plan import count_motions
 from rubikbot.motion.validate import validate
 
 

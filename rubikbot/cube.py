@@ -367,7 +367,7 @@ class Cube:
             return cls.from_facelets(text)
         try:
             return cls.from_scramble(text)
-        except InvalidMoveError as exc:
+        except InvalidMoveError:
             tokens = text.split()
             if len(tokens) == 1 and len(tokens[0]) > 3:
                 raise WrongLengthError("neither moves (separate moves by spaces) nor a facelet "

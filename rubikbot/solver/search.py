@@ -5,7 +5,7 @@ from the exact phase-1 distance upwards; each phase-1 path that ends in H with a
 L or B is extended by an optimal phase-2 search within H. Every solution shorter than the current bound
 is yielded; in "shorten" mode the bound then drops below it, so solutions come shortest-last.
 
-Hot loops use flat lists and bytes, local variables, and no numpy scalars.
+Hot loops use flat lists and byte memoryviews, local variables, and no numpy scalars.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ _NEXT_MOVES2 = tuple(
 # A phase-1 path must end with a quarter turn of R, F, L or B (otherwise a shorter one ends in H).
 _PHASE1_LAST = frozenset(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
 _LAST_MOVES = tuple(tuple(m for m in moves if m in _PHASE1_LAST) for moves in _NEXT_MOVES)
-
 
 
 def start_coordinates(cube: Cube) -> tuple[int, int, int, int]:

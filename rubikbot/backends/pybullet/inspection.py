@@ -19,7 +19,6 @@ import heapq
 import json
 from pathlib import Path
 
-from rubikbot.cube import FACES
 from rubikbot.motion.compiler import CLOSED, K_APPROACH, K_PRETOUCH, K_TURN, TransitionTable, \
     _pretouch_action, status_grasp, status_mode
 from rubikbot.motion.grasps import GRASPS
