@@ -179,6 +179,14 @@ def test_no_solution_for_an_impossible_bound(solver_tables):
     assert list(solutions("R U F", max_length=2, timeout=1.0)) == []
 
 
+def test_a_complete_search_says_no_solution_exists(solver_tables):
+    # Within one bound the search misses no solution, so running out of paths is a proof.
+    with pytest.raises(NoSolutionError, match=r"at most 2 moves exists"):
+        solve("R U F", max_length=2, timeout=30.0)
+    with pytest.raises(NoSolutionError, match=r"found within 0.05 s"):
+        solve(Cube.random(5), max_length=15, timeout=0.05)
+
+
 def test_every_input_form(solver_tables):
     scramble = "R U2 F' L D B2"
     cube = Cube.from_scramble(scramble)

@@ -112,6 +112,10 @@ def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: fl
         if target_length is not None and len(sol) <= target_length:
             break
     if best is None:
+        if deadline[0] and time.perf_counter() < deadline[0]:
+            # The search ran to completion, and within one bound it misses no solution.
+            raise NoSolutionError(f"no solution of at most {max_length} moves exists "
+                                  "(the search within that bound ran to completion)")
         raise NoSolutionError(f"no solution of at most {max_length} moves found within {timeout:g} s")
     return best
 
