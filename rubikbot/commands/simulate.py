@@ -14,7 +14,7 @@ from rubikbot.console import die
 @click.option("--planner", "planner_name", default=None,
               help="Motion planner (fsm, joint, ...; default fsm).")
 @click.option("--robot", metavar="FILE", default=None, help="Robot profile YAML (default: the PR2).")
-@click.option("--trials", type=int, default=None, help="Executions of the plan  [default: 100].")
+@click.option("--trials", type=int, default=None, help="Executions of the plan  [default: 100 on the dry run, 1 on a physical backend].")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of every random draw (trial i uses a seed spawned from (seed, i)).")
 @click.option("--no-pretouch", is_flag=True, help="Plan without pre-touch scans (fails after ~8 turns).")
@@ -115,7 +115,9 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         if trials is not None and trials != protocol_mn[0]:
             die(f"--trials {trials} contradicts --protocol {protocol} (M = {protocol_mn[0]} trials)")
         trials = protocol_mn[0]
-    trials = trials or 100
+    if trials is None:
+        # A physical trial takes tens of seconds of wall time; a dry-run trial milliseconds.
+        trials = 1 if physical else 100
 
     model = _model(robot)
     _check_sensing(model, no_errors)
