@@ -115,10 +115,6 @@ class Timeout(Exception):
     """The cost-guided search ran out of time."""
 
 
-_OPP_OK = tuple(tuple(m for m in range(18) if last == 6 or (m // 3 != last and m // 3 != last - 3))
-                for last in range(7))   # after face `last` (6: none): not that face; U before D etc.
-
-
 def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_length: int,
                 phase1_slack: int = 2, per_move: float | None = None, view: int = 0):
     """A two-phase-style depth-first search over face turns that prices every node with the robot.
@@ -150,8 +146,9 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
     c_class, c_sym = T.corner_class, T.corner_sym
     prun1, prun2, cornslice = T.phase1_prun, T.phase2_prun, T.cornslice_prun
     p2index = {m: i for i, m in enumerate(PHASE2_MOVES)}
-    p2moves = tuple(tuple(m for m in ms if m in p2index) for ms in _OPP_OK)
-    quarter_rflb = frozenset(m for m in range(18) if m // 3 in (1, 2, 4, 5) and m % 3 != 1)
+    next_moves = S.NEXT_MOVES
+    p2moves = tuple(tuple(m for m in ms if m in p2index) for ms in next_moves)
+    quarter_rflb = S.PHASE1_LAST
     lower = min(pricer.lower) + pricer.open_s if per_move is None else per_move
     open_s = pricer.open_s
     clock = time.perf_counter
@@ -221,7 +218,7 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
                     phase2(c, ud, sl, depth, last)
             return
         kids = []
-        for m in _OPP_OK[last]:
+        for m in next_moves[last]:
             tw2 = twist_move[tw * 18 + m]
             fl2 = flip_move[fl * 18 + m]
             s2 = slice_move[sl * 18 + m]
@@ -242,7 +239,7 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
             phase1(tw2, fl2, s2, corners_move[c * 18 + m], u_move[ue * 18 + m], d_move[de * 18 + m],
                    depth + 1, togo - 1, m // 3)
 
-    s_k, s_k_inv, back = S._ROTATIONS[view]
+    s_k, s_k_inv, back = S.ROTATIONS[view]
     seen_as = s_k.multiply(cube).multiply(s_k_inv)
     own = tuple(back)
     tw, fl, sl, c = S.start_coordinates(seen_as)
@@ -250,7 +247,7 @@ def cost_search(pricer: QuickPricer, cube, bound: float, deadline: float, max_le
     dist1 = p1_dist(tw, fl, sl)
     try:
         for togo in range(dist1, min(max_length, dist1 + phase1_slack) + 1):
-            phase1(tw, fl, sl, c, ue, de, 0, togo, 6)
+            phase1(tw, fl, sl, c, ue, de, 0, togo, S.NO_FACE)
     except Timeout:
         pass
     return found

@@ -17,19 +17,19 @@ from rubikbot.cube import FACES, MOVE_CUBIES, Cube
 from rubikbot.solver import coords as C
 from rubikbot.solver.tables import PHASE2_MOVES, Tables
 
-_NO_FACE = 6
+NO_FACE = 6
 # Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
 # and of two opposite faces only U before D, R before L, F before B.
-_NEXT_MOVES = tuple(
-    tuple(m for m in range(18) if last == _NO_FACE or (m // 3 != last and m // 3 != last - 3))
+NEXT_MOVES = tuple(
+    tuple(m for m in range(18) if last == NO_FACE or (m // 3 != last and m // 3 != last - 3))
     for last in range(7))
-_NEXT_MOVES2 = tuple(
+NEXT_MOVES2 = tuple(
     tuple((i, m) for i, m in enumerate(PHASE2_MOVES)
-          if last == _NO_FACE or (m // 3 != last and m // 3 != last - 3))
+          if last == NO_FACE or (m // 3 != last and m // 3 != last - 3))
     for last in range(7))
 # A phase-1 path must end with a quarter turn of R, F, L or B (otherwise a shorter one ends in H).
-_PHASE1_LAST = frozenset(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
-_LAST_MOVES = tuple(tuple(m for m in moves if m in _PHASE1_LAST) for moves in _NEXT_MOVES)
+PHASE1_LAST = frozenset(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
+_LAST_MOVES = tuple(tuple(m for m in moves if m in PHASE1_LAST) for moves in NEXT_MOVES)
 
 
 def start_coordinates(cube: Cube) -> tuple[int, int, int, int]:
@@ -53,7 +53,7 @@ def _root_moves(cube: Cube) -> tuple[int, ...]:
     state = cube.cubies
     stabiliser = [s for s in range(1, S.N_SYM) if S.conj(state, s) == state]
     if not stabiliser:
-        return _NEXT_MOVES[_NO_FACE]
+        return NEXT_MOVES[NO_FACE]
     conj_move = _move_conj()
     return tuple(m for m in range(18) if all(conj_move[m][s] >= m for s in stabiliser))
 
@@ -106,9 +106,9 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
     prun1 = tables.phase1_prun
     prun2 = tables.phase2_prun
     cornslice = tables.cornslice_prun
-    next_moves = _NEXT_MOVES
-    next_moves2 = _NEXT_MOVES2
-    phase1_last = _PHASE1_LAST
+    next_moves = NEXT_MOVES
+    next_moves2 = NEXT_MOVES2
+    phase1_last = PHASE1_LAST
     last_moves = _LAST_MOVES
     clock = time.perf_counter
 
@@ -147,7 +147,7 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
         d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
         if d_ud > d2:
             d2 = d_ud
-        last = moves[depth - 1] // 3 if depth else _NO_FACE
+        last = moves[depth - 1] // 3 if depth else NO_FACE
         for togo2 in range(d2, limit + 1):
             if phase2(corners, ud, slc, depth, togo2, last):
                 return depth + togo2
@@ -233,7 +233,7 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
                 yield tuple(moves[:length])
         togo1 = max(dist1, 1)
         while togo1 <= bound_ref[0]:
-            yield from phase1(twist, flip, slc, corners, ue, de, 0, togo1, _NO_FACE)
+            yield from phase1(twist, flip, slc, corners, ue, de, 0, togo1, NO_FACE)
             togo1 += 1
     except Deadline:
         return
@@ -263,7 +263,7 @@ def _rotations():
     return tuple(out)
 
 
-_ROTATIONS = _rotations()
+ROTATIONS = _rotations()
 _INVERSE_MOVE = tuple((m // 3) * 3 + 2 - m % 3 for m in range(18))
 
 
@@ -276,7 +276,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: list[flo
     views = []
     seen_views: list[Cube] = []
     for k in range(min(directions, 6)):
-        s_k, s_k_inv, back = _ROTATIONS[k % 3]
+        s_k, s_k_inv, back = ROTATIONS[k % 3]
         inverted = k >= 3
         base = cube.inverse() if inverted else cube
         view = s_k.multiply(base).multiply(s_k_inv)
