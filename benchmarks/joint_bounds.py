@@ -176,6 +176,8 @@ def segment_counts(max_len: int, served: set[frozenset[int]]) -> list[list[int]]
                 for j, c in counts.items():
                     slot[j + extra] = slot.get(j + extra, 0) + c
         layer = nxt
+    for length in range(1, max_len + 1):      # every face sequence is counted once
+        assert sum(a[length]) == N_FACES * (N_FACES - 1) ** (length - 1)
     return a
 
 
