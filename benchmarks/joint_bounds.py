@@ -181,6 +181,28 @@ def segment_counts(max_len: int, served: set[frozenset[int]]) -> list[list[int]]
     return a
 
 
+def greedy_segments(faces) -> int:
+    """The fewest segments a face sequence (cube faces as URFDLB indices) can be cut into."""
+    n, seg = 0, ()
+    for f in faces:
+        if f in seg or (len(seg) == 1 and (seg[0] - f) % 6 != 3):
+            seg = tuple(sorted(set(seg) | {f}))
+            continue
+        n, seg = n + 1, (f,)
+    return n
+
+
+def model_cost(g: dict[str, float], first: float, plan) -> float:
+    """The bound's cost model for the turns a plan performs, in the order it performs them."""
+    turns = [a for a in plan.actions if a.kind == "turn"]
+    if not turns:
+        return 0.0
+    faces = ["URFDLB".index(a.face) for a in turns]
+    rolls = sum(g["half_roll_s"] if abs(a.angle) == 180 else g["quarter_roll_s"] for a in turns)
+    segs = greedy_segments(faces)
+    return first + rolls + (len(turns) - 1) * g["gap_same_s"] + (segs - 1) * (g["gap_switch_s"] - g["gap_same_s"])
+
+
 def median_bound(g: dict[str, float], first: float, served, quantiles=(0.1, 0.5, 0.9), max_len: int = 40):
     """The smallest plan costs C such that the sequences costing <= C can solve the given share of
     all states (rule 5). Also the (L, j) of the bound for the median."""
@@ -240,6 +262,7 @@ def main() -> None:
 
     names = ["fsm", "sequential-optimal"] + (["joint"] if args.joint else [])
     times = {n: [] for n in names}
+    excess = {n: [] for n in names}
     if args.states:
         planners.get("sequential-optimal")(model, Cube.random(10 ** 6), pretouch=pretouch)   # warm tables
     for i in range(args.states):
@@ -247,7 +270,12 @@ def main() -> None:
         for n in names:
             p = planners.get(n)(model, cube, pretouch=pretouch)
             validate(p, model, cube)
-            times[n].append(p.summary.estimated_time_s)
+            t = p.summary.estimated_time_s
+            lower = model_cost(g, first, p)
+            if lower > t + 1e-6:
+                sys.exit(f"the cost model exceeds a real {n} plan of state {args.seed + i}: {lower:.2f} > {t:.2f} s")
+            times[n].append(t)
+            excess[n].append(t - lower)
     med = {n: statistics.median(v) for n, v in times.items() if v}
 
     result = {
@@ -262,6 +290,7 @@ def main() -> None:
         "bound_s": {f"q{int(q * 100)}": {"cost_s": round(c, 1), "turns": length, "segments": j}
                     for q, (c, length, j) in bound.items()},
         "medians_s": {n: round(v, 1) for n, v in med.items()},
+        "plan_over_model_median_s": {n: round(statistics.median(v), 1) for n, v in excess.items() if v},
     }
     b50 = bound[0.5][0]
     if med:
@@ -281,7 +310,8 @@ def main() -> None:
         print(f"lower bound on the {int(q * 100)}th percentile of the optimum over random states: {c:.1f} s "
               f"(reached first by {length} turns in {j} segments)")
     for n, v in med.items():
-        print(f"{n:20s} median {v:7.1f} s over {args.states} states; bound / median = {b50 / v:.3f}")
+        print(f"{n:20s} median {v:7.1f} s over {args.states} states; bound / median = {b50 / v:.3f}; "
+              f"its plans cost {statistics.median(excess[n]):.1f} s (median) above the model of their own turns")
     if "fsm" in med and "sequential-optimal" in med:
         print(f"so any planner's median is >= {b50 / med['fsm']:.3f} x fsm (target 0.5) and "
               f">= {b50 / med['sequential-optimal']:.3f} x sequential-optimal (target 0.85)")
