@@ -45,8 +45,7 @@ import time
 
 from rubikbot.cube import Cube
 from rubikbot.motion import planners, rules
-from rubikbot.motion.compiler import AWAY, CLOSED, K_APPROACH, K_OPEN, K_PRETOUCH, K_TURN, status_grasp, \
-    status_mode
+from rubikbot.motion.compiler import K_APPROACH, K_OPEN, K_PRETOUCH, K_TURN
 from rubikbot.motion.grasps import GRASPS
 from rubikbot.motion.model import load_model
 from rubikbot.motion.orientation import DIRECTIONS
@@ -76,55 +75,34 @@ def gap_formulas(profile, pretouch: bool) -> dict[str, float]:
             "half_roll_s": d.roll(180)}
 
 
-def dijkstra_gaps(table, source: int, holder: int, face: int, pretouch: bool, limit: float):
-    """Cheapest time from a post-turn state to the next turn of another face: (same holder, holder
-    opened). Labels carry the cube face last turned (tracked through reorients) and whether the
-    holder opened."""
+def cheapest_next_turn(table, source: int, pretouch: bool, holder: int = -1, face: int = -1,
+                       limit: float = math.inf) -> tuple[float, float]:
+    """Cheapest time from `source` to a turn of a cube face other than `face`, roll excluded:
+    (with `holder` never opening, with it opening on the way). Labels carry whether the holder opened;
+    the cube face is tracked through reorients by the turn edges' moves."""
     extra = table.pretouch_s if pretouch else 0.0
     best = {(source, False): 0.0}
     heap = [(0.0, source, False)]
     found = {False: math.inf, True: math.inf}
     while heap:
         cost, state, opened = heapq.heappop(heap)
-        if found[False] < math.inf and found[True] < math.inf or cost > limit:
+        if found[False] < math.inf and (found[True] < math.inf or holder < 0) or cost > limit:
             break
         if cost > best[(state, opened)]:
             continue
         for e in table.successors(state):
             if e.kind == K_PRETOUCH:
                 continue
-            c = cost + e.duration + (extra if e.kind == K_APPROACH else 0.0)
             if e.kind == K_TURN:
                 if e.move // 3 != face:
                     found[opened] = min(found[opened], cost)
                 continue
+            c = cost + e.duration + (extra if e.kind == K_APPROACH else 0.0)
             op = opened or (e.kind == K_OPEN and e.gripper == holder)
-            key = (e.target, op)
-            if c < best.get(key, math.inf) - 1e-9:
-                best[key] = c
+            if c < best.get((e.target, op), math.inf) - 1e-9:
+                best[(e.target, op)] = c
                 heapq.heappush(heap, (c, e.target, op))
     return found[False], found[True]
-
-
-def first_turn_cost(table, pretouch: bool) -> float:
-    """Cheapest time from the start state to the first turn (the roll not included)."""
-    extra = table.pretouch_s if pretouch else 0.0
-    best = {table.start_state: 0.0}
-    heap = [(0.0, table.start_state)]
-    while heap:
-        cost, state = heapq.heappop(heap)
-        if cost > best[state]:
-            continue
-        for e in table.successors(state):
-            if e.kind == K_TURN:
-                return cost
-            if e.kind == K_PRETOUCH:
-                continue
-            c = cost + e.duration + (extra if e.kind == K_APPROACH else 0.0)
-            if c < best.get(e.target, math.inf) - 1e-9:
-                best[e.target] = c
-                heapq.heappush(heap, (c, e.target))
-    raise RuntimeError("no turn is reachable from the start state")
 
 
 def post_turn_samples(table, n: int, seed: int):
@@ -245,12 +223,12 @@ def main() -> None:
     table = model.table
     served = served_face_sets()
     g = gap_formulas(model.profile, pretouch)
-    first = first_turn_cost(table, pretouch)
+    first = cheapest_next_turn(table, table.start_state, pretouch)[0]
 
     t0 = time.perf_counter()
     checks = []
     for state, holder, face in post_turn_samples(table, args.check, args.seed):
-        same, switch = dijkstra_gaps(table, state, holder, face, pretouch, g["gap_switch_s"] + 1.0)
+        same, switch = cheapest_next_turn(table, state, pretouch, holder, face, g["gap_switch_s"] + 1.0)
         checks.append((same, switch))
         if same < g["gap_same_s"] - 1e-9 or switch < g["gap_switch_s"] - 1e-9:
             sys.exit(f"gap check failed from {table.describe(state)}: found {same:.2f} / {switch:.2f} s, "
