@@ -145,6 +145,19 @@ def test_missing_file(runner, no_tables, tmp_path):
     assert "Traceback" not in result.output
 
 
+def test_binary_file_is_one_line_error(runner, no_tables, tmp_path):
+    path = tmp_path / "cubes.bin"
+    path.write_bytes(b"\xfa\xfb\x00\x01garbage\n")
+    result = run(runner, "solve", "--file", str(path))
+    assert result.exit_code == 2, result.output
+    assert "cubes.bin" in result.stderr and "UTF-8" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.output
+    result = run(runner, "solve", "-", input=b"\xfa\xfb\n")
+    assert result.exit_code == 2, result.output
+    assert "stdin" in result.stderr and "UTF-8" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.output
+
+
 def test_no_cube_given(runner, no_tables):
     result = run(runner, "solve")
     assert result.exit_code == 2

@@ -16,21 +16,24 @@ def _inputs(cubes: tuple[str, ...], file: str | None) -> Iterator[str]:
     if file is not None:
         try:
             with open(file, encoding="utf-8") as fh:
-                yield from _lines(fh)
+                yield from _lines(fh, file)
         except OSError as exc:
             die(f"cannot read {file}: {exc.strerror}")
     for cube in cubes:
         if cube == "-":
-            yield from _lines(sys.stdin)
+            yield from _lines(sys.stdin, "stdin")
         else:
             yield cube
 
 
-def _lines(stream: Iterable[str]) -> Iterator[str]:
-    for line in stream:
-        text = line.strip()
-        if text and not text.startswith("#"):
-            yield text
+def _lines(stream: Iterable[str], name: str) -> Iterator[str]:
+    try:
+        for line in stream:
+            text = line.strip()
+            if text and not text.startswith("#"):
+                yield text
+    except UnicodeDecodeError as exc:
+        die(f"cannot read {name}: not UTF-8 text (invalid byte 0x{exc.object[exc.start]:02x})")
 
 
 def table_progress():
