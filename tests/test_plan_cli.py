@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from click.testing import CliRunner
 
 from rubikbot.cli import main
 from rubikbot.cube import Cube
 from rubikbot.motion.model import load_model
 from rubikbot.motion.plan import Plan
+from rubikbot.motion.profile import DEFAULT_PROFILE
 from rubikbot.motion.validate import validate
 
 
@@ -81,3 +83,58 @@ def test_example_profile_runs_every_face_turn():
     plan = planners.get("fsm")(model, cube, moves)
     validate(plan, model)
     assert model.table.n_configs > load_model().table.n_configs  # more reach, more states
+
+
+# -- broken robot profiles: one line naming the file and the key, exit 2 ------------------------------
+
+PR2_TEXT = DEFAULT_PROFILE.read_text(encoding="utf-8")
+
+# (old text, new text, message): each edit of the PR2 profile and the error it must give
+PROFILE_EDITS = {
+    "missing key": ("  close_s: 1.1\n", "", "r.yaml: durations.close_s: expected a positive number"),
+    "wrong type": ("close_s: 1.1", "close_s: fast", "r.yaml: durations.close_s: expected a positive number"),
+    "unknown top-level key": ("\npretouch:", "\ncolour: red\npretouch:", "r.yaml: colour: unknown key"),
+    "misspelt rules key": ("  reorient_angles:", "  reorient_angle:", "r.yaml: rules.reorient_angle: unknown key"),
+    "unknown turner key": ("    span: C", "    span: C\n    width: 3", "r.yaml: rules.turner.width: unknown key"),
+    "unknown start key": ("  right: away", "  right: away\n  both: true", "r.yaml: start.both: unknown key"),
+    "unknown arm key": ('    headings: ["+x", "-x", "+y", "+z", "-z"]',
+                        '    headings: ["+x", "-x", "+y", "+z", "-z"]\n    reach_mm: 900',
+                        "r.yaml: arms.right.reach_mm: unknown key"),
+    "unknown fsm key": ("    faces: UDL", "    faces: UDL\n    face: U", "r.yaml: fsm.right.face: unknown key"),
+    "bad grasp id": ('left: "-y/r0/d2/C"', 'left: "-y/r9/d2/C"', "r.yaml: start.left: "),
+    "YAML syntax": ("  turner:", "  turner: [", "r.yaml: not valid YAML at line"),
+}
+
+
+@pytest.mark.parametrize("edit", sorted(PROFILE_EDITS))
+@pytest.mark.parametrize("command", [["grasps"], ["plan", "R", "--turns", "R'"]], ids=["grasps", "plan"])
+def test_broken_profile_names_file_and_key(tmp_path, command, edit):
+    old, new, message = PROFILE_EDITS[edit]
+    assert old in PR2_TEXT, old
+    path = tmp_path / "r.yaml"
+    path.write_text(PR2_TEXT.replace(old, new, 1), encoding="utf-8")
+    result = CliRunner().invoke(main, [*command, "--robot", str(path)])
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_yaml_error_says_what_is_wrong(tmp_path):
+    path = tmp_path / "r.yaml"
+    path.write_text(PR2_TEXT.replace("  turner:", "  turner: [", 1), encoding="utf-8")
+    result = CliRunner().invoke(main, ["grasps", "--robot", str(path)])
+    assert result.exit_code == 2
+    assert "r.yaml: not valid YAML at line 20" in result.output
+    assert "expected" in result.output.split("line 20", 1)[1]   # the parser's reason, not only a place
+
+
+@pytest.mark.parametrize("command", [["grasps"], ["plan", "R", "--turns", "R'"]], ids=["grasps", "plan"])
+def test_binary_or_unreadable_profile(tmp_path, command):
+    path = tmp_path / "r.yaml"
+    path.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe")
+    result = CliRunner().invoke(main, [*command, "--robot", str(path)])
+    assert result.exit_code == 2, result.output
+    assert "r.yaml: cannot read the robot profile (not UTF-8 text" in result.output
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+    result = CliRunner().invoke(main, [*command, "--robot", str(tmp_path)])
+    assert result.exit_code == 2 and "cannot read the robot profile" in result.output

@@ -21,6 +21,9 @@ from rubikbot.motion.orientation import DIRECTION_NAMES, parse_direction, parse_
 ARMS: tuple[str, str] = ("left", "right")
 PROFILES_DIR = Path(__file__).parent / "profiles"
 DEFAULT_PROFILE = PROFILES_DIR / "pr2.yaml"
+SECTIONS: tuple[str, ...] = ("name", "description", "arms", "rules", "start", "durations", "fsm",
+                             "error_model", "pretouch")
+"""The top-level keys of a profile; any other key is refused (it would be a misspelling)."""
 
 
 class ProfileError(ValueError):
@@ -119,6 +122,12 @@ class _Reader:
     def fail(self, key: str, expected: str) -> ProfileError:
         return ProfileError(f"{self.source}: {key}: expected {expected}")
 
+    def known(self, data: Mapping, path: str, keys) -> None:
+        """Refuse a key the profile format does not have (a misspelt key would silently be ignored)."""
+        unknown = [str(k) for k in data if str(k) not in keys]
+        if unknown:
+            raise ProfileError(f"{self.source}: {path}{unknown[0]}: unknown key (known: {', '.join(keys)})")
+
     def section(self, data: Mapping, key: str, path: str = "", required: bool = True) -> Mapping:
         full = f"{path}{key}"
         if key not in data:
@@ -154,7 +163,7 @@ class _Reader:
         try:
             return Grasp.parse(value).index
         except ValueError as exc:
-            raise self.fail(key, str(exc)) from None
+            raise ProfileError(f"{self.source}: {key}: {exc}") from None
 
 
 def load_profile(path: str | Path | None = None) -> Profile:
@@ -167,12 +176,15 @@ def load_profile(path: str | Path | None = None) -> Profile:
         text = file.read_text(encoding="utf-8")
     except OSError as exc:
         raise ProfileError(f"{source}: cannot read the robot profile ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ProfileError(f"{source}: cannot read the robot profile (not UTF-8 text)") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ProfileError(f"{source}: not valid YAML{where}") from None
+        problem = getattr(exc, "problem", None)
+        raise ProfileError(f"{source}: not valid YAML{where}" + (f": {problem}" if problem else "")) from None
     return profile_from_dict(data, source)
 
 
@@ -181,6 +193,7 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
     r = _Reader(source)
     if not isinstance(data, Mapping):
         raise r.fail("(top level)", "a mapping of profile sections")
+    r.known(data, "", SECTIONS)
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
         raise r.fail("name", "a non-empty string")
@@ -194,6 +207,7 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
     arms = []
     for arm_name in ARMS:
         arm_data = r.section(arms_data, arm_name, "arms.")
+        r.known(arm_data, f"arms.{arm_name}.", ("headings",))
         headings = arm_data.get("headings")
         key = f"arms.{arm_name}.headings"
         if not isinstance(headings, list) or not headings:
@@ -201,11 +215,13 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
         try:
             idx = tuple(dict.fromkeys(parse_direction(str(h)) for h in headings))
         except ValueError as exc:
-            raise r.fail(key, str(exc)) from None
+            raise ProfileError(f"{source}: {key}: {exc}") from None
         arms.append(Arm(arm_name, tuple(sorted(idx))))
 
     rd = r.section(data, "rules")
+    r.known(rd, "rules.", ("sole_hold_depths", "turner", "turn_angles", "reorient_angles", "reorient_spans"))
     turner = r.section(rd, "turner", "rules.")
+    r.known(turner, "rules.turner.", ("depth", "span"))
     if turner.get("depth") not in (1, 2) or isinstance(turner.get("depth"), bool):
         raise r.fail("rules.turner.depth", f"1 or 2, got {turner.get('depth')!r}")
     if turner.get("span") not in SPAN_NAMES:
@@ -230,10 +246,11 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
     durations = Durations(**{f.name: r.number(dd, f.name, "durations.") for f in fields(Durations)})
 
     sd = r.section(data, "start")
+    r.known(sd, "start.", ("orientation", *ARMS))
     try:
         orientation = parse_orientation(str(sd.get("orientation", "UF")))
     except ValueError as exc:
-        raise r.fail("start.orientation", str(exc)) from None
+        raise ProfileError(f"{source}: start.orientation: {exc}") from None
     start_grasps = tuple(r.grasp(sd.get(a, "away"), f"start.{a}", allow_away=True) for a in ARMS)
     if all(g is None for g in start_grasps):
         raise r.fail("start", "at least one gripper holding the cube")
@@ -245,9 +262,11 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
     fsm = {}
     fd = r.section(data, "fsm", required=False)
     if fd:
+        r.known(fd, "fsm.", ARMS)
         seen = ""
         for arm in ARMS:
             ad = r.section(fd, arm, "fsm.")
+            r.known(ad, f"fsm.{arm}.", ("faces", "grasps"))
             faces = str(ad.get("faces", ""))
             if not faces or any(f not in FACES for f in faces) or len(set(faces)) != len(faces):
                 raise r.fail(f"fsm.{arm}.faces", f"distinct cube faces from {FACES}, got {faces!r}")
