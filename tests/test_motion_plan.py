@@ -112,3 +112,25 @@ def test_registries_fail_loudly():
     with pytest.raises(ValueError, match="unknown planner 'nope'"):
         planners.get("nope")
     assert "dryrun" in backends.names() and "fsm" in planners.names()
+
+
+@pytest.mark.parametrize("name", ["p.json", "p.yaml"])
+def test_save_is_atomic(tmp_path, monkeypatch, name):
+    """A failure while saving (disk full, Ctrl-C) leaves the previous file whole and no temporary."""
+    import os
+
+    plan = Plan("fsm", "pr2", ("R",), tuple(TURN_R), scramble="R'")
+    path = tmp_path / name
+    path.write_text("previous plan")
+
+    def fail(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", fail)
+    with pytest.raises(OSError):
+        plan.save(path)
+    assert path.read_text() == "previous plan"
+    assert [p.name for p in tmp_path.iterdir()] == [name]
+    monkeypatch.undo()
+    plan.save(path)
+    assert Plan.load(path) == plan and [p.name for p in tmp_path.iterdir()] == [name]

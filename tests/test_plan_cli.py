@@ -138,3 +138,43 @@ def test_binary_or_unreadable_profile(tmp_path, command):
     assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
     result = CliRunner().invoke(main, [*command, "--robot", str(tmp_path)])
     assert result.exit_code == 2 and "cannot read the robot profile" in result.output
+
+
+# -- --output and --compare: nothing silently ignored, no lost or half-written work --------------------
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--compare", "-o", "cmp.json"], "--output saves one plan"),
+    (["--compare", "--planner", "joint"], "--compare plans with fsm, sequential-optimal and joint"),
+    (["--compare", "--joint"], "--compare plans with fsm, sequential-optimal and joint"),
+    (["-o", ""], "--output: empty file name"),
+    (["-o", "no/such/dir/p.json"], "--output: no directory no/such/dir"),
+    (["-o", "."], "--output: . is a directory"),
+])
+def test_output_and_compare_conflicts_are_refused_before_planning(tmp_path, monkeypatch, args, message):
+    import rubikbot.motion.planners.fsm as fsm
+
+    def must_not_plan(*a, **k):
+        raise AssertionError("planned before the options were checked")
+
+    monkeypatch.setattr(fsm, "plan", must_not_plan)
+    monkeypatch.chdir(tmp_path)
+    result = run("R", "--turns", "R'", *args)
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_output_overwrites_an_existing_plan(tmp_path):
+    out = tmp_path / "p.json"
+    out.write_text("old")
+    assert run("R", "--turns", "R'", "-o", str(out)).exit_code == 0
+    assert Plan.load(out).turns == ("R'",)
+    assert [p.name for p in tmp_path.iterdir()] == ["p.json"]   # no temporary file left behind
+
+
+def test_one_face_turn_is_singular():
+    result = run("F", "--turns", "F'")
+    assert result.exit_code == 0, result.output
+    assert "Task plan (1 face turn):" in result.output

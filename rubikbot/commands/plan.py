@@ -70,8 +70,8 @@ def grasps(robot: str | None, as_json: bool) -> None:
 
 @click.command()
 @click.argument("cube")
-@click.option("--planner", "planner_name", default="fsm", show_default=True, metavar="NAME",
-              help="Motion planner (fsm; others as registered).")
+@click.option("--planner", "planner_name", default=None, metavar="NAME",
+              help="Motion planner: fsm (the paper's system; default), sequential-optimal or joint.")
 @click.option("--robot", metavar="FILE", default=None, help=ROBOT_HELP)
 @click.option("--turns", "turns_text", metavar="MOVES", default=None,
               help="Use these face turns as the task plan instead of calling the solver.")
@@ -89,7 +89,7 @@ def grasps(robot: str | None, as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print the plan document as JSON.")
 @click.option("--output", "-o", metavar="FILE", default=None,
               help="Also save the plan document (YAML for .yaml/.yml, JSON otherwise).")
-def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None, pretouch: bool,
+def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str | None, pretouch: bool,
          max_length: int, timeout: float, joint: bool, time_budget: float, compare: bool, as_json: bool,
          output: str | None) -> None:
     """Plan the face turns and the gripper motions that solve CUBE.
@@ -100,19 +100,32 @@ def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None
     """
     from rubikbot.console import EXIT_FAILED, print_json, stdout_console
     from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, looks_like_moves
+    from rubikbot.files import output_problem
     from rubikbot.motion import planners
     from rubikbot.motion.model import RobotModel
     from rubikbot.motion.validate import ValidationError, validate
 
+    # options first: a conflict or an unwritable --output must not cost the planning time
+    if compare and (planner_name is not None or joint):
+        die("--compare plans with fsm, sequential-optimal and joint; drop "
+            + ("--joint" if joint else f"--planner {planner_name}"))
+    if output is not None:
+        if compare:
+            die("--output saves one plan and --compare makes three: save one with --planner NAME "
+                "--output FILE, or keep the comparison with --compare --json")
+        problem = output_problem(output)
+        if problem:
+            die(f"--output: {problem}")
     try:
         start = Cube.parse(cube)
     except (InvalidCubeError, InvalidMoveError) as exc:
         die(f"bad cube {cube!r}: {exc}")
     scramble = cube.strip() if looks_like_moves(cube) else None
     if joint:
-        if planner_name not in ("fsm", "joint"):
+        if planner_name not in (None, "joint"):
             die(f"--joint contradicts --planner {planner_name}")
         planner_name = "joint"
+    planner_name = planner_name or "fsm"
     if compare:
         _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json)
         return
@@ -128,7 +141,7 @@ def plan(cube: str, planner_name: str, robot: str | None, turns_text: str | None
         validate(result, model, start)
     except (planners.PlannerError, ValidationError) as exc:
         die(f"planner {planner_name}: {exc}", EXIT_FAILED)
-    if output:
+    if output is not None:
         try:
             result.save(output)
         except OSError as exc:
@@ -210,7 +223,9 @@ def _print_plan(console, result) -> None:
     from rich.table import Table
 
     s = result.summary
-    console.print(f"[bold]Task plan[/bold] ({len(result.turns)} face turns): {' '.join(result.turns) or '(none)'}")
+    n = len(result.turns)
+    console.print(f"[bold]Task plan[/bold] ({n} face turn{'' if n == 1 else 's'}): "
+                  f"{' '.join(result.turns) or '(none)'}")
     table = Table(title=f"Motion plan: planner {result.planner}, robot {result.robot}")
     table.add_column("step", justify="right")
     table.add_column("gripper")

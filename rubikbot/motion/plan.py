@@ -249,15 +249,17 @@ class Plan:
         return cls.from_dict(data)
 
     def save(self, path: str | Path) -> Path:
-        """Write the document; YAML for a .yaml/.yml suffix, JSON otherwise."""
+        """Write the document atomically; YAML for a .yaml/.yml suffix, JSON otherwise."""
+        from rubikbot.files import write_atomic
+
         p = Path(path)
         if p.suffix.lower() in (".yaml", ".yml"):
             import yaml
 
-            p.write_text(yaml.safe_dump(self.to_dict(), sort_keys=False), encoding="utf-8")
+            text = yaml.safe_dump(self.to_dict(), sort_keys=False)
         else:
-            p.write_text(self.to_json() + "\n", encoding="utf-8")
-        return p
+            text = self.to_json() + "\n"
+        return write_atomic(p, text)  # a failure or Ctrl-C leaves no half-written file
 
     @classmethod
     def load(cls, path: str | Path) -> "Plan":
