@@ -326,3 +326,83 @@ def test_planner_internal_failure_is_one_line_exit_1(monkeypatch):
     assert r.exit_code == 1, r.output
     assert "planner fsm failed (internal check): schedule replay: no edge" in r.output
     assert len(r.output.strip().splitlines()) == 1
+
+
+# -- a saved plan that was damaged or edited: one line naming the file and the defect, exit 2 ---------
+
+
+def _saved_plan_doc() -> dict:
+    from rubikbot.cube import Cube
+    from rubikbot.motion import planners
+    from rubikbot.motion.model import load_model
+
+    cube = Cube.from_scramble("R U")
+    return planners.get("fsm")(load_model(), cube, ["U'", "R'"], scramble="R U").to_dict()
+
+
+def _turn_index(doc: dict) -> int:
+    return next(i for i, a in enumerate(doc["actions"]) if a["kind"] == "turn")
+
+
+def _edit(doc: dict, how: str) -> dict:
+    d = json.loads(json.dumps(doc))
+    t = _turn_index(d)
+    if how == "facelets":
+        d["facelets"] = "X" * 54
+    elif how == "facelets-type":
+        d["facelets"] = 5
+    elif how == "scramble":
+        d["facelets"], d["scramble"] = None, "R Q"
+    elif how == "grasp-type":
+        d["actions"][0]["grasp"] = 5
+    elif how == "orientation":
+        d["actions"][0]["orientation"] = "ZZ"
+    elif how == "planner":
+        d["planner"] = None
+    elif how == "turn-edited":   # the turn and the turn list agree, but the cube is no longer solved
+        d["actions"][t]["angle"] = 180
+        d["turns"][0] = d["turns"][0][0] + "2"
+        d.pop("summary")
+    elif how == "action-dropped":
+        del d["actions"][t - 1]
+        d.pop("summary")
+    elif how == "duration":
+        d["actions"][0]["duration_s"] = 99.0
+        d.pop("summary")
+    elif how == "no-cube":
+        d["facelets"] = d["scramble"] = None
+    elif how == "nothing":
+        d["actions"], d["turns"] = [], []
+        d.pop("summary")
+    return d
+
+
+@pytest.mark.parametrize("how, message", [
+    ("facelets", "p.json: facelets: a facelet string uses exactly 6 symbols"),
+    ("facelets-type", "p.json: 'facelets' must be a string"),
+    ("scramble", "p.json: scramble: unknown move 'Q'"),
+    ("grasp-type", "p.json: action 0: action grasp must be a grasp id"),
+    ("orientation", "p.json: action 0: only reorients name an orientation"),
+    ("planner", "p.json: 'planner' must be a non-empty string"),
+    ("turn-edited", "p.json: step "),
+    ("action-dropped", "p.json: step "),
+    ("duration", "p.json: step 0: transit takes 2.3s for this robot, the plan says 99s"),
+    ("no-cube", "p.json: the plan names no cube"),
+    ("nothing", "p.json: the plan's turns (0) do not solve the cube"),
+])
+def test_damaged_or_edited_plan_is_refused(tmp_path, how, message):
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(_edit(_saved_plan_doc(), how)))
+    r = run("--plan", str(path), "--trials", "2")
+    assert r.exit_code == 2, r.output
+    assert message in r.output
+    assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["p.json", "p.yaml"])
+def test_binary_plan_file(tmp_path, name):
+    path = tmp_path / name
+    path.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe\x00")
+    r = run("--plan", str(path))
+    assert r.exit_code == 2, r.output
+    assert f"{name}: cannot read (not UTF-8 text)" in r.output and "Traceback" not in r.output

@@ -60,6 +60,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, format_moves, invert_moves
     from rubikbot.motion import planners
     from rubikbot.motion.plan import Plan, PlanFormatError
+    from rubikbot.motion.validate import ValidationError, validate
 
     # -- options -------------------------------------------------------------------------------------
     if workers < 1:
@@ -139,6 +140,10 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             plan = Plan(planner=plan.planner, robot=plan.robot, turns=plan.turns,
                         actions=tuple(a for a in plan.actions if a.kind != "pretouch"),
                         scramble=plan.scramble, facelets=plan.facelets)
+        try:  # an edited plan must still be a plan of this robot: every step in its table, cube solved
+            validate(plan, model)
+        except ValidationError as exc:
+            die(f"{plan_file}: {exc}")
         start = _cube_of_plan(plan)
     else:
         if protocol_mn:

@@ -77,9 +77,25 @@ class Action:
             raise PlanFormatError(f"a reorient needs an angle of 90, -90, 180 or -180, got {self.angle!r}")
         if self.kind not in ("turn", "reorient") and self.angle is not None:
             raise PlanFormatError(f"only turns and reorients have an angle, got one on a {self.kind}")
+        if self.orientation is not None:
+            if self.kind != "reorient":
+                raise PlanFormatError(f"only reorients name an orientation, got {self.orientation!r} on a "
+                                      f"{self.kind}")
+            if not isinstance(self.orientation, str):
+                raise PlanFormatError(f"a reorient's orientation must be a name such as UL, got "
+                                      f"{self.orientation!r}")
+            from rubikbot.motion.orientation import parse_orientation
+
+            try:
+                parse_orientation(self.orientation)
+            except ValueError as exc:
+                raise PlanFormatError(str(exc)) from None
         if self.grasp is not None:
             from rubikbot.motion.grasps import Grasp
 
+            if not isinstance(self.grasp, str):
+                raise PlanFormatError(f"action grasp must be a grasp id such as -y/r0/d2/C or null, "
+                                      f"got {self.grasp!r}")
             try:
                 Grasp.parse(self.grasp)
             except ValueError as exc:
@@ -216,6 +232,10 @@ class Plan:
                 raise PlanFormatError(f"the plan document has no {key!r}")
         if not isinstance(data["turns"], list) or not isinstance(data["actions"], list):
             raise PlanFormatError("'turns' and 'actions' must be lists")
+        for key in ("planner", "robot"):
+            if not isinstance(data[key], str) or not data[key].strip():
+                raise PlanFormatError(f"{key!r} must be a non-empty string, got {data[key]!r}")
+        _check_cube_fields(data)
         actions = []
         for i, a in enumerate(data["actions"]):
             try:
@@ -269,18 +289,38 @@ class Plan:
             text = p.read_text(encoding="utf-8")
         except OSError as exc:
             raise PlanFormatError(f"{p}: cannot read ({exc.strerror or exc})") from None
+        except UnicodeDecodeError:
+            raise PlanFormatError(f"{p}: cannot read (not UTF-8 text)") from None
         try:
             if p.suffix.lower() in (".yaml", ".yml"):
                 import yaml
 
                 try:
                     data = yaml.safe_load(text)
-                except yaml.YAMLError:
-                    raise PlanFormatError("not valid YAML") from None
+                except yaml.YAMLError as exc:
+                    mark = getattr(exc, "problem_mark", None)
+                    where = f" (line {mark.line + 1}: {exc.problem})" if mark is not None else ""
+                    raise PlanFormatError(f"not valid YAML{where}") from None
                 return cls.from_dict(data)
             return cls.from_json(text)
         except PlanFormatError as exc:
             raise PlanFormatError(f"{p}: {exc}") from None
+
+
+def _check_cube_fields(data: Mapping[str, Any]) -> None:
+    """The document's `scramble` and `facelets`, when present, must describe a real cube."""
+    from rubikbot.cube import Cube
+
+    for key, build in (("facelets", Cube.from_facelets), ("scramble", Cube.from_scramble)):
+        value = data.get(key)
+        if value is None:
+            continue
+        if not isinstance(value, str):
+            raise PlanFormatError(f"{key!r} must be a string, got {type(value).__name__}")
+        try:
+            build(value)
+        except ValueError as exc:  # InvalidCubeError, InvalidMoveError
+            raise PlanFormatError(f"{key}: {exc}") from None
 
 
 def _same(a: Any, b: Any) -> bool:
