@@ -406,3 +406,13 @@ def test_binary_plan_file(tmp_path, name):
     r = run("--plan", str(path))
     assert r.exit_code == 2, r.output
     assert f"{name}: cannot read (not UTF-8 text)" in r.output and "Traceback" not in r.output
+
+
+@pytest.mark.parametrize("planner", ["joint", "sequential-optimal"])
+def test_protocol_executes_its_own_turns_with_every_planner(planner):
+    """Rubiks-M-N is M trials of one fixed sequence of N turns: a planner that may choose its own face
+    turns must still execute those N, or the accuracy and speed are of another task."""
+    d = run_json("--protocol", "3-30", "--planner", planner, "--no-errors")
+    assert d["turns_planned"] == d["plan"]["turns"] == 30
+    assert d["success_rate"] == 1.0
+    assert d["protocol"]["accuracy"] == d["protocol"]["completed_all"] == 1.0

@@ -161,8 +161,11 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                 # the robot reads the cube itself; it plans in each trial from what it saw
                 inspect = {"planner": planner_name, "pretouch": not no_pretouch}
         if inspect is None:
+            # the protocol's N turns are the task: no cube, so that a planner that chooses its own
+            # face turns (joint) executes exactly those and not a shorter solution of the scramble
+            known = None if protocol_mn else start
             try:
-                plan = planner(model, start, turns, pretouch=not no_pretouch, scramble=scramble)
+                plan = planner(model, known, turns, pretouch=not no_pretouch, scramble=scramble)
             except ValueError as exc:  # PlannerError and friends
                 die(f"planner {planner_name}: {exc}", exit_code=1)
             except AssertionError as exc:  # a planner's own consistency check: its bug, said in one line
