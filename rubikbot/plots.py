@@ -20,6 +20,31 @@ class PlotUnavailable(RuntimeError):
     """matplotlib is not installed."""
 
 
+class PlotPathError(ValueError):
+    """The figure cannot be written to the file named (directory, missing folder, unknown format)."""
+
+
+def image_format(path: str | Path) -> str:
+    """The image format a figure at `path` is written in: its suffix (png, svg, pdf, ...), PNG when
+    it has none. Raises PlotUnavailable without matplotlib, PlotPathError for a file that cannot be
+    written; call it before long work, so that a typo does not cost the results."""
+    from rubikbot.files import output_problem
+
+    problem = output_problem(path)
+    if problem:
+        raise PlotPathError(problem)
+    _pyplot()
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    known = FigureCanvasBase.get_supported_filetypes()
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if not suffix:
+        return "png"
+    if suffix not in known:
+        raise PlotPathError(f"unsupported image format '.{suffix}' (known: {', '.join(sorted(known))})")
+    return suffix
+
+
 def _pyplot():
     try:
         import matplotlib
@@ -48,7 +73,9 @@ def timeline(actions: Sequence[Any], steps: int | None = None) -> list[dict[str,
 
 def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_before_failure: Sequence[int],
                 title: str = "") -> Path:
-    """One PNG: the Gantt chart of `report`'s trial (its executed actions) above the histogram."""
+    """One figure (PNG unless the suffix names another format, see `image_format`): the Gantt chart
+    of `report`'s trial (its executed actions) above the histogram. Written atomically."""
+    fmt = image_format(path)
     plt = _pyplot()
     from matplotlib.patches import Patch
 
@@ -89,7 +116,12 @@ def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_bef
     hist.set_xlabel("turns completed")
     hist.set_ylabel("trials")
     fig.tight_layout()
+    from rubikbot.files import atomic_path
+
     out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, dpi=110, format=fmt)
+    finally:
+        plt.close(fig)
     return out

@@ -416,3 +416,59 @@ def test_protocol_executes_its_own_turns_with_every_planner(planner):
     assert d["turns_planned"] == d["plan"]["turns"] == 30
     assert d["success_rate"] == 1.0
     assert d["protocol"]["accuracy"] == d["protocol"]["completed_all"] == 1.0
+
+
+# -- --plot: checked before the trials run, written to exactly the file named --------------------------
+
+
+@pytest.mark.parametrize("name, message", [
+    ("run.txt", "--plot: unsupported image format '.txt' (known: "),
+    ("", "--plot: empty file name"),
+    ("no/such/dir/run.png", "--plot: no directory no/such/dir"),
+    (".", "--plot: . is a directory"),
+])
+def test_bad_plot_file_is_refused_before_the_trials(tmp_path, monkeypatch, name, message):
+    pytest.importorskip("matplotlib")
+
+    def must_not_run(*a, **k):
+        raise AssertionError("trials ran before --plot was checked")
+
+    monkeypatch.setattr(montecarlo, "run_trials", must_not_run)
+    monkeypatch.chdir(tmp_path)
+    r = run("--protocol", "2-5", "--plot", name)
+    assert r.exit_code == 2, r.output
+    assert message in r.output
+    assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == [] and not (tmp_path.parent / f"{tmp_path.name}.png").exists()
+
+
+def test_plot_without_suffix_is_a_png_of_that_name(tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "run"
+    r = run("--protocol", "2-5", "--plot", str(out))
+    assert r.exit_code == 0, r.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def test_plot_without_matplotlib_is_refused_before_the_trials(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    monkeypatch.setattr(montecarlo, "run_trials", lambda *a, **k: pytest.fail("trials ran"))
+    r = run("--protocol", "2-5", "--plot", str(tmp_path / "x.png"))
+    assert r.exit_code == 2 and "--plot needs matplotlib" in r.output
+
+
+def test_plot_write_failure_keeps_the_results(tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    import os
+
+    def full(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", full)
+    out = tmp_path / "run.png"
+    r = run("--protocol", "2-5", "--plot", str(out), "--json")
+    assert r.exit_code == 2
+    assert json.loads(r.stdout)["trials"] == 2            # the results were printed
+    assert "cannot write" in r.stderr and "No space left" in r.stderr
+    assert list(tmp_path.iterdir()) == []                  # and no half-written figure

@@ -23,7 +23,8 @@ from rubikbot.console import die
               help="Processes to spread trials over (same results as 1).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 @click.option("--plot", metavar="FILE.png", default=None,
-              help="Save a Gantt chart of trial 0 and a histogram of turns before failure (needs matplotlib).")
+              help="Save a Gantt chart of trial 0 and a histogram of turns before failure: PNG, or the "
+                   "format of the suffix (.svg, .pdf, ...); needs matplotlib.")
 @click.option("--plan", "plan_file", metavar="FILE", default=None,
               help="Execute a saved plan (JSON or YAML from `rubikbot plan --output`) instead of planning.")
 @click.option("--protocol", metavar="M-N", default=None,
@@ -119,6 +120,15 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     if trials is None:
         # A physical trial takes tens of seconds of wall time; a dry-run trial milliseconds.
         trials = 1 if physical else 100
+    if plot is not None:  # before the trials: a bad file name must not cost the results
+        from rubikbot.plots import PlotPathError, PlotUnavailable, image_format
+
+        try:
+            image_format(plot)
+        except PlotUnavailable as exc:
+            die(str(exc))
+        except PlotPathError as exc:
+            die(f"--plot: {exc}")
 
     model = _model(robot)
     _check_sensing(model, no_errors)
@@ -206,8 +216,14 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     if protocol_mn:
         doc["protocol"] = stats.protocol(reports, *protocol_mn)
 
-    if plot:
-        from rubikbot.plots import PlotUnavailable, save_figure
+    # the results first: a plot that cannot be written after all (disk full) must not cost them
+    if as_json:
+        print_json(doc)
+    else:
+        _render(doc, np)
+
+    if plot is not None:
+        from rubikbot.plots import save_figure
 
         failed = [r.turns_completed for r in reports if not r.success]
         if inspect:  # the plan of trial 0 (made from what its camera read)
@@ -217,15 +233,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         try:
             save_figure(plot, plan.actions, reports[0], failed,
                         title=f"{plan.planner} on {backend_name}")
-        except PlotUnavailable as exc:
-            die(str(exc))
         except OSError as exc:
             die(f"cannot write {plot}: {exc.strerror or exc}")
-
-    if as_json:
-        print_json(doc)
-    else:
-        _render(doc, np)
 
 
 def _physical_figures(reports, plan) -> dict:
