@@ -472,3 +472,49 @@ def test_plot_write_failure_keeps_the_results(tmp_path, monkeypatch):
     assert json.loads(r.stdout)["trials"] == 2            # the results were printed
     assert "cannot write" in r.stderr and "No space left" in r.stderr
     assert list(tmp_path.iterdir()) == []                  # and no half-written figure
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="reads /proc to find the worker processes")
+def test_ctrl_c_stops_every_worker_and_exits_cleanly():
+    """SIGINT to the whole process group (what Ctrl-C in a terminal does) while two workers run a
+    long Monte-Carlo: the command stops within seconds with a short message, no traceback."""
+    import os
+    import signal
+    import subprocess
+    import time
+    from pathlib import Path
+
+    proc = subprocess.Popen([sys.executable, "-m", "rubikbot.cli", "simulate", "--protocol", "20000-200",
+                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+
+    def workers() -> int:
+        n = 0
+        for entry in Path("/proc").iterdir():
+            try:
+                stat = (entry / "stat").read_text()
+                cmd = (entry / "cmdline").read_bytes()
+            except (OSError, ValueError):
+                continue
+            if stat.rsplit(")", 1)[1].split()[1] == str(proc.pid) and b"spawn_main" in cmd:
+                n += 1
+        return n
+
+    try:
+        waited = 0.0
+        while workers() < 2 and waited < 60 and proc.poll() is None:
+            time.sleep(0.2)
+            waited += 0.2
+        time.sleep(1.0)  # the workers are running trials now
+        assert proc.poll() is None, proc.communicate()
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("still running 30 s after Ctrl-C")
+    text = err.decode()
+    assert proc.returncode != 0 and "Traceback" not in text, text
+    assert "Aborted" in text and len(text.strip().splitlines()) == 1, text
+    assert out == b""
+    assert workers() == 0
