@@ -134,8 +134,15 @@ def protocol(reports: Iterable[Any], m: int, n: int) -> dict[str, Any]:
     }
 
 
+MAX_TRIALS = 100_000
+"""Most trials of one run: the reports of more would take gigabytes (and hours of dry run)."""
+MAX_TURNS = 10_000
+"""Most random turns of a protocol sequence (planning more takes minutes and much memory)."""
+
+
 def parse_protocol(text: str) -> tuple[int, int]:
-    """'M-N' (or 'Rubiks-M-N') -> (M, N); ValueError with the reason otherwise."""
+    """'M-N' (or 'Rubiks-M-N') -> (M, N); ValueError with the reason otherwise (also for M above
+    MAX_TRIALS or N above MAX_TURNS)."""
     body = text.strip()
     if body.lower().startswith("rubiks-"):
         body = body[len("rubiks-"):]
@@ -145,4 +152,8 @@ def parse_protocol(text: str) -> tuple[int, int]:
     m, n = int(parts[0]), int(parts[1])
     if m < 1 or n < 1:
         raise ValueError(f"protocol M-N needs M >= 1 and N >= 1, got {text!r}")
+    if m > MAX_TRIALS:
+        raise ValueError(f"protocol M-N: at most {MAX_TRIALS:,} trials, got M = {m:,}")
+    if n > MAX_TURNS:
+        raise ValueError(f"protocol M-N: at most {MAX_TURNS:,} turns, got N = {n:,}")
     return m, n

@@ -179,6 +179,9 @@ def test_cube_argument_plans_with_the_solver():
     (("R Q",), "bad CUBE"),
     (("--protocol", "5-20", "--workers", "0"), "--workers must be at least 1"),
     (("--protocol", "5-20", "--robot", "/nonexistent.yaml"), "cannot read the robot profile"),
+    (("--protocol", "99999999999-5",), "at most 100,000 trials"),
+    (("--protocol", "5-100000000",), "at most 10,000 turns"),
+    (("R U", "--trials", "100001"), "--trials must be at most 100,000"),
 ])
 def test_bad_input_is_one_line_exit_2(args, message):
     r = run(*args)

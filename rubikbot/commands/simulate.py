@@ -14,7 +14,8 @@ from rubikbot.console import die
 @click.option("--planner", "planner_name", default=None,
               help="Motion planner (fsm, joint, ...; default fsm).")
 @click.option("--robot", metavar="FILE", default=None, help="Robot profile YAML (default: the PR2).")
-@click.option("--trials", type=int, default=None, help="Executions of the plan  [default: 100 on the dry run, 1 on a physical backend].")
+@click.option("--trials", type=int, default=None, help="Executions of the plan, at most 100,000  [default: 100 on the dry run, 1 on a "
+                   "physical backend].")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Seed of every random draw (trial i uses a seed spawned from (seed, i)).")
 @click.option("--no-pretouch", is_flag=True, help="Plan without pre-touch scans (fails after ~8 turns).")
@@ -28,7 +29,8 @@ from rubikbot.console import die
 @click.option("--plan", "plan_file", metavar="FILE", default=None,
               help="Execute a saved plan (JSON or YAML from `rubikbot plan --output`) instead of planning.")
 @click.option("--protocol", metavar="M-N", default=None,
-              help="Rubiks-M-N benchmark (Yang et al.): M trials of one fixed sequence of N random turns.")
+              help="Rubiks-M-N benchmark (Yang et al.): M trials (at most 100,000) of one fixed sequence of "
+                   "N random turns (at most 10,000).")
 @click.option("--gui", is_flag=True, help="pybullet: show the simulation in a window (needs a display).")
 @click.option("--record", "record_dir", metavar="DIR", default=None,
               help="pybullet: save a PNG frame per action and a contact sheet in DIR "
@@ -70,6 +72,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         die(f"--seed must be a non-negative integer, got {seed}")
     if trials is not None and trials < 1:
         die(f"--trials must be at least 1, got {trials}")
+    if trials is not None and trials > stats.MAX_TRIALS:
+        die(f"--trials must be at most {stats.MAX_TRIALS:,}, got {trials:,}")
     try:
         backend_cls = backends.get(backend_name)
     except backends.UnknownBackendError as exc:
