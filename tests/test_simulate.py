@@ -521,3 +521,14 @@ def test_ctrl_c_stops_every_worker_and_exits_cleanly():
     assert "Aborted" in text and len(text.strip().splitlines()) == 1, text
     assert out == b""
     assert workers() == 0
+
+
+def test_histogram_draws_no_bar_for_an_empty_bin():
+    import re
+
+    r = run("--protocol", "20-30", "--no-pretouch", "--seed", "3")
+    assert r.exit_code == 0, r.output
+    rows = re.findall(r"│ (\d+(?:-\d+)?) +│ +(\d+)(?:  (#+))? *│", r.output)
+    assert rows and any(count == "0" for _, count, _ in rows)   # this seed leaves one bin empty
+    for _, count, bar in rows:
+        assert (count == "0") == (bar == ""), (count, bar)

@@ -386,5 +386,6 @@ def _render(doc: dict, np) -> None:
         hist.add_column("trials", justify="right")
         for b in tbf["histogram"]:
             label = str(b["from"]) if b["from"] == b["to"] else f"{b['from']}-{b['to']}"
-            hist.add_row(label, f"{b['count']}  " + "#" * max(1, round(40 * b["count"] / max(1, tbf["failures"]))))
+            bar = "#" * max(1, round(40 * b["count"] / max(1, tbf["failures"]))) if b["count"] else ""
+            hist.add_row(label, f"{b['count']}  {bar}")
         console.print(hist)
