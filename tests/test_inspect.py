@@ -83,3 +83,24 @@ def test_inspect_bad_input(tmp_path):
     res = runner.invoke(main, ["inspect", *[f"{f}={bad}" for f in FACES]])
     assert res.exit_code == 2 and "not a PNG" in res.output
     assert "Traceback" not in res.output
+
+
+@pytest.mark.parametrize("array, defect", [
+    (np.zeros((3, 3)), "expected an H×W×3 colour image, got shape (3, 3)"),
+    (np.zeros((5, 5, 3), dtype=np.uint8), "image of 5×5 pixels is too small"),
+])
+def test_bad_image_names_its_file(tmp_path, rendered, array, defect):
+    _cube, images = rendered
+    args = []
+    for f in FACES:
+        p = tmp_path / f"{f}.png"
+        vision.save_png(p, images[f])
+        args.append(str(p))
+    bad = tmp_path / "odd.npy"
+    np.save(bad, array)
+    args[2] = f"F={bad}"
+    res = CliRunner().invoke(main, ["inspect", *[f"{f}={a}" if "=" not in a else a
+                                                 for f, a in zip(FACES, args)]])
+    assert res.exit_code == 2, res.output
+    assert "odd.npy" in res.output and defect in res.output
+    assert "Traceback" not in res.output and len(res.output.strip().splitlines()) == 1

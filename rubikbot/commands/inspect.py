@@ -81,7 +81,7 @@ def inspect(images: tuple[str, ...], as_json: bool) -> None:
     except InvalidCubeError as exc:
         die(f"the stickers read do not make a valid cube: {exc}", exit_code=1)
     except vision.ImageError as exc:
-        die(str(exc))
+        die(f"{files[exc.face]}: {exc}" if exc.face in files else str(exc))
     if as_json:
         print_json({"facelets": reading.facelets, "images": {f: str(p) for f, p in files.items()},
                     "min_margin": round(float(reading.margins.min()), 3),

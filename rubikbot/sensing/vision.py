@@ -43,7 +43,10 @@ class UnreadableFaceletError(InvalidCubeError):
 
 
 class ImageError(ValueError):
-    """An image file that cannot be read (format, size)."""
+    """An image file that cannot be read (format, size). `face` names the face whose image it is,
+    when known (set by `read_faces`)."""
+
+    face: str | None = None
 
 
 @dataclass(frozen=True)
@@ -205,8 +208,15 @@ def read_faces(images: dict[str, np.ndarray], settings: VisionSettings = DEFAULT
     missing = [f for f in FACES if f not in images]
     if missing:
         raise ValueError(f"missing face image{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
-    samples = np.vstack([sample_face(images[f], settings) for f in FACES])
-    return classify(samples, settings)
+    rows = []
+    for f in FACES:
+        try:
+            rows.append(sample_face(images[f], settings))
+        except ImageError as exc:
+            err = ImageError(f"face {f}: {exc}")
+            err.face = f
+            raise err from None
+    return classify(np.vstack(rows), settings)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -331,7 +341,10 @@ def load_image(path) -> np.ndarray:
             return _read_ppm(data, str(path))
         if data.startswith(b"\x93NUMPY"):
             arr = np.load(path)
-            _rgb(arr)
+            try:
+                _rgb(arr)
+            except ImageError as exc:
+                raise ImageError(f"{path}: {exc}") from None
             return np.asarray(arr)[:, :, :3].astype(np.uint8)
     except (zlib.error, struct.error, ValueError, IndexError) as exc:
         if isinstance(exc, ImageError):
