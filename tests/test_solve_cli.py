@@ -384,3 +384,45 @@ def test_help_imports_nothing_heavy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
                          check=True).stdout.strip()
     assert out == "[]"
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="reads /proc to find the build processes")
+def test_ctrl_c_during_a_table_build_is_one_short_message(tmp_path):
+    """SIGINT to the process group (Ctrl-C in a terminal) while the two pruning-table processes run:
+    'Aborted!' and nothing else (no traceback from each build process), no cache entry, no process
+    left behind."""
+    import signal
+    import time
+    from pathlib import Path
+
+    env = dict(os.environ, RUBIKBOT_CACHE_DIR=str(tmp_path))
+    proc = subprocess.Popen([sys.executable, "-m", "rubikbot.cli", "tables", "build"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+
+    def children() -> int:
+        n = 0
+        for entry in Path("/proc").iterdir():
+            try:
+                if (entry / "stat").read_text().rsplit(")", 1)[1].split()[1] == str(proc.pid):
+                    n += 1
+            except (OSError, ValueError, IndexError):
+                continue
+        return n
+
+    try:
+        waited = 0.0
+        while children() < 2 and waited < 60 and proc.poll() is None:
+            time.sleep(0.1)
+            waited += 0.1
+        time.sleep(0.5)
+        assert proc.poll() is None, proc.communicate()
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("still running 30 s after Ctrl-C")
+    text = err.decode()
+    assert proc.returncode != 0 and "Traceback" not in text, text
+    assert text.strip() == "Aborted!", text
+    assert list(tmp_path.glob("*.tables")) == [] and children() == 0

@@ -353,6 +353,10 @@ def _compact(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def _worker(which: str, small: dict[str, np.ndarray], buffer, queue) -> None:
+    import signal
+
+    # Ctrl-C is the parent's to handle: it stops this process (no traceback from each worker)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     out = np.frombuffer(buffer, dtype=np.uint8)
     report = lambda label, done, total: queue.put((label, done, total))  # noqa: E731
     if which == "phase1":
@@ -395,6 +399,7 @@ def _build_pruning_in_parallel(small, progress):
     for w in workers:
         w.start()
     finished = 0
+    complete = False
     try:
         while finished < len(workers):
             try:
@@ -407,8 +412,11 @@ def _build_pruning_in_parallel(small, progress):
                 finished += 1
             elif progress is not None:
                 progress(label, done, total)
+        complete = True
     finally:
         for w in workers:
+            if not complete:  # interrupted or failed: stop the other search now
+                w.terminate()
             w.join(timeout=5)
             if w.is_alive():
                 w.terminate()
