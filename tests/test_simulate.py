@@ -532,3 +532,14 @@ def test_histogram_draws_no_bar_for_an_empty_bin():
     assert rows and any(count == "0" for _, count, _ in rows)   # this seed leaves one bin empty
     for _, count, bar in rows:
         assert (count == "0") == (bar == ""), (count, bar)
+
+
+def test_record_directory_is_checked_first_and_made_last(tmp_path):
+    a_file = tmp_path / "frames.txt"
+    a_file.write_text("")
+    r = run("R", "--backend", "pybullet", "--record", str(a_file))
+    assert r.exit_code == 2 and "--record: " in r.output and "is not a directory" in r.output, r.output
+    frames = tmp_path / "frames"
+    r = run("R Q", "--backend", "pybullet", "--record", str(frames))
+    assert r.exit_code == 2 and "bad CUBE" in r.output
+    assert not frames.exists()   # bad input leaves nothing behind

@@ -91,13 +91,13 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                 "the headless DIRECT mode")
         if workers > 1:
             die(f"--gui shows one window: use --workers 1 (got {workers})")
-    if record_dir:
+    if record_dir is not None:
         from pathlib import Path
 
-        try:
-            Path(record_dir).mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            die(f"cannot create --record directory {record_dir}: {exc.strerror or exc}")
+        if not record_dir.strip():
+            die("--record: empty directory name")
+        if Path(record_dir).exists() and not Path(record_dir).is_dir():
+            die(f"--record: {record_dir} is not a directory")
     sources = [name for name, given in (("CUBE", cube), ("--plan", plan_file), ("--protocol", protocol))
                if given]
     if len(sources) != 1:
@@ -185,6 +185,11 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             except AssertionError as exc:  # a planner's own consistency check: its bug, said in one line
                 die(f"planner {planner_name} failed (internal check): {exc}", exit_code=1)
 
+    if record_dir is not None:  # made only once the input is known to be good
+        try:
+            Path(record_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            die(f"--record: cannot create directory {record_dir}: {exc.strerror or exc}")
     spec = montecarlo.TrialSpec.make(backend_name, None if inspect else plan, start.facelets, robot,
                                      options, inspect=inspect, record=record_dir, trials=trials)
     unavailable: tuple = ()
