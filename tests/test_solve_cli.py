@@ -275,6 +275,24 @@ def test_scramble_text(solver_tables, runner):
         assert Cube.from_scramble(doc["scramble"]).facelets == doc["facelets"]
 
 
+def test_scramble_shows_progress_on_many(solver_tables, runner, monkeypatch):
+    """Many scrambles take minutes: a progress bar (on a terminal; here recorded) counts them."""
+    import rubikbot.console as console
+    from contextlib import contextmanager
+
+    calls = []
+
+    @contextmanager
+    def recording(description, total, enabled=None):
+        calls.append([description, total, 0])
+        yield lambda n=1: calls[-1].__setitem__(2, calls[-1][2] + n)
+
+    monkeypatch.setattr(console, "progress", recording)
+    result = run(runner, "scramble", "--seed", "1", "--count", "3")
+    assert result.exit_code == 0 and len(result.stdout.splitlines()) == 3
+    assert calls == [["scrambles", 3, 3]]
+
+
 def test_scramble_bad_count(runner):
     result = run(runner, "scramble", "--count", "0")
     assert result.exit_code == 2

@@ -143,14 +143,21 @@ def scramble(seed: int | None, count: int, as_json: bool) -> None:
 
     with table_progress() as report:
         tables.load(report)
+    from rubikbot import console
+
     rng = random.Random(seed)
-    for index in range(count):
-        try:
-            moves, cube = random_scramble(rng.getrandbits(64))
-        except NoSolutionError as exc:  # pragma: no cover - 22 moves are always found quickly
-            die(f"could not make a scramble: {exc}", EXIT_FAILED)
-        if as_json:
-            print_json({"index": index, "scramble": moves, "facelets": cube.facelets,
-                        "length": len(moves.split())})
-        else:
-            click.echo(f"{moves}\t{cube.facelets}")
+    # a bar on a terminal's stderr when the scrambles go to a file or pipe (on a terminal, the lines
+    # appearing are the progress, and a bar would be drawn in among them)
+    bar = console.is_interactive() and not sys.stdout.isatty()
+    with console.progress("scrambles", count, enabled=bar) as advance:
+        for index in range(count):
+            try:
+                moves, cube = random_scramble(rng.getrandbits(64))
+            except NoSolutionError as exc:  # pragma: no cover - 22 moves are always found quickly
+                die(f"could not make a scramble: {exc}", EXIT_FAILED)
+            if as_json:
+                print_json({"index": index, "scramble": moves, "facelets": cube.facelets,
+                            "length": len(moves.split())})
+            else:
+                click.echo(f"{moves}\t{cube.facelets}")
+            advance()
