@@ -178,3 +178,16 @@ def test_one_face_turn_is_singular():
     result = run("F", "--turns", "F'")
     assert result.exit_code == 0, result.output
     assert "Task plan (1 face turn):" in result.output
+
+
+@pytest.mark.parametrize("command", [["plan", "R", "--turns", "R'"], ["plan", "R", "--turns", "R'", "--joint"],
+                                     ["simulate", "R", "--trials", "1"]], ids=["plan", "joint", "simulate"])
+def test_profile_whose_start_cannot_hold_the_cube(tmp_path, command):
+    """A start grasp the rules do not let hold the cube alone is a bad profile (exit 2), found when the
+    transition table is compiled."""
+    path = tmp_path / "r.yaml"
+    path.write_text(PR2_TEXT.replace('left: "-y/r0/d2/C"', 'left: "-y/r0/d1/C"', 1), encoding="utf-8")
+    result = CliRunner().invoke(main, [*command, "--robot", str(path)])
+    assert result.exit_code == 2, result.output
+    assert "r.yaml: start: the start grasps are not a valid holding state" in result.output
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1

@@ -18,6 +18,20 @@ def _profile(robot: str | None):
         die(str(exc))
 
 
+def _model(robot: str | None):
+    """The robot model with its transition table compiled: a profile the compiler refuses (a start
+    that cannot hold the cube) is bad input too."""
+    from rubikbot.motion.model import RobotModel
+    from rubikbot.motion.profile import ProfileError
+
+    model = RobotModel(_profile(robot))
+    try:
+        model.table
+    except ProfileError as exc:
+        die(str(exc))
+    return model
+
+
 @click.command()
 @click.option("--robot", metavar="FILE", default=None, help=ROBOT_HELP)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
@@ -102,7 +116,6 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
     from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, looks_like_moves
     from rubikbot.files import output_problem
     from rubikbot.motion import planners
-    from rubikbot.motion.model import RobotModel
     from rubikbot.motion.validate import ValidationError, validate
 
     # options first: a conflict or an unwritable --output must not cost the planning time
@@ -133,7 +146,7 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
         planner_fn = planners.get(planner_name)
     except planners.UnknownPlannerError as exc:
         die(str(exc))
-    model = RobotModel(_profile(robot))
+    model = _model(robot)
     turns = _task_turns(start, turns_text, max_length, timeout)
     extra = {"time_budget": time_budget} if planner_name == "joint" else {}
     try:
@@ -184,10 +197,9 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
 
     from rubikbot.console import EXIT_FAILED, print_json, stdout_console
     from rubikbot.motion import planners
-    from rubikbot.motion.model import RobotModel
     from rubikbot.motion.validate import ValidationError, validate
 
-    model = RobotModel(_profile(robot))
+    model = _model(robot)
     turns = _task_turns(start, turns_text, max_length, timeout)
     rows = []
     for name in ("fsm", "sequential-optimal", "joint"):

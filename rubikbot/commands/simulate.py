@@ -287,9 +287,11 @@ def _model(robot: str | None):
     from rubikbot.motion.profile import ProfileError
 
     try:
-        return load_model(robot)
+        model = load_model(robot)
+        model.table  # compiled now: a profile the compiler refuses is bad input, not a planner failure
     except ProfileError as exc:
         die(str(exc))
+    return model
 
 
 def _check_sensing(model, no_errors: bool) -> None:

@@ -40,7 +40,7 @@ from rubikbot.motion import rules
 from rubikbot.motion.grasps import GRASPS, N_GRASPS
 from rubikbot.motion.orientation import DIRECTION_INDEX, FACE_AT, N_ORIENTATIONS, neg, rotate
 from rubikbot.motion.plan import ANGLE_TURNS, GRIPPERS, KINDS, Action
-from rubikbot.motion.profile import Profile
+from rubikbot.motion.profile import Profile, ProfileError
 
 COMPILER_VERSION = 2
 AWAY = 0
@@ -186,7 +186,7 @@ def _build(profile: Profile) -> dict[str, np.ndarray]:
 
     start = index.get((status(CLOSED, profile.start.grasps[0]), status(CLOSED, profile.start.grasps[1])))
     if start is None:
-        raise ValueError(f"{profile.source}: start: the start grasps are not a valid holding state")
+        raise ProfileError(f"{profile.source}: start: the start grasps are not a valid holding state")
     return {
         "configs": np.array(configs, dtype=np.int16).reshape(-1, 2),
         "offsets": np.array(offsets, dtype=np.int32),
