@@ -104,3 +104,21 @@ def test_bad_image_names_its_file(tmp_path, rendered, array, defect):
     assert res.exit_code == 2, res.output
     assert "odd.npy" in res.output and defect in res.output
     assert "Traceback" not in res.output and len(res.output.strip().splitlines()) == 1
+
+
+def test_png_whose_header_lies_about_its_size(tmp_path):
+    """A PNG header claiming 200000×200000 pixels over a few bytes of data: an error naming the file,
+    not a 112 GiB allocation."""
+    import struct
+    import zlib
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
+
+    bad = tmp_path / "huge.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 200000, 200000, 8, 2, 0, 0, 0))
+                    + chunk(b"IDAT", zlib.compress(b"\x00" * 10)) + chunk(b"IEND", b""))
+    with pytest.raises(vision.ImageError, match="huge.png: "):
+        vision.load_image(bad)
+    res = CliRunner().invoke(main, ["inspect", *[f"{f}={bad}" for f in FACES]])
+    assert res.exit_code == 2 and "huge.png" in res.output and "Traceback" not in res.output

@@ -240,6 +240,10 @@ def save_png(path, image) -> None:
     Path(path).write_bytes(png)
 
 
+MAX_PIXELS = 40_000_000
+"""Largest image read (a face photo needs far fewer; a bigger header is damage, not a picture)."""
+
+
 def _read_png(data: bytes, name: str) -> np.ndarray:
     pos = 8
     header = None
@@ -265,8 +269,13 @@ def _read_png(data: bytes, name: str) -> np.ndarray:
     if depth != 8 or interlace != 0 or channels is None:
         raise ImageError(f"{name}: only 8-bit non-interlaced PNG is supported "
                          f"(bit depth {depth}, colour type {colour_type}, interlace {interlace})")
-    raw = zlib.decompress(b"".join(idat))
+    if w * h > MAX_PIXELS:
+        raise ImageError(f"{name}: {w}×{h} pixels is too large for a face image "
+                         f"(at most {MAX_PIXELS // 1_000_000} megapixels)")
     stride = w * channels
+    raw = zlib.decompressobj().decompress(b"".join(idat), h * (stride + 1))  # no more than the pixels
+    if len(raw) < h * (stride + 1):
+        raise ImageError(f"{name}: truncated PNG ({len(raw)} bytes of pixel data for {w}×{h} pixels)")
     out = np.zeros((h, stride), dtype=np.uint8)
     prev = np.zeros(stride, dtype=np.int32)
     bpp = channels
