@@ -122,3 +122,15 @@ def test_png_whose_header_lies_about_its_size(tmp_path):
         vision.load_image(bad)
     res = CliRunner().invoke(main, ["inspect", *[f"{f}={bad}" for f in FACES]])
     assert res.exit_code == 2 and "huge.png" in res.output and "Traceback" not in res.output
+
+
+def test_npy_whose_header_lies_about_its_size(tmp_path):
+    good = tmp_path / "good.npy"
+    np.save(good, np.zeros((10, 10, 3), dtype=np.uint8))
+    data = good.read_bytes()
+    length = int.from_bytes(data[8:10], "little")
+    header = data[10:10 + length].decode().replace("(10, 10, 3)", "(99999, 99999, 3)").rstrip()
+    bad = tmp_path / "lie.npy"
+    bad.write_bytes(data[:10] + (header.ljust(length - 1) + "\n").encode() + data[10 + length:])
+    with pytest.raises(vision.ImageError, match="lie.npy: "):
+        vision.load_image(bad)

@@ -349,11 +349,12 @@ def load_image(path) -> np.ndarray:
         if data.startswith(b"P6"):
             return _read_ppm(data, str(path))
         if data.startswith(b"\x93NUMPY"):
-            arr = np.load(path)
-            try:
-                _rgb(arr)
-            except ImageError as exc:
-                raise ImageError(f"{path}: {exc}") from None
+            arr = np.load(path, mmap_mode="r")  # a header that claims more than the file holds fails here
+            if arr.ndim != 3 or arr.shape[2] not in (3, 4):
+                raise ImageError(f"{path}: expected an H×W×3 colour image, got shape {arr.shape}")
+            if arr.shape[0] * arr.shape[1] > MAX_PIXELS:
+                raise ImageError(f"{path}: {arr.shape[1]}×{arr.shape[0]} pixels is too large for a face "
+                                 f"image (at most {MAX_PIXELS // 1_000_000} megapixels)")
             return np.asarray(arr)[:, :, :3].astype(np.uint8)
     except (zlib.error, struct.error, ValueError, IndexError) as exc:
         if isinstance(exc, ImageError):
