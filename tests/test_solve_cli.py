@@ -353,6 +353,31 @@ def test_tables_build_loads_cached_tables(solver_tables, runner):
     assert "solver tables loaded" in result.stdout
 
 
+def test_tables_build_force_keeps_the_old_tables_until_the_new_are_built(runner, tmp_path, monkeypatch):
+    """An interrupted or failed forced rebuild must not leave the user with no tables at all."""
+    import numpy as np
+
+    from rubikbot.solver import tables
+
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path))
+    cache.save(tables.TABLE_NAME, tables.version(), {"x": np.arange(3)})
+    before = cache.entry_path(tables.TABLE_NAME, tables.version()).read_bytes()
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(tables, "build", interrupted)
+    result = run(runner, "tables", "build", "--force")
+    assert result.exit_code == 1 and "Aborted" in result.output
+    assert cache.entry_path(tables.TABLE_NAME, tables.version()).read_bytes() == before
+
+    monkeypatch.setattr(tables, "build", lambda progress=None, processes=None: {"x": np.arange(4)})
+    result = run(runner, "tables", "build", "--force")
+    assert result.exit_code == 0, result.output
+    assert "solver tables built" in result.stdout
+    assert list(cache.load(tables.TABLE_NAME, tables.version())["x"]) == [0, 1, 2, 3]
+
+
 def test_tables_clear(runner, tmp_path, monkeypatch):
     import numpy as np
 

@@ -36,9 +36,9 @@ def _lines(stream: Iterable[str], name: str) -> Iterator[str]:
         die(f"cannot read {name}: not UTF-8 text (invalid byte 0x{exc.object[exc.start]:02x})")
 
 
-def table_progress():
+def table_progress(always: bool = False):
     """A context manager giving a progress callback for building the solver tables (rich bar on a
-    terminal, silent otherwise)."""
+    terminal, silent otherwise; only when the tables are not cached yet unless `always`)."""
     from contextlib import contextmanager
 
     from rubikbot.console import is_interactive, stderr_console
@@ -47,7 +47,7 @@ def table_progress():
     def manager():
         from rubikbot.solver import tables
 
-        if tables.is_cached() or not is_interactive():
+        if (tables.is_cached() and not always) or not is_interactive():
             yield None
             return
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn

@@ -25,13 +25,16 @@ def build(force: bool) -> None:
     from rubikbot.commands.solve import table_progress
     from rubikbot.solver import tables as solver_tables
 
-    if force:
-        path = cache.entry_path(solver_tables.TABLE_NAME, solver_tables.version())
-        path.unlink(missing_ok=True)
     started = time.perf_counter()
-    was_cached = solver_tables.is_cached()
-    with table_progress() as report:
-        solver_tables.load_arrays(report)
+    was_cached = solver_tables.is_cached() and not force
+    if force:
+        # built in memory first, then swapped in atomically: an interrupted rebuild keeps the old tables
+        with table_progress(always=True) as report:
+            arrays = solver_tables.build(report)
+        cache.save(solver_tables.TABLE_NAME, solver_tables.version(), arrays)
+    else:
+        with table_progress() as report:
+            solver_tables.load_arrays(report)
     seconds = time.perf_counter() - started
     info = solver_tables.describe()
     verb = "loaded" if was_cached else "built"
