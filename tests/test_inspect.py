@@ -134,3 +134,19 @@ def test_npy_whose_header_lies_about_its_size(tmp_path):
     bad.write_bytes(data[:10] + (header.ljust(length - 1) + "\n").encode() + data[10 + length:])
     with pytest.raises(vision.ImageError, match="lie.npy: "):
         vision.load_image(bad)
+
+
+def test_a_file_named_after_another_face_is_not_silently_used(tmp_path, rendered):
+    """Six files in URFDLB order where one is named after a different face (x.png ... U.png): which
+    face U.png shows is ambiguous, so it is refused rather than read as B."""
+    _cube, images = rendered
+    names = ["x", "R", "F", "D", "L", "U"]
+    paths = []
+    for f, n in zip(FACES, names):
+        p = tmp_path / f"{n}.png"
+        vision.save_png(p, images[f])
+        paths.append(str(p))
+    res = CliRunner().invoke(main, ["inspect", *paths])
+    assert res.exit_code == 2, res.output
+    assert "U.png is named after face U but stands where B goes" in res.output
+    assert len(res.output.strip().splitlines()) == 1

@@ -34,6 +34,11 @@ def _assign(images: tuple[str, ...]) -> dict[str, Path]:
             return {f: stems[f] for f in FACES}
         if len(plain) != 6:
             die(f"expected six face images (URFDLB order, or FACE=FILE), got {len(plain)}")
+        for face, p in zip(FACES, plain):
+            stem = p.stem.upper()
+            if len(stem) == 1 and stem in FACES and stem != face:
+                die(f"{p} is named after face {stem} but stands where {face} goes in URFDLB order: "
+                    "reorder the files or give FACE=FILE")
         return dict(zip(FACES, plain))
     for p in plain:
         face = p.stem.upper()
