@@ -14,7 +14,12 @@ The search runs over cube states x robot states with execution time as the cost:
    (`costsearch.cost_search`), seeded with the best price;
 4. the best few are scheduled on the compiled table (`rubikbot.motion.macro`: any valid grasp, no
    forced return home, handoffs, regrasps, reorientations, either direction of a half turn the
-   profile allows, adjacent opposite-face turns in either order), the winner exactly if time is left.
+   profile allows, adjacent opposite-face turns in either order), the winner exactly if time is left;
+5. while another exact schedule fits in the budget, the other candidates are scheduled exactly too,
+   best refined first (a beam can overprice the candidate whose exact optimum is the cheapest). For
+   short scrambles that is every candidate, so the plan is the exact optimum over the candidates
+   (tests/test_joint.py checks it against an exhaustive search over all solutions up to a length);
+   on 20-move states the budget is mostly spent by then (one exact schedule takes ~0.3 s there).
 
 The sequential-optimal candidate (the first solution, with its commuting re-orderings) is always
 planned exactly first, so the joint plan is never slower than it.
@@ -85,7 +90,9 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         add(first)
     try:
         # the sequential-optimal candidate, with its commuting re-orderings (never costlier)
+        t0 = time.perf_counter()
         best = mp.schedule(cands[0], commute=True)
+        exact_s = time.perf_counter() - t0      # what one exact schedule of this cube's candidates takes
     except ScheduleError as exc:
         raise PlannerError(str(exc)) from None
     assert best is not None
@@ -93,6 +100,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     n_screened = 0
     n_refined = 0
     n_guided = 0
+    n_exact = 1
     if cube is not None and not cube.is_solved():
         quick = QuickPricer(mp, beam=SCREEN_BEAM, fan=SCREEN_FAN)
         fine = QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_BEAM)
@@ -145,13 +153,34 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
             sched = mp.schedule(cand, commute=True, beam=FINAL_BEAM, bound=best.cost)
             if sched is not None and sched.cost < best.cost - 1e-9:
                 best, chosen = sched, cand
-        if chosen is not None and time.perf_counter() < deadline - EXACT_RESERVE * time_budget:
+        exact_until = deadline - EXACT_RESERVE * time_budget
+        priced = {cands[0]}
+        if chosen is not None and time.perf_counter() < exact_until:
             # the winner's exact optimum (the beam may have missed a cheaper schedule)
+            n_exact += 1
+            priced.add(chosen)
             sched = mp.schedule(chosen, commute=True, bound=best.cost)
             if sched is not None and sched.cost < best.cost - 1e-9:
                 best = sched
+        # while another exact schedule fits before `exact_until` (short scrambles: all of them), the
+        # other candidates exactly too, best refined first: a beam can overprice the one whose exact
+        # optimum is the cheapest, so that the beam stage never picks it. The first exact schedule's
+        # time is the estimate until one of these (bounded by the best cost, mostly quicker) is timed.
+        for cand in [c for _, c in refined] + cands:
+            t0 = time.perf_counter()
+            if t0 + exact_s > exact_until:
+                break
+            if cand in priced:
+                continue
+            priced.add(cand)
+            n_exact += 1
+            sched = mp.schedule(cand, commute=True, bound=best.cost)
+            exact_s = time.perf_counter() - t0
+            if sched is not None and sched.cost < best.cost - 1e-9:
+                best = sched
     LAST_STATS.clear()
-    LAST_STATS.update({"candidates": len(cands), "screened": n_screened, "refined": n_refined, "guided_found": n_guided,
+    LAST_STATS.update({"candidates": len(cands), "screened": n_screened, "refined": n_refined, "exact": n_exact,
+                       "guided_found": n_guided,
                        "first_solution_cost_s": round(first_cost, 3), "joint_cost_s": round(best.cost, 3),
                        "planning_s": round(time.perf_counter() - started, 3)})
     return plan_of("joint", model, best, cube, scramble, pretouch)
