@@ -1,20 +1,28 @@
-"""Joint and sequential-optimal planners: exactness against a brute force over the raw table,
+"""Joint and sequential-optimal planners: exactness against references over the raw table (a
+brute-force Dijkstra for 1-2 moves, an exhaustive trie pricing for scrambles of up to 6 moves),
 validity, never worse than sequential-optimal, and the CLI (--joint, --compare, JSON)."""
 
 from __future__ import annotations
 
 import heapq
+import itertools
 import json
 import os
+import random
+from functools import lru_cache
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from rubikbot.cli import main
-from rubikbot.cube import Cube, Move, parse_moves
+from rubikbot.cube import FACES, Cube, Move, format_moves, parse_moves
 from rubikbot.motion import planners
-from rubikbot.motion.compiler import K_APPROACH, K_PRETOUCH, K_TURN
+from rubikbot.motion.compiler import (K_APPROACH, K_CLOSE, K_OPEN, K_PRETOUCH, K_REORIENT, K_REPOSITION,
+                                      K_RETREAT, K_TRANSIT, K_TURN)
 from rubikbot.motion.model import load_model
+from rubikbot.motion.orientation import FACE_AT, N_ORIENTATIONS, rotate
+from rubikbot.motion.plan import ANGLE_TURNS
 from rubikbot.motion.planners.sequential import macro_planner
 from rubikbot.motion.validate import validate
 
@@ -27,7 +35,7 @@ def model():
 def brute_force(table, cube: Cube, max_turns: int, pretouch: bool = True) -> float:
     """Reference: Dijkstra over (cube state, turns used, raw robot state) on the raw table — every
     face-turn sequence of at most `max_turns` turns and every motion schedule of it. Independent of
-    the planners' compressed views."""
+    the planners' compressed views. Minutes beyond two turns: the cross-check of `RawReference`."""
     extra = table.pretouch_s if pretouch else 0.0
     start = (cube.facelets, 0, table.start_state)
     best = {start: 0.0}
@@ -55,17 +63,320 @@ def brute_force(table, cube: Cube, max_turns: int, pretouch: bool = True) -> flo
     raise AssertionError("no plan")
 
 
-SLOW = pytest.mark.skipif(not os.environ.get("RUBIKBOT_SLOW"), reason="1.5-2 min each; RUBIKBOT_SLOW=1")
+# -- the exhaustive reference for short scrambles ----------------------------------------------------
+#
+# Two independent steps, neither using the planners' compressed views (macro, schedule, costsearch)
+# nor the solver: (1) every face-turn sequence of at most B moves that solves the cube, from the cube
+# model alone; (2) the exact cheapest execution of each, over the raw compiled table, all at once on
+# the trie of the sequences.
+
+
+@lru_cache(maxsize=None)
+def near_solved(depth: int) -> dict[Cube, int]:
+    """The distance to solved of every cube state at most `depth` face turns from it (a BFS)."""
+    dist = {Cube.solved(): 0}
+    layer = [Cube.solved()]
+    for d in range(1, depth + 1):
+        nxt = []
+        for state in layer:
+            for m in range(18):
+                s2 = state.apply_indices((m,))
+                if s2 not in dist:
+                    dist[s2] = d
+                    nxt.append(s2)
+        layer = nxt
+    return dist
+
+
+def solving_sequences(cube: Cube, bound: int) -> list[tuple[int, ...]]:
+    """Every sequence of at most `bound` face turns (move indices) that solves `cube`, no two
+    consecutive turns of one face; both orders of two commuting opposite-face turns are different
+    sequences, and so are same-axis detours such as ``R L R'`` for ``L``. A depth-first search from
+    the cube, cut where the exact distance of the states near solved (`near_solved`, meet in the
+    middle) says the moves left cannot reach solved."""
+    h = max(1, bound // 2)
+    near = near_solved(h)
+    found: list[tuple[int, ...]] = []
+    seq: list[int] = []
+
+    def reachable(state: Cube, left: int) -> bool:
+        d = near.get(state)
+        return d <= left if d is not None else left > h
+
+    def dfs(state: Cube, last_face: int) -> None:
+        if state.is_solved():
+            found.append(tuple(seq))
+        left = bound - len(seq) - 1
+        if left < 0:
+            return
+        for m in range(18):
+            if m // 3 == last_face:
+                continue
+            s2 = state.apply_indices((m,))
+            if reachable(s2, left):
+                seq.append(m)
+                dfs(s2, m // 3)
+                seq.pop()
+
+    if reachable(cube, bound):
+        dfs(cube, -1)
+    return found
+
+
+class RawReference:
+    """Exact cheapest execution times of whole sets of face-turn sequences over the raw table.
+
+    The sequences form a trie; each trie node holds the cheapest time to every raw state (an array
+    n_configs x 24 orientations) with its sequence performed. The root starts at the table's start
+    state; a node's non-turn edges (transit, reposition, approach + the pre-touch scan, close, open,
+    retreat, reorient; pre-touch self-loops skipped) are relaxed to the fixed point (a
+    label-correcting sweep per edge kind, vectorised over orientations); a child is the parent's
+    array pushed through the turn edges whose cube-frame move (the face at the turned world
+    direction in that orientation) is the child's move. A sequence's cost is the minimum of its
+    node's array: right after its last turn, as the planners count it.
+    """
+
+    SWEEPS = (K_OPEN, K_RETREAT, K_TRANSIT, K_REORIENT, K_TRANSIT, K_REPOSITION, K_APPROACH, K_CLOSE)
+
+    def __init__(self, table, pretouch: bool = True) -> None:
+        a = table.arrays
+        nc, no = table.n_configs, N_ORIENTATIONS
+        self.nc, self.no = nc, no
+        kind = a["kind"].astype(np.int64)
+        src = np.repeat(np.arange(nc), np.diff(a["offsets"].astype(np.int64)))
+        tgt = a["target"].astype(np.int64)
+        dur = a["duration"] + np.where(kind == K_APPROACH, table.pretouch_s if pretouch else 0.0, 0.0)
+        tenths = np.round(dur * 10)
+        if np.allclose(tenths, dur * 10, rtol=0, atol=1e-9):
+            # whole tenths of a second: exact integer sums in float32 (half the memory traffic)
+            self.scale, self.dtype, dur = 10.0, np.float32, tenths
+        else:
+            self.scale, self.dtype = 1.0, np.float64
+        self.by_kind = {}
+        for k in set(self.SWEEPS) - {K_REORIENT}:
+            sel = np.flatnonzero(kind == k)
+            sel = sel[np.argsort(tgt[sel], kind="stable")]        # grouped by target for reduceat
+            self.by_kind[k] = (src[sel], tgt[sel], dur[sel].astype(self.dtype))
+        direction, angle = a["direction"].tolist(), a["angle"].tolist()
+        flat_src, flat_tgt, w = [], [], []
+        for e in np.flatnonzero(kind == K_REORIENT).tolist():
+            for o in range(no):
+                flat_src.append(src[e] * no + o)
+                flat_tgt.append(tgt[e] * no + rotate(o, direction[e], angle[e]))
+                w.append(dur[e])
+        self.reorient = (np.array(flat_src), np.array(flat_tgt), np.array(w, dtype=self.dtype))
+        turns: dict[int, tuple[list, list, list]] = {m: ([], [], []) for m in range(18)}
+        for e in np.flatnonzero(kind == K_TURN).tolist():
+            for o in range(no):
+                m = FACES.index(FACE_AT[o][direction[e]]) * 3 + ANGLE_TURNS[angle[e]] - 1
+                turns[m][0].append(src[e] * no + o)
+                turns[m][1].append(tgt[e] * no + o)
+                turns[m][2].append(dur[e])
+        self.turns = {m: (np.array(x, dtype=np.int64), np.array(y, dtype=np.int64), np.array(z, dtype=self.dtype))
+                      for m, (x, y, z) in turns.items()}
+        o0, c0 = (int(x) for x in a["start"])
+        self.start = c0 * no + o0
+
+    def relax(self, dist: np.ndarray) -> None:
+        """Relax all non-turn edges of `dist` (n_configs x 24, in place) to the fixed point. A sweep
+        takes only the edges out of configurations changed since that sweep last started."""
+        no = self.no
+        flat = dist.reshape(-1)
+        changed = np.where(np.isfinite(dist).any(axis=1), 0, -2)     # clock of a row's last change
+        started = [-1] * len(self.SWEEPS)
+        clock = 0
+        while True:
+            any_change = False
+            for i, k in enumerate(self.SWEEPS):
+                clock += 1
+                since, started[i] = started[i], clock
+                if k == K_REORIENT:
+                    s, t, w = self.reorient
+                    live = changed[s // no] >= since
+                    s, t, w = s[live], t[live], w[live]
+                    if not len(s):
+                        continue
+                    before = flat[t]
+                    np.minimum.at(flat, t, flat[s] + w)
+                    rows = t[flat[t] < before] // no
+                else:
+                    s, t, w = self.by_kind[k]
+                    live = changed[s] >= since
+                    if not live.any():
+                        continue
+                    s, t, w = s[live], t[live], w[live]
+                    cand = dist[s]
+                    cand += w[:, None]
+                    first = np.flatnonzero(np.concatenate(([True], t[1:] != t[:-1])))
+                    red = np.minimum.reduceat(cand, first, axis=0)
+                    rows = t[first]
+                    cur = dist[rows]
+                    better = (red < cur).any(axis=1)
+                    rows = rows[better]
+                    dist[rows] = np.minimum(cur[better], red[better])
+                if len(rows):
+                    changed[rows] = clock
+                    any_change = True
+            if not any_change:
+                return
+
+    def optimum(self, sequences) -> tuple[float, tuple[int, ...] | None]:
+        """(the cheapest execution time over `sequences` and all their schedules, a sequence that
+        achieves it); (inf, None) for no sequence."""
+        trie: dict = {}
+        for seq in sequences:
+            node = trie
+            for m in seq:
+                node = node.setdefault(m, {})
+            node[None] = {}                      # a sequence ends here
+        best: list = [np.inf, None]
+        path: list[int] = []
+
+        def visit(node: dict, dist: np.ndarray) -> None:
+            if None in node:
+                v = float(dist.min())
+                if v < best[0]:
+                    best[:] = [v, tuple(path)]
+            kids = [m for m in node if m is not None]
+            if not kids:
+                return
+            self.relax(dist)
+            flat = dist.reshape(-1)
+            for m in kids:
+                s, t, w = self.turns[m]
+                child = np.full((self.nc, self.no), np.inf, dtype=self.dtype)
+                np.minimum.at(child.reshape(-1), t, flat[s] + w)
+                path.append(m)
+                visit(node[m], child)
+                path.pop()
+
+        root = np.full((self.nc, self.no), np.inf, dtype=self.dtype)
+        root.reshape(-1)[self.start] = 0
+        visit(trie, root)
+        return best[0] / self.scale, best[1]
+
+
+@pytest.fixture(scope="module")
+def reference(model):
+    return RawReference(model.table)
+
+
+_OPTIMA: dict = {}
+
+
+def exhaustive_optimum(reference, cube: Cube, slack: int) -> tuple[int, int, float, tuple[int, ...]]:
+    """(d = the cube's shortest solution length, B = d + slack, the optimum over every solution of at
+    most B moves and every schedule of each, a sequence achieving it); memoised per test module."""
+    key = (cube, slack)
+    if key not in _OPTIMA:
+        d = next(n for n in itertools.count() if solving_sequences(cube, n))
+        seqs = solving_sequences(cube, d + slack)
+        cost, seq = reference.optimum(seqs)
+        _OPTIMA[key] = (d, d + slack, cost, seq)
+    return _OPTIMA[key]
+
+
+SLOW = pytest.mark.skipif(not os.environ.get("RUBIKBOT_SLOW"), reason="minutes; RUBIKBOT_SLOW=1")
 
 
 @pytest.mark.parametrize("scramble", ["R", "U2", "R L", pytest.param("R U", marks=SLOW),
                                       pytest.param("F' B2", marks=SLOW)])
-def test_joint_equals_brute_force(model, scramble):
+def test_joint_and_reference_equal_brute_force(model, reference, scramble):
     cube = Cube.from_scramble(scramble)
-    expected = brute_force(model.table, cube, len(parse_moves(scramble)))
+    n = len(parse_moves(scramble))
+    expected = brute_force(model.table, cube, n)
+    assert reference.optimum(solving_sequences(cube, n))[0] == pytest.approx(expected, abs=1e-6)
     result = planners.get("joint")(model, cube, scramble=scramble)
     validate(result, model, cube)
     assert result.summary.estimated_time_s == pytest.approx(expected, abs=1e-6)
+
+
+@pytest.mark.parametrize("scramble, bound", [("R L", 4), ("U2 F'", 4), ("F R' U", 3), ("", 2)])
+def test_solving_sequences_are_all_the_solutions(scramble, bound):
+    """Against plain enumeration of every sequence of at most `bound` turns (no face twice in a row)."""
+    cube = Cube.from_scramble(scramble)
+    every = []
+    for n in range(bound + 1):
+        for seq in itertools.product(range(18), repeat=n):
+            if all(a // 3 != b // 3 for a, b in zip(seq, seq[1:])) and cube.apply_indices(seq).is_solved():
+                every.append(seq)
+    found = solving_sequences(cube, bound)
+    assert sorted(found) == sorted(every) and len(set(found)) == len(found)
+    assert every  # each case has solutions
+
+
+def test_reference_prices_single_sequences_like_the_exact_scheduler(model, reference):
+    """A one-sequence trie costs what the exact schedule of that fixed sequence costs (no commuting)."""
+    mp = macro_planner(model)
+    for text in ("R U F'", "L2 B D'", "U D"):
+        moves = tuple(m.index for m in parse_moves(text))
+        assert reference.optimum([moves]) == (pytest.approx(mp.schedule(moves).cost, abs=1e-6), moves)
+    assert reference.optimum([]) == (np.inf, None)
+
+
+def _random_scramble(rng: random.Random, n: int) -> str:
+    moves: list[int] = []
+    while len(moves) < n:
+        m = rng.randrange(18)
+        if not moves or moves[-1] // 3 != m // 3:
+            moves.append(m)
+    return format_moves(Move.from_index(m) for m in moves)
+
+
+_RNG = random.Random(4)
+RANDOM_SHORT = [_random_scramble(_RNG, n) for n in (3, 4, 5, 5, 6, 6)]
+EXHAUSTIVE = [
+    ("R L U2 D", 0),            # two opposite-face pairs, each in either order, and a half turn
+    ("U D' R2 L F B'", 0),      # three opposite pairs: 8 orders of one solution
+    ("F B2 R' L2 U D", 0),
+    ("U2 D2 R2 L2", 0),         # half turns only, symmetric: two axis orders that cost 70.4 s and 61.9 s
+    ("L2 R B2 F2 L", 0),        # the beam prices the cheapest solution (84.4 s) at the first one's 88.2 s
+    ("R U F' D2 L B2", 0),
+    ("L", 2),                   # faces the start holder cannot serve (L: 17.1 s, R: 8.6 s), with the
+    ("B' U2 F", 2),             # longer solutions too
+    ("D' L", 2),
+    ("R L", 2),
+    ("U' D' R'", 2),
+    *((s, 0) for s in RANDOM_SHORT),
+    pytest.param("R2 L2 U2 D2 F2 B2", 0, marks=SLOW),   # 48 solutions, the solver writes 1 of 6 axis orders
+    pytest.param("R L U2 D", 2, marks=SLOW),
+    pytest.param("U D' R2 L F B'", 1, marks=SLOW),
+    pytest.param("F' U2 R' L2", 2, marks=SLOW),
+    *(pytest.param(s, 1, marks=SLOW) for s in RANDOM_SHORT[2:]),
+]
+
+
+@pytest.mark.parametrize("scramble, slack", EXHAUSTIVE)
+def test_joint_reaches_the_exhaustive_optimum(model, reference, scramble, slack):
+    """Issue 4's exhaustive check: the joint planner's cost equals the optimum over ALL solutions of
+    at most B = d + slack moves (d: the shortest solution length) and all their schedules.
+
+    Both sides search the same set of sequences: called with max_length=d and slack, the planner's
+    candidates (the solver's first solution within d moves, its shorter ones, and its alternatives up
+    to min(max_length + slack, shortest + slack) = B) are all among the reference's sequences, which
+    also holds every order of commuting opposite-face pairs (the planner's commute=True) and every
+    sequence the solver never writes (same-axis detours), so the planner can only match or exceed
+    it; equality says it found the optimum. The generous time budget is no test-only branch: the
+    searches for these scrambles end long before it (they are complete within the bound), it just
+    leaves the exact pricing of every candidate room on a loaded machine."""
+    cube = Cube.from_scramble(scramble)
+    d, bound, cost, best = exhaustive_optimum(reference, cube, slack)
+    result = planners.get("joint")(model, cube, scramble=scramble, max_length=d, slack=slack, time_budget=10.0)
+    validate(result, model, cube)
+    assert len(result.turns) <= bound and cube.apply(result.turns).is_solved()
+    assert result.summary.estimated_time_s == pytest.approx(cost, abs=1e-6), \
+        f"joint {' '.join(result.turns)} vs optimum {format_moves(Move.from_index(m) for m in best)}"
+
+
+@pytest.mark.parametrize("scramble", ["L2 R B2 F2 L", "U2 D2 R2 L2", RANDOM_SHORT[-1]])
+def test_joint_with_defaults_not_worse_than_the_shortest_solutions_optimum(model, reference, scramble):
+    """With its defaults (max_length 20, slack 4, the 2 s budget) the planner also weighs longer
+    solutions; it must still be at least as fast as the exhaustive optimum over the shortest ones."""
+    cube = Cube.from_scramble(scramble)
+    _, _, cost, _ = exhaustive_optimum(reference, cube, 0)
+    result = planners.get("joint")(model, cube, scramble=scramble)
+    validate(result, model, cube)
+    assert result.summary.estimated_time_s <= cost + 1e-6
 
 
 def test_macro_dp_matches_exact_compressed_search(model):
