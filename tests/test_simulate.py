@@ -543,3 +543,23 @@ def test_record_directory_is_checked_first_and_made_last(tmp_path):
     r = run("R Q", "--backend", "pybullet", "--record", str(frames))
     assert r.exit_code == 2 and "bad CUBE" in r.output
     assert not frames.exists()   # bad input leaves nothing behind
+
+
+def test_workers_beyond_the_cpus_are_capped_with_a_warning(monkeypatch):
+    """--workers 1000 on a 2-core machine must not start 1000 Python processes (~80 MB each)."""
+    import os
+
+    seen = {}
+    real = montecarlo.run_trials
+
+    def recording(spec, trials, seed, workers=1, advance=None):
+        seen["workers"] = workers
+        return real(spec, trials, seed, 1, advance)
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(montecarlo, "run_trials", recording)
+    r = run("--protocol", "3-5", "--workers", "1000", "--json")
+    assert r.exit_code == 0, r.output
+    assert seen["workers"] == 2
+    assert "warning: --workers 1000 is more than the 2 CPUs; using 2" in r.stderr
+    assert json.loads(r.stdout)["trials"] == 3

@@ -21,7 +21,7 @@ from rubikbot.console import die
 @click.option("--no-pretouch", is_flag=True, help="Plan without pre-touch scans (fails after ~8 turns).")
 @click.option("--no-errors", is_flag=True, help="Execute without the error model (nominal timing only).")
 @click.option("--workers", type=int, default=1, show_default=True,
-              help="Processes to spread trials over (same results as 1).")
+              help="Processes to spread trials over, at most one per CPU (same results as 1).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 @click.option("--plot", metavar="FILE.png", default=None,
               help="Save a Gantt chart of trial 0 and a histogram of turns before failure: PNG, or the "
@@ -68,6 +68,14 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     # -- options -------------------------------------------------------------------------------------
     if workers < 1:
         die(f"--workers must be at least 1, got {workers}")
+    import os
+
+    cpus = os.cpu_count() or 1
+    if workers > cpus:  # each worker is a Python process with its own tables: more only cost memory
+        from rubikbot.console import warn
+
+        warn(f"--workers {workers} is more than the {cpus} CPUs; using {cpus}")
+        workers = cpus
     if seed < 0:
         die(f"--seed must be a non-negative integer, got {seed}")
     if trials is not None and trials < 1:
