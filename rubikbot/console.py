@@ -56,8 +56,7 @@ def is_interactive() -> bool:
 @contextmanager
 def progress(description: str, total: int | None, enabled: bool | None = None) -> Iterator[Any]:
     """A rich progress bar on stderr when it is a terminal; a no-op advance function otherwise.
-
-    Yields `advance(n=1)`.
+    `total=None` is work of unknown length (a pulsing bar). Yields `advance(n=1)`.
     """
     if enabled is None:
         enabled = is_interactive()
@@ -66,8 +65,11 @@ def progress(description: str, total: int | None, enabled: bool | None = None) -
         return
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-               TimeElapsedColumn(), TimeRemainingColumn()]
+    if total is None:  # indeterminate work (planning): a pulsing bar and the time so far
+        columns = [TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn()]
+    else:
+        columns = [TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                   TimeElapsedColumn(), TimeRemainingColumn()]
     with Progress(*columns, console=stderr_console(), transient=True) as bar:
         task = bar.add_task(description, total=total)
         yield lambda n=1: bar.advance(task, n)

@@ -191,3 +191,39 @@ def test_profile_whose_start_cannot_hold_the_cube(tmp_path, command):
     assert result.exit_code == 2, result.output
     assert "r.yaml: start: the start grasps are not a valid holding state" in result.output
     assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_planning_shows_progress(monkeypatch):
+    from contextlib import contextmanager
+
+    import rubikbot.console as console
+
+    calls = []
+
+    @contextmanager
+    def recording(description, total, enabled=None):
+        calls.append((description, total))
+        yield lambda n=1: None
+
+    monkeypatch.setattr(console, "progress", recording)
+    assert run("R", "--turns", "R'", "--json").exit_code == 0
+    assert run("R", "--turns", "R'", "--compare", "--json").exit_code == 0
+    assert calls == [("planning fsm", None), ("planning fsm", None), ("planning sequential-optimal", None),
+                     ("planning joint", None)]
+
+
+def test_an_indeterminate_bar_shows_no_none_count(monkeypatch):
+    """progress(..., total=None) on a terminal: no '0/None' where the count would be."""
+    import io
+    import time
+
+    from rich.console import Console
+
+    import rubikbot.console as console
+
+    screen = io.StringIO()
+    monkeypatch.setattr(console, "stderr_console",
+                        lambda: Console(file=screen, force_terminal=True, width=100))
+    with console.progress("planning joint", None, enabled=True):
+        time.sleep(0.3)
+    assert "planning joint" in screen.getvalue() and "None" not in screen.getvalue()

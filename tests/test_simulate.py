@@ -563,3 +563,22 @@ def test_workers_beyond_the_cpus_are_capped_with_a_warning(monkeypatch):
     assert seen["workers"] == 2
     assert "warning: --workers 1000 is more than the 2 CPUs; using 2" in r.stderr
     assert json.loads(r.stdout)["trials"] == 3
+
+
+def test_planning_shows_progress(monkeypatch):
+    """Planning a long protocol sequence takes tens of seconds: it has its own (indeterminate) bar."""
+    from contextlib import contextmanager
+
+    import rubikbot.console as console
+
+    calls = []
+
+    @contextmanager
+    def recording(description, total, enabled=None):
+        calls.append((description, total))
+        yield lambda n=1: None
+
+    monkeypatch.setattr(console, "progress", recording)
+    r = run("--protocol", "2-5", "--json")
+    assert r.exit_code == 0, r.output
+    assert calls == [("planning fsm (5 turns)", None), ("dryrun: 2 trials", 2)]

@@ -112,7 +112,7 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
     two-phase solver (or --turns); the motion planner turns it into gripper actions, which are
     checked against the robot's compiled transition table before they are shown.
     """
-    from rubikbot.console import EXIT_FAILED, print_json, stdout_console
+    from rubikbot.console import EXIT_FAILED, print_json, progress, stdout_console
     from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, looks_like_moves
     from rubikbot.files import output_problem
     from rubikbot.motion import planners
@@ -150,7 +150,8 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
     turns = _task_turns(start, turns_text, max_length, timeout)
     extra = {"time_budget": time_budget} if planner_name == "joint" else {}
     try:
-        result = planner_fn(model, start, turns, pretouch=pretouch, scramble=scramble, **extra)
+        with progress(f"planning {planner_name}", None):
+            result = planner_fn(model, start, turns, pretouch=pretouch, scramble=scramble, **extra)
         validate(result, model, start)
     except (planners.PlannerError, ValidationError) as exc:
         die(f"planner {planner_name}: {exc}", EXIT_FAILED)
@@ -183,10 +184,12 @@ def _task_turns(start, turns_text: str | None, max_length: int, timeout: float):
         if not start.apply(turns).is_solved():
             die("the --turns do not solve the cube")
         return turns
+    from rubikbot.console import progress
     from rubikbot.solver import NoSolutionError, solve
 
     try:
-        return solve(start, max_length=max_length, timeout=timeout).moves
+        with progress("solving", None):
+            return solve(start, max_length=max_length, timeout=timeout).moves
     except NoSolutionError as exc:
         die(str(exc), EXIT_FAILED)
 
@@ -195,7 +198,7 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
     """fsm, sequential-optimal and joint on the same cube, side by side (all validated)."""
     import time
 
-    from rubikbot.console import EXIT_FAILED, print_json, stdout_console
+    from rubikbot.console import EXIT_FAILED, print_json, progress, stdout_console
     from rubikbot.motion import planners
     from rubikbot.motion.validate import ValidationError, validate
 
@@ -207,7 +210,8 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
         opts = {"time_budget": time_budget} if name == "joint" else {}
         t0 = time.perf_counter()
         try:
-            result = fn(model, start, turns, pretouch=pretouch, scramble=scramble, **opts)
+            with progress(f"planning {name}", None):
+                result = fn(model, start, turns, pretouch=pretouch, scramble=scramble, **opts)
             seconds = time.perf_counter() - t0
             validate(result, model, start)
         except (planners.PlannerError, ValidationError) as exc:

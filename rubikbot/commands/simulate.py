@@ -186,8 +186,10 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             # the protocol's N turns are the task: no cube, so that a planner that chooses its own
             # face turns (joint) executes exactly those and not a shorter solution of the scramble
             known = None if protocol_mn else start
+            what = f"planning {planner_name}" + (f" ({len(turns)} turns)" if turns else "")
             try:
-                plan = planner(model, known, turns, pretouch=not no_pretouch, scramble=scramble)
+                with progress(what, None):  # a long protocol sequence takes tens of seconds
+                    plan = planner(model, known, turns, pretouch=not no_pretouch, scramble=scramble)
             except ValueError as exc:  # PlannerError and friends
                 die(f"planner {planner_name}: {exc}", exit_code=1)
             except AssertionError as exc:  # a planner's own consistency check: its bug, said in one line
