@@ -582,3 +582,10 @@ def test_planning_shows_progress(monkeypatch):
     r = run("--protocol", "2-5", "--json")
     assert r.exit_code == 0, r.output
     assert calls == [("planning fsm (5 turns)", None), ("dryrun: 2 trials", 2)]
+
+
+def test_table_title_is_singular_for_one(monkeypatch):
+    r = run("--protocol", "1-1")
+    assert r.exit_code == 0, r.output
+    assert "1 trial of 1 turn on dryrun" in r.output
+    assert "2 trials of 3 turns on dryrun" in run("--protocol", "2-3").output

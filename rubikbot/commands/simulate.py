@@ -339,7 +339,8 @@ def _render(doc: dict, np) -> None:
     from rubikbot.console import stdout_console
 
     console = stdout_console()
-    head = (f"{doc['trials']} trials of {doc['plan']['turns']} turns on {doc['backend']} "
+    n, turns = doc["trials"], doc["plan"]["turns"]
+    head = (f"{n} trial{'' if n == 1 else 's'} of {turns} turn{'' if turns == 1 else 's'} on {doc['backend']} "
             f"(planner {doc['planner']}, robot {doc['robot']}, pre-touch {'on' if doc['pretouch'] else 'off'}, "
             f"seed {doc['seed']})")
     t = Table(title=head, show_header=True)
