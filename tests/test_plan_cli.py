@@ -103,6 +103,8 @@ PROFILE_EDITS = {
     "unknown fsm key": ("    faces: UDL", "    faces: UDL\n    face: U", "r.yaml: fsm.right.face: unknown key"),
     "bad grasp id": ('left: "-y/r0/d2/C"', 'left: "-y/r9/d2/C"', "r.yaml: start.left: "),
     "YAML syntax": ("  turner:", "  turner: [", "r.yaml: not valid YAML at line"),
+    "bad error model": ("layer_mm: 3.5", "layer_mm: -1", "r.yaml: error_model.tolerance.layer_mm: expected"),
+    "misspelt pretouch key": ("  samples: 8", "  sample: 8", "r.yaml: pretouch.samples: missing"),
 }
 
 

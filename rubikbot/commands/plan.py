@@ -10,12 +10,18 @@ ROBOT_HELP = "Robot profile YAML (default: the bundled PR2 profile)."
 
 
 def _profile(robot: str | None):
+    """The robot profile, every section checked: its error model and pre-touch sections too, so that
+    `grasps` or `plan` on a new profile finds a bad key there now rather than a later `simulate`."""
     from rubikbot.motion.profile import ProfileError, load_profile
+    from rubikbot.sensing import SensingConfigError, error_model_of, pretouch_of
 
     try:
-        return load_profile(robot)
-    except ProfileError as exc:
+        profile = load_profile(robot)
+        error_model_of(profile)
+        pretouch_of(profile)
+    except (ProfileError, SensingConfigError) as exc:
         die(str(exc))
+    return profile
 
 
 def _model(robot: str | None):
