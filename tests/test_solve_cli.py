@@ -469,3 +469,13 @@ def test_ctrl_c_during_a_table_build_is_one_short_message(tmp_path):
     assert proc.returncode != 0 and "Traceback" not in text, text
     assert text.strip() == "Aborted!", text
     assert list(tmp_path.glob("*.tables")) == [] and children() == 0
+
+
+def test_tables_info_warns_when_the_cache_cannot_be_a_directory(runner, tmp_path, monkeypatch):
+    a_file = tmp_path / "cache"
+    a_file.write_text("")
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(a_file))
+    result = run(runner, "tables", "info", "--json")
+    assert result.exit_code == 0
+    assert json.loads(result.stdout)["cache_dir"] == str(a_file)
+    assert f"warning: the cache directory {a_file} is a file" in result.stderr

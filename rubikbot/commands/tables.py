@@ -48,6 +48,11 @@ def info(as_json: bool) -> None:
     from rubikbot import cache
     from rubikbot.solver import tables as solver_tables
 
+    directory = cache.cache_dir()
+    if directory.exists() and not directory.is_dir():
+        from rubikbot.console import warn
+
+        warn(f"the cache directory {directory} is a file: tables are rebuilt in every process")
     entries = [{"file": p.name, "bytes": p.stat().st_size} for p in cache.entries()]
     doc = {"cache_dir": str(cache.cache_dir()), "solver": solver_tables.describe(), "entries": entries}
     if as_json:
