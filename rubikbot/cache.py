@@ -43,6 +43,8 @@ def definition_hash(*parts: object) -> str:
 
 
 MAGIC = b"RUBIKBOT-TABLES\x01"
+PROFILE_VERSIONS = 4
+"""Versions kept of a table keyed by a robot profile (edited copies share the profile's name)."""
 
 
 def entry_path(name: str, version: str) -> Path:
@@ -126,18 +128,29 @@ def load(name: str, version: str) -> Arrays | None:
         return None
 
 
-def _remove_stale(name: str, keep: Path) -> None:
-    """Delete entries of the same table with another version: they can never be read again."""
-    for other in keep.parent.glob(f"{name}-*.tables"):
-        if other != keep and other.name[len(name) + 1:-len(".tables")].isalnum():
-            try:
-                other.unlink()
-            except OSError:
-                pass
+def _remove_stale(name: str, keep: Path, versions: int = 1) -> None:
+    """Delete the entries of the same table with other versions, but the `versions` - 1 most
+    recently used: with versions=1 (code-keyed tables) an old version can never be read again; tables
+    keyed by an editable input (a robot profile) keep a few, so switching inputs does not rebuild."""
+    others = [p for p in keep.parent.glob(f"{name}-*.tables")
+              if p != keep and p.name[len(name) + 1:-len(".tables")].isalnum()]
+
+    def used(p: Path) -> float:
+        try:
+            return p.stat().st_mtime
+        except OSError:
+            return 0.0
+    others.sort(key=used, reverse=True)
+    for other in others[versions - 1:]:
+        try:
+            other.unlink()
+        except OSError:
+            pass
 
 
-def save(name: str, version: str, arrays: Mapping[str, np.ndarray]) -> Path | None:
-    """Write arrays atomically; returns the path, or None (with a warning) if the cache is unwritable."""
+def save(name: str, version: str, arrays: Mapping[str, np.ndarray], versions: int = 1) -> Path | None:
+    """Write arrays atomically; returns the path, or None (with a warning) if the cache is unwritable.
+    Other versions of the table beyond the `versions` - 1 most recently used are deleted."""
     path = entry_path(name, version)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -151,7 +164,7 @@ def save(name: str, version: str, arrays: Mapping[str, np.ndarray]) -> Path | No
                     fh.write(b"\0" * (-arr.nbytes % 8))
             os.chmod(tmp, 0o644)
             os.replace(tmp, path)
-            _remove_stale(name, keep=path)
+            _remove_stale(name, keep=path, versions=versions)
         except BaseException:
             try:
                 os.unlink(tmp)
@@ -165,13 +178,20 @@ def save(name: str, version: str, arrays: Mapping[str, np.ndarray]) -> Path | No
         return None
 
 
-def load_or_build(name: str, version: str, build: Callable[[], Mapping[str, np.ndarray]]) -> Arrays:
-    """Cached arrays if valid, else build them, try to cache them, and return them."""
+def load_or_build(name: str, version: str, build: Callable[[], Mapping[str, np.ndarray]],
+                  versions: int = 1) -> Arrays:
+    """Cached arrays if valid, else build them, try to cache them, and return them. `versions`: how
+    many versions of this table may stay on disk (see `save`); a load marks its entry as used."""
     arrays = load(name, version)
     if arrays is not None:
+        if versions > 1:
+            try:
+                os.utime(entry_path(name, version))
+            except OSError:
+                pass
         return arrays
     built = {key: np.asarray(value) for key, value in build().items()}
-    save(name, version, built)
+    save(name, version, built, versions=versions)
     return built
 
 

@@ -419,3 +419,28 @@ def test_solver_table_description_follows_the_cache_dir(cache_dir):
     assert Path(info["path"]) == cache_dir / f"twophase-{tables.version()}.tables"
     assert not tables.is_cached()
     assert json.loads(json.dumps(info)) == info
+
+
+def test_profile_keyed_tables_keep_recent_versions(cache_dir):
+    """An edited copy of a profile with the same name must not evict the original's table: with
+    versions=N the N most recently used versions stay, a load marks its entry as used, and older
+    ones go."""
+    arrays = sample_arrays()
+    calls = []
+
+    def build(tag):
+        def run():
+            calls.append(tag)
+            return arrays
+        return run
+
+    for i, v in enumerate(("v1", "v2", "v3")):
+        cache.load_or_build("prof", v, build(v), versions=3)
+        os.utime(cache.entry_path("prof", v), (1_000_000 + i, 1_000_000 + i))
+    assert calls == ["v1", "v2", "v3"]
+    cache.load_or_build("prof", "v1", build("v1 again"), versions=3)      # a hit: no rebuild, now recent
+    assert calls == ["v1", "v2", "v3"]
+    cache.load_or_build("prof", "v4", build("v4"), versions=3)            # evicts the least recent: v2
+    assert {p.name.split("-")[1].split(".")[0] for p in cache_dir.glob("prof-*.tables")} == {"v1", "v3", "v4"}
+    cache.load_or_build("prof", "v5", build("v5"))                        # default: only the newest stays
+    assert [p.name for p in cache_dir.glob("prof-*.tables")] == ["prof-v5.tables"]

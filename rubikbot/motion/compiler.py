@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rubikbot.cache import definition_hash, load_or_build
+from rubikbot.cache import PROFILE_VERSIONS, definition_hash, load_or_build
 from rubikbot.cube import FACES, Move
 from rubikbot.motion import rules
 from rubikbot.motion.grasps import GRASPS, N_GRASPS
@@ -209,7 +209,8 @@ def compile_table(profile: Profile, use_cache: bool = True) -> "TransitionTable"
     """The profile's transition table: loaded from the cache, else built (a second or so) and cached."""
     if use_cache:
         safe = "".join(ch if ch.isalnum() else "_" for ch in profile.name)
-        arrays = load_or_build(f"motion-{safe}", table_version(profile), lambda: _build(profile))
+        arrays = load_or_build(f"motion-{safe}", table_version(profile), lambda: _build(profile),
+                               versions=PROFILE_VERSIONS)
     else:
         arrays = _build(profile)
     return TransitionTable(profile, arrays)

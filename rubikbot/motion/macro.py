@@ -240,11 +240,11 @@ class MacroPlanner:
 
     def _load_store(self) -> None:
         """Load the class tables from the disk cache (building and saving them if absent)."""
-        from rubikbot.cache import load_or_build
+        from rubikbot.cache import PROFILE_VERSIONS, load_or_build
 
         safe = "".join(ch if ch.isalnum() else "_" for ch in self.table.profile.name)
         name = f"macro-{safe}-{'pt' if self.pretouch else 'nopt'}"
-        arrays = load_or_build(name, self.cache_version(), self._build_arrays)
+        arrays = load_or_build(name, self.cache_version(), self._build_arrays, versions=PROFILE_VERSIONS)
         ids = arrays["ids"].tolist()
         self._store = {"row": {c: i for i, c in enumerate(ids)}, "arrays": arrays}
 

@@ -137,7 +137,7 @@ def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: 
     again."""
     import numpy as np
 
-    from rubikbot.cache import definition_hash, load_or_build
+    from rubikbot.cache import PROFILE_VERSIONS, definition_hash, load_or_build
     from rubikbot.motion.compiler import table_version
 
     profile = table.profile
@@ -155,7 +155,8 @@ def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: 
     steps = None
     if use_disk:
         safe = "".join(ch if ch.isalnum() else "_" for ch in profile.name)
-        arrays = load_or_build(f"inspection-{safe}-{'pretouch' if pretouch else 'blind'}", version, build)
+        arrays = load_or_build(f"inspection-{safe}-{'pretouch' if pretouch else 'blind'}", version, build,
+                               versions=PROFILE_VERSIONS)
         try:
             steps = _decode(json.loads(bytes(np.asarray(arrays["tour"], dtype=np.uint8)).decode()))
         except (KeyError, ValueError, TypeError):
