@@ -15,11 +15,12 @@ The search runs over cube states x robot states with execution time as the cost:
 4. the best few are scheduled on the compiled table (`rubikbot.motion.macro`: any valid grasp, no
    forced return home, handoffs, regrasps, reorientations, either direction of a half turn the
    profile allows, adjacent opposite-face turns in either order), the winner exactly if time is left;
-5. while another exact schedule fits in the budget, the other candidates are scheduled exactly too,
-   best refined first (a beam can overprice the candidate whose exact optimum is the cheapest). For
-   short scrambles that is every candidate, so the plan is the exact optimum over the candidates
-   (tests/test_joint.py checks it against an exhaustive search over all solutions up to a length);
-   on 20-move states the budget is mostly spent by then (one exact schedule takes ~0.3 s there).
+5. with few candidates (at most `EXACT_ALL`: short scrambles), the others are scheduled exactly too,
+   best refined first, while another exact schedule fits in the budget (a beam can overprice the
+   candidate whose exact optimum is the cheapest). That is usually all of them, so the plan is the
+   exact optimum over the candidates (tests/test_joint.py checks it against an exhaustive search
+   over all solutions up to a length). 20-move states have hundreds of candidates and an exact
+   schedule takes ~0.3 s there: they skip this step.
 
 The sequential-optimal candidate (the first solution, with its commuting re-orderings) is always
 planned exactly first, so the joint plan is never slower than it.
@@ -44,6 +45,7 @@ REFINE_TOP = 32
 FINAL_TOP = 3           # ... the best FINAL_TOP of those scheduled with a FINAL_BEAM-wide beam
 FINAL_BEAM = 32
 EXACT_RESERVE = 0.15    # and the winner exactly if this share of the budget is left
+EXACT_ALL = 64          # with at most this many candidates, all exactly while the budget lasts
 SEARCH_SHARE = 0.6      # share of the budget for generating and screening candidates
 COST_SEARCH_SHARE = 0.0  # share for the cost-guided search after that (measured: no gain; see docs)
 INF = float("inf")
@@ -162,11 +164,12 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
             sched = mp.schedule(chosen, commute=True, bound=best.cost)
             if sched is not None and sched.cost < best.cost - 1e-9:
                 best = sched
-        # while another exact schedule fits before `exact_until` (short scrambles: all of them), the
-        # other candidates exactly too, best refined first: a beam can overprice the one whose exact
-        # optimum is the cheapest, so that the beam stage never picks it. The first exact schedule's
-        # time is the estimate until one of these (bounded by the best cost, mostly quicker) is timed.
-        for cand in [c for _, c in refined] + cands:
+        # few candidates (short scrambles): the others exactly too, best refined first, while another
+        # exact schedule fits before `exact_until` — a beam can overprice the one whose exact optimum
+        # is the cheapest, so that the beam stage never picks it. The first exact schedule's time is
+        # the estimate until one of these (bounded by the best cost, mostly quicker) is timed.
+        todo = [c for _, c in refined] + cands if len(cands) <= EXACT_ALL else []
+        for cand in todo:
             t0 = time.perf_counter()
             if t0 + exact_s > exact_until:
                 break
