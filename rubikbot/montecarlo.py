@@ -214,26 +214,19 @@ def run_trials(spec: TrialSpec, trials: int, seed: int, workers: int = 1,
         finally:
             close_all()
     else:
+        import functools
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         size = max(1, min(50, trials // (workers * 8) or 1))
         chunks = [items[k:k + size] for k in range(0, len(items), size)]
         ctx = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=ctx,
-                                   initializer=_ignore_interrupts)
-        futures: dict[Any, int] = {}
-        try:
-            futures = {pool.submit(run_chunk, spec, chunk): len(chunk) for chunk in chunks}
-            for fut in as_completed(futures):
-                for i, rep in fut.result():
+        # leaving the block terminates the pool: on Ctrl-C, or a trial that raised, every worker
+        # stops now instead of running the rest
+        with ctx.Pool(processes=min(workers, len(chunks)), initializer=_ignore_interrupts) as pool:
+            for done in pool.imap_unordered(functools.partial(run_chunk, spec), chunks):
+                for i, rep in done:
                     results[i] = rep
-                step(futures[fut])
-        except BaseException:
-            # Ctrl-C, or a trial that raised: stop every worker now instead of running the rest
-            _stop(pool, futures)
-            raise
-        pool.shutdown(wait=True)
+                step(len(done))
     return [Report.from_dict(results[i]) for i in range(trials)]
 
 
@@ -243,15 +236,3 @@ def _ignore_interrupts() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _stop(pool: Any, futures: Mapping[Any, int]) -> None:
-    for fut in futures:
-        fut.cancel()
-    # ProcessPoolExecutor has no public way to stop running workers before Python 3.14
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
-        try:
-            process.terminate()
-        except Exception:  # already gone
-            pass
-    pool.shutdown(wait=False, cancel_futures=True)
