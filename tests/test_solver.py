@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from rubikbot.cube import (
     ALL_MOVES, FACES, MOVE_CUBIES, Cube, InvalidCubeError, InvalidMoveError, Move, format_moves,
-    permutation_parity,
+    parse_moves, permutation_parity,
 )
 from rubikbot.solver import (
     NoSolutionError, Solution, alternatives, random_scramble, solutions, solve,
@@ -497,3 +497,38 @@ def test_phase2_moves_are_the_h_generators():
     names = [str(Move.from_index(m)) for m in PHASE2_MOVES]
     assert names == ["U", "U2", "U'", "D", "D2", "D'", "R2", "L2", "F2", "B2"]
     assert set(FACES) == {n[0] for n in names}
+
+
+@pytest.mark.parametrize("scramble,count", [("R2 L2 U2 D2 F2 B2", 48), ("U2 D2 R2 L2", 4), ("U D'", 2),
+                                            ("R U F' D2 L B2", 1)])
+def test_symmetry_move_maps_turn_solutions_into_solutions(scramble, count):
+    from rubikbot.solver.search import symmetry_move_maps
+
+    cube = Cube.from_scramble(scramble)
+    maps = symmetry_move_maps(cube)
+    assert maps[0] == tuple(range(18)) and len(set(maps)) == len(maps)
+    solution = [m.index for m in reversed(parse_moves(scramble))]
+    solution = [(m // 3) * 3 + 2 - m % 3 for m in solution]            # the inverse of the scramble
+    images = {tuple(g[m] for m in solution) for g in maps}
+    assert len(images) == count
+    for image in images:
+        assert cube.apply([Move.from_index(m) for m in image]).is_solved()
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10 ** 9))
+def test_random_cubes_have_no_symmetry_maps(seed):
+    from rubikbot.solver.search import symmetry_move_maps
+
+    assert symmetry_move_maps(Cube.random(seed)) == [tuple(range(18))]
+
+
+@pytest.mark.parametrize("scramble", ["R L'", "F B'", "U D'", "R L' U D' F B'", "U2 D2 R2 L2"])
+def test_symmetric_cubes_get_shortest_solutions_strictly_shorter(solver_tables, scramble):
+    """Regression: on a symmetric cube one view handed over a solution found before another view
+    had lowered the bound, so `solutions` went 9, 2, 8 moves for R L' and `solve` returned the 8."""
+    cube = Cube.from_scramble(scramble)
+    lengths = [len(s) for s in solutions(cube, timeout=5.0)]
+    assert all(a > b for a, b in zip(lengths, lengths[1:])), lengths
+    assert lengths[-1] <= len(parse_moves(scramble))
+    assert len(solve(cube)) <= len(parse_moves(scramble))

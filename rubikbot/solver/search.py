@@ -11,7 +11,7 @@ Hot loops use flat lists and byte memoryviews, local variables, and no numpy sca
 from __future__ import annotations
 
 import time
-from typing import Iterator
+from typing import Iterator, Sequence
 
 from rubikbot.cube import FACES, MOVE_CUBIES, Cube
 from rubikbot.solver import coords as C
@@ -267,6 +267,30 @@ ROTATIONS = _rotations()
 _INVERSE_MOVE = tuple((m // 3) * 3 + 2 - m % 3 for m in range(18))
 
 
+def symmetry_move_maps(cube: Cube) -> list[tuple[int, ...]]:
+    """Move maps (18 move indices each; the identity first) under which every solution of `cube`
+    stays a solution: if S c S^-1 = c, then S M S^-1 solves c too, move by move. S ranges over the
+    group that the cube's stabilisers among the 16 UD-axis symmetries and the URF-DBL rotations
+    generate. A cube without symmetry gives only the identity. The search skips such symmetric
+    duplicates; a robot, not being symmetric, may price them differently."""
+    from rubikbot.solver import symmetry as S
+
+    state = cube.cubies
+    conj_move = _move_conj()
+    gens = [tuple(conj_move[m][s] for m in range(18)) for s in range(1, S.N_SYM) if S.conj(state, s) == state]
+    gens += [back for s_k, s_k_inv, back in ROTATIONS[1:] if s_k.multiply(cube).multiply(s_k_inv) == cube]
+    identity = tuple(range(18))
+    group = [identity]
+    known = {identity}
+    for g in group:                      # grows while it is walked: the closure under the generators
+        for h in gens:
+            gh = tuple(h[g[m]] for m in range(18))
+            if gh not in known:
+                known.add(gh)
+                group.append(gh)
+    return group
+
+
 def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: list[float],
                  shorten: bool = True, directions: int = 6) -> Iterator[tuple[int, ...]]:
     """Run up to six searches in turn (three axes, each for the cube and its inverse), sharing
@@ -285,6 +309,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: list[flo
         seen_views.append(view)
         views.append((search(tables, view, bound_ref, deadline, shorten), back, inverted))
     seen: set[tuple[int, ...]] = set()
+    shortest = max_length + 1       # with `shorten`, only solutions shorter than every earlier one
     active = list(views)
     while active:
         for entry in list(active):
@@ -299,7 +324,10 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: list[flo
             moves = tuple(back[m] for m in found)
             if inverted:
                 moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
-            if moves in seen:
+            if moves in seen or (shorten and len(moves) >= shortest):
+                # a view may hand over a solution it found before another view lowered the bound
                 continue
             seen.add(moves)
+            if shorten:
+                shortest = len(moves)
             yield moves
