@@ -516,3 +516,19 @@ def test_same_face_turns_brought_together_by_commuting_replay(model, text):
         p = planners.get(name)(model, None, text)
         validate(p, model, Cube.from_scramble(" ".join(str(m.inverse()) for m in reversed(parse_moves(text)))))
         assert Cube.solved().apply(p.turns) == Cube.solved().apply(text)
+
+
+def test_joint_prices_the_symmetric_images_of_a_symmetric_cube(model):
+    """The solver returns one of a symmetric cube's equivalent solutions; the robot is not symmetric,
+    so the joint planner must also price their images: on the checkerboard it is at least as fast as
+    the exact schedule of every order of the three axes' half-turn pairs."""
+    import itertools
+
+    cube = Cube.from_scramble("R2 L2 U2 D2 F2 B2")
+    mp = macro_planner(model)
+    pairs = ("R2 L2", "U2 D2", "F2 B2")
+    best_order = min(mp.schedule([m.index for m in parse_moves(" ".join(order))], commute=True).cost
+                     for order in itertools.permutations(pairs))
+    result = planners.get("joint")(model, cube, time_budget=2.0)
+    validate(result, model, cube)
+    assert result.summary.estimated_time_s <= best_order + 1e-6

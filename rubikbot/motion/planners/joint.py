@@ -4,7 +4,9 @@ The search runs over cube states x robot states with execution time as the cost:
 
 1. candidate face-turn sequences: the solver's first solution, its successively shorter solutions
    (`solutions`, six views), and many different solutions up to the shortest length + `slack`
-   (default 4; `alternatives`) — longer sequences are kept when their motions are cheaper;
+   (default 4; `alternatives`) — longer sequences are kept when their motions are cheaper; for a
+   symmetric cube also each candidate's images under the cube's symmetries, which the solver skips
+   as duplicates but the robot prices differently;
 2. every candidate is priced by the robot as it arrives (`costsearch.QuickPricer`: the turn-macro
    programme with a narrow beam, sharing block prefixes between candidates, branch and bound
    against the best prices so far; about 1 ms per candidate), the best `REFINE_TOP` are priced
@@ -63,6 +65,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     cube, only that sequence (and its re-orderings) is planned.
     """
     from rubikbot.solver import NoSolutionError, alternatives, solutions, solve
+    from rubikbot.solver.search import symmetry_move_maps
 
     started = time.perf_counter()
     deadline = started + time_budget
@@ -118,22 +121,28 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
                 if len(top) > REFINE_TOP:
                     heapq.heappop(top)
 
-        for cand in cands:
-            screen(cand)
+        maps = symmetry_move_maps(cube)[1:]       # a symmetric cube: the symmetric images too
+
+        def take(cand: tuple[int, ...], new: bool = False) -> None:
+            if new or add(cand):
+                screen(cand)
+                for g in maps:
+                    image = tuple(g[m] for m in cand)
+                    if add(image):
+                        screen(image)
+
+        for cand in list(cands):
+            take(cand, new=True)
         shortest = min(len(c) for c in cands)
         dl = [0.0]
         for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, 0.1 * time_budget),
                              deadline=dl):
-            cand = tuple(m.index for m in parse_moves(sol.moves))
-            if add(cand):
-                screen(cand)
+            take(tuple(m.index for m in parse_moves(sol.moves)))
             shortest = min(shortest, len(sol))
         search_until = started + SEARCH_SHARE * time_budget
         for sol in alternatives(cube, max_length=min(max_length + slack, shortest + slack),
                                 timeout=max(0.05, search_until - time.perf_counter()), deadline=dl):
-            cand = tuple(m.index for m in parse_moves(sol.moves))
-            if add(cand):
-                screen(cand)
+            take(tuple(m.index for m in parse_moves(sol.moves)))
         if cost_search_share > 0 and top:
             # the robot-cost-guided two-phase search, seeded with the best screened price
             seed = min(-v for v, _ in top)
