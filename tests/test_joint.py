@@ -520,15 +520,18 @@ def test_same_face_turns_brought_together_by_commuting_replay(model, text):
 
 def test_joint_prices_the_symmetric_images_of_a_symmetric_cube(model):
     """The solver returns one of a symmetric cube's equivalent solutions; the robot is not symmetric,
-    so the joint planner must also price their images: on the checkerboard it is at least as fast as
-    the exact schedule of every order of the three axes' half-turn pairs."""
-    import itertools
+    so the joint planner must also price their images: on the cube-in-a-cube pattern (six
+    symmetries) it is at least as fast as the exact schedule of every image of the first solution
+    (without the images it gave 229.6 s; the best image costs 221.1 s)."""
+    from rubikbot.solver import solve
+    from rubikbot.solver.search import symmetry_move_maps
 
-    cube = Cube.from_scramble("R2 L2 U2 D2 F2 B2")
+    cube = Cube.from_scramble("F L F U' R U F2 L2 U' L' B D' B' L2 U")
+    maps = symmetry_move_maps(cube)
+    assert len(maps) == 6
+    first = [m.index for m in parse_moves(solve(cube).moves)]
     mp = macro_planner(model)
-    pairs = ("R2 L2", "U2 D2", "F2 B2")
-    best_order = min(mp.schedule([m.index for m in parse_moves(" ".join(order))], commute=True).cost
-                     for order in itertools.permutations(pairs))
+    best_image = min(mp.schedule(tuple(g[m] for m in first), commute=True).cost for g in maps)
     result = planners.get("joint")(model, cube, time_budget=2.0)
     validate(result, model, cube)
-    assert result.summary.estimated_time_s <= best_order + 1e-6
+    assert result.summary.estimated_time_s <= best_image + 1e-6

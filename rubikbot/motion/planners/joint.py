@@ -5,8 +5,9 @@ The search runs over cube states x robot states with execution time as the cost:
 1. candidate face-turn sequences: the solver's first solution, its successively shorter solutions
    (`solutions`, six views), and many different solutions up to the shortest length + `slack`
    (default 4; `alternatives`) — longer sequences are kept when their motions are cheaper; for a
-   symmetric cube also each candidate's images under the cube's symmetries, which the solver skips
-   as duplicates but the robot prices differently;
+   symmetric cube also the images of the first and the shorter solutions under the cube's
+   symmetries, which the solver skips as duplicates but the robot prices differently (images of every
+   alternative crowded out better candidates: measured on pattern cubes);
 2. every candidate is priced by the robot as it arrives (`costsearch.QuickPricer`: the turn-macro
    programme with a narrow beam, sharing block prefixes between candidates, branch and bound
    against the best prices so far; about 1 ms per candidate), the best `REFINE_TOP` are priced
@@ -142,7 +143,9 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         search_until = started + SEARCH_SHARE * time_budget
         for sol in alternatives(cube, max_length=min(max_length + slack, shortest + slack),
                                 timeout=max(0.05, search_until - time.perf_counter()), deadline=dl):
-            take(tuple(m.index for m in parse_moves(sol.moves)))
+            cand = tuple(m.index for m in parse_moves(sol.moves))
+            if add(cand):
+                screen(cand)
         if cost_search_share > 0 and top:
             # the robot-cost-guided two-phase search, seeded with the best screened price
             seed = min(-v for v, _ in top)
