@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 import warnings
 import zlib
 from pathlib import Path
@@ -151,26 +150,18 @@ def _remove_stale(name: str, keep: Path, versions: int = 1) -> None:
 def save(name: str, version: str, arrays: Mapping[str, np.ndarray], versions: int = 1) -> Path | None:
     """Write arrays atomically; returns the path, or None (with a warning) if the cache is unwritable.
     Other versions of the table beyond the `versions` - 1 most recently used are deleted."""
+    from rubikbot.files import atomic_path
+
     path = entry_path(name, version)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            head, blobs = _encode(arrays)
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(head)
-                for arr in blobs:
-                    fh.write(memoryview(arr.reshape(-1).view(np.uint8)))
-                    fh.write(b"\0" * (-arr.nbytes % 8))
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-            _remove_stale(name, keep=path, versions=versions)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        head, blobs = _encode(arrays)
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            fh.write(head)
+            for arr in blobs:
+                fh.write(memoryview(arr.reshape(-1).view(np.uint8)))
+                fh.write(b"\0" * (-arr.nbytes % 8))
+        _remove_stale(name, keep=path, versions=versions)
         return path
     except OSError as exc:
         warnings.warn(f"cannot write the cache at {path.parent} ({exc}); keeping tables in memory",

@@ -57,13 +57,19 @@ def test_png_round_trip(tmp_path, rendered):
     assert np.array_equal(vision.load_image(path), images["U"])
 
 
-def test_inspect_command(tmp_path, rendered):
-    cube, images = rendered
+def save_faces(folder, images, names=FACES) -> list[str]:
+    """Each face image as folder/<name>.png, in URFDLB order; the paths."""
     paths = []
-    for f in FACES:
-        p = tmp_path / f"{f}.png"
+    for f, n in zip(FACES, names):
+        p = folder / f"{n}.png"
         vision.save_png(p, images[f])
         paths.append(str(p))
+    return paths
+
+
+def test_inspect_command(tmp_path, rendered):
+    cube, images = rendered
+    paths = save_faces(tmp_path, images)
     runner = CliRunner()
     res = runner.invoke(main, ["inspect", *paths])
     assert res.exit_code == 0, res.output
@@ -91,11 +97,7 @@ def test_inspect_bad_input(tmp_path):
 ])
 def test_bad_image_names_its_file(tmp_path, rendered, array, defect):
     _cube, images = rendered
-    args = []
-    for f in FACES:
-        p = tmp_path / f"{f}.png"
-        vision.save_png(p, images[f])
-        args.append(str(p))
+    args = save_faces(tmp_path, images)
     bad = tmp_path / "odd.npy"
     np.save(bad, array)
     args[2] = f"F={bad}"
@@ -140,12 +142,7 @@ def test_a_file_named_after_another_face_is_not_silently_used(tmp_path, rendered
     """Six files in URFDLB order where one is named after a different face (x.png ... U.png): which
     face U.png shows is ambiguous, so it is refused rather than read as B."""
     _cube, images = rendered
-    names = ["x", "R", "F", "D", "L", "U"]
-    paths = []
-    for f, n in zip(FACES, names):
-        p = tmp_path / f"{n}.png"
-        vision.save_png(p, images[f])
-        paths.append(str(p))
+    paths = save_faces(tmp_path, images, names=["x", "R", "F", "D", "L", "U"])
     res = CliRunner().invoke(main, ["inspect", *paths])
     assert res.exit_code == 2, res.output
     assert "U.png is named after face U but stands where B goes" in res.output

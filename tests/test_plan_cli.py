@@ -195,23 +195,11 @@ def test_profile_whose_start_cannot_hold_the_cube(tmp_path, command):
     assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
 
 
-def test_planning_shows_progress(monkeypatch):
-    from contextlib import contextmanager
-
-    import rubikbot.console as console
-
-    calls = []
-
-    @contextmanager
-    def recording(description, total, enabled=None):
-        calls.append((description, total))
-        yield lambda n=1: None
-
-    monkeypatch.setattr(console, "progress", recording)
+def test_planning_shows_progress(progress_calls):
     assert run("R", "--turns", "R'", "--json").exit_code == 0
     assert run("R", "--turns", "R'", "--compare", "--json").exit_code == 0
-    assert calls == [("planning fsm", None), ("planning fsm", None), ("planning sequential-optimal", None),
-                     ("planning joint", None)]
+    assert [c[:2] for c in progress_calls] == [["planning fsm", None], ["planning fsm", None],
+                                               ["planning sequential-optimal", None], ["planning joint", None]]
 
 
 def test_an_indeterminate_bar_shows_no_none_count(monkeypatch):

@@ -478,49 +478,18 @@ def test_plot_write_failure_keeps_the_results(tmp_path, monkeypatch):
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="reads /proc to find the worker processes")
-def test_ctrl_c_stops_every_worker_and_exits_cleanly():
+def test_ctrl_c_stops_every_worker_and_exits_cleanly(interrupt):
     """SIGINT to the whole process group (what Ctrl-C in a terminal does) while two workers run a
-    long Monte-Carlo: the command stops within seconds with a short message, no traceback."""
-    import os
-    import signal
-    import subprocess
-    import time
-    from pathlib import Path
+    long Monte-Carlo: the command stops within seconds with a short message, no traceback, and no
+    worker is left."""
+    from conftest import processes
 
-    proc = subprocess.Popen([sys.executable, "-m", "rubikbot.cli", "simulate", "--protocol", "20000-200",
-                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
-
-    def workers() -> int:
-        n = 0
-        for entry in Path("/proc").iterdir():
-            try:
-                stat = (entry / "stat").read_text()
-                cmd = (entry / "cmdline").read_bytes()
-            except (OSError, ValueError):
-                continue
-            if stat.rsplit(")", 1)[1].split()[1] == str(proc.pid) and b"spawn_main" in cmd:
-                n += 1
-        return n
-
-    try:
-        waited = 0.0
-        while workers() < 2 and waited < 60 and proc.poll() is None:
-            time.sleep(0.2)
-            waited += 0.2
-        time.sleep(1.0)  # the workers are running trials now
-        assert proc.poll() is None, proc.communicate()
-        os.killpg(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
-        pytest.fail("still running 30 s after Ctrl-C")
-    text = err.decode()
-    assert proc.returncode != 0 and "Traceback" not in text, text
+    code, out, text, left = interrupt(
+        [sys.executable, "-m", "rubikbot.cli", "simulate", "--protocol", "20000-200", "--workers", "2"],
+        ready=lambda proc: processes(proc.pid, marker=b"spawn_main") >= 2, settle=1.0)
+    assert code != 0 and "Traceback" not in text, text
     assert "Aborted" in text and len(text.strip().splitlines()) == 1, text
-    assert out == b""
-    assert workers() == 0
+    assert out == b"" and left == 0
 
 
 def test_histogram_draws_no_bar_for_an_empty_bin():
@@ -565,23 +534,11 @@ def test_workers_beyond_the_cpus_are_capped_with_a_warning(monkeypatch):
     assert json.loads(r.stdout)["trials"] == 3
 
 
-def test_planning_shows_progress(monkeypatch):
+def test_planning_shows_progress(progress_calls):
     """Planning a long protocol sequence takes tens of seconds: it has its own (indeterminate) bar."""
-    from contextlib import contextmanager
-
-    import rubikbot.console as console
-
-    calls = []
-
-    @contextmanager
-    def recording(description, total, enabled=None):
-        calls.append((description, total))
-        yield lambda n=1: None
-
-    monkeypatch.setattr(console, "progress", recording)
     r = run("--protocol", "2-5", "--json")
     assert r.exit_code == 0, r.output
-    assert calls == [("planning fsm (5 turns)", None), ("dryrun: 2 trials", 2)]
+    assert [c[:2] for c in progress_calls] == [["planning fsm (5 turns)", None], ["dryrun: 2 trials", 2]]
 
 
 def test_table_title_is_singular_for_one(monkeypatch):

@@ -275,22 +275,11 @@ def test_scramble_text(solver_tables, runner):
         assert Cube.from_scramble(doc["scramble"]).facelets == doc["facelets"]
 
 
-def test_scramble_shows_progress_on_many(solver_tables, runner, monkeypatch):
+def test_scramble_shows_progress_on_many(solver_tables, runner, progress_calls):
     """Many scrambles take minutes: a progress bar (on a terminal; here recorded) counts them."""
-    import rubikbot.console as console
-    from contextlib import contextmanager
-
-    calls = []
-
-    @contextmanager
-    def recording(description, total, enabled=None):
-        calls.append([description, total, 0])
-        yield lambda n=1: calls[-1].__setitem__(2, calls[-1][2] + n)
-
-    monkeypatch.setattr(console, "progress", recording)
     result = run(runner, "scramble", "--seed", "1", "--count", "3")
     assert result.exit_code == 0 and len(result.stdout.splitlines()) == 3
-    assert calls == [["scrambles", 3, 3]]
+    assert progress_calls == [["scrambles", 3, 3]]
 
 
 def test_scramble_bad_count(runner):
@@ -430,45 +419,18 @@ def test_help_imports_nothing_heavy():
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="reads /proc to find the build processes")
-def test_ctrl_c_during_a_table_build_is_one_short_message(tmp_path):
+def test_ctrl_c_during_a_table_build_is_one_short_message(tmp_path, interrupt):
     """SIGINT to the process group (Ctrl-C in a terminal) while the two pruning-table processes run:
     'Aborted!' and nothing else (no traceback from each build process), no cache entry, no process
     left behind."""
-    import signal
-    import time
-    from pathlib import Path
+    from conftest import processes
 
     env = dict(os.environ, RUBIKBOT_CACHE_DIR=str(tmp_path))
-    proc = subprocess.Popen([sys.executable, "-m", "rubikbot.cli", "tables", "build"], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-
-    def children() -> int:
-        n = 0
-        for entry in Path("/proc").iterdir():
-            try:
-                if (entry / "stat").read_text().rsplit(")", 1)[1].split()[1] == str(proc.pid):
-                    n += 1
-            except (OSError, ValueError, IndexError):
-                continue
-        return n
-
-    try:
-        waited = 0.0
-        while children() < 2 and waited < 60 and proc.poll() is None:
-            time.sleep(0.1)
-            waited += 0.1
-        time.sleep(0.5)
-        assert proc.poll() is None, proc.communicate()
-        os.killpg(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
-        pytest.fail("still running 30 s after Ctrl-C")
-    text = err.decode()
-    assert proc.returncode != 0 and "Traceback" not in text, text
+    code, out, text, left = interrupt([sys.executable, "-m", "rubikbot.cli", "tables", "build"],
+                                      ready=lambda proc: processes(proc.pid) >= 2, env=env)
+    assert code != 0 and "Traceback" not in text, text
     assert text.strip() == "Aborted!", text
-    assert list(tmp_path.glob("*.tables")) == [] and children() == 0
+    assert list(tmp_path.glob("*.tables")) == [] and left == 0
 
 
 def test_tables_info_warns_when_the_cache_cannot_be_a_directory(runner, tmp_path, monkeypatch):

@@ -11,7 +11,7 @@ Hot loops use flat lists and byte memoryviews, local variables, and no numpy sca
 from __future__ import annotations
 
 import time
-from typing import Iterator, Sequence
+from typing import Iterator
 
 from rubikbot.cube import FACES, MOVE_CUBIES, Cube
 from rubikbot.solver import coords as C
