@@ -66,7 +66,7 @@ def calibrate(planner_name: str, model, robot: str | None, turns_n: int, blind_t
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--turns", type=int, default=200, help="random face turns per trial (default 200)")
     ap.add_argument("--blind", type=int, default=500, help="trials without pre-touch (default 500)")
     ap.add_argument("--pretouch", type=int, default=200, help="trials with pre-touch (default 200)")

@@ -1,0 +1,38 @@
+"""The benchmark scripts the docs name: `--help` works, describes the script in full sentences and
+lists the options the docs use (the benchmarks themselves are too long for the test suite)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+# script -> options that README.md and docs/*.md pass to it
+DOCUMENTED = {
+    "solver_bench.py": ["--states", "--peer-states"],
+    "fsm_calibration.py": ["--no-pretouch"],
+    "joint_vs_fsm.py": ["--states", "--time-budget"],
+    "joint_bounds.py": ["--joint"],
+    "pretouch_calibration.py": ["--planners", "--workers"],
+    "pybullet_backend.py": ["--trials", "--turns", "--workers", "{solve,inspect,errors}"],
+}
+
+
+@pytest.mark.parametrize("script", sorted(DOCUMENTED))
+def test_benchmark_help(script):
+    res = subprocess.run([sys.executable, str(BENCHMARKS / script), "--help"], capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    for option in DOCUMENTED[script]:
+        assert option in res.stdout, f"{script} --help does not list {option}"
+    # the description: the paragraphs between the usage block and the first section heading
+    paragraphs = res.stdout.split("\n\n")[1:]
+    sections = [i for i, par in enumerate(paragraphs) if re.match(r"(positional arguments|options):", par)]
+    text = " ".join(" ".join(paragraphs[:sections[0]]).split())
+    assert text, f"{script} --help has no description"
+    assert text.endswith((".", ":")), f"{script} --help description is cut off: ...{text[-40:]!r}"
