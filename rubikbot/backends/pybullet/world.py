@@ -19,11 +19,6 @@ class PhysicsSettings:
     time_step: float = 1.0 / 240.0
     solver_iterations: int = 30
     gravity: float = -9.81
-    #: Simulated seconds of physics per contact phase are the profile's durations scaled by this factor
-    #: (1.0: the contact phases last exactly as long in physics as the profile says).
-    contact_time_scale: float = 1.0
-    #: Upper bound on physics steps for one contact phase (the remaining time is counted, not stepped).
-    max_phase_steps: int = 120
 
 
 def _flush_c_stdout() -> None:
