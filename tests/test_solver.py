@@ -532,3 +532,19 @@ def test_symmetric_cubes_get_shortest_solutions_strictly_shorter(solver_tables, 
     assert all(a > b for a, b in zip(lengths, lengths[1:])), lengths
     assert lengths[-1] <= len(parse_moves(scramble))
     assert len(solve(cube)) <= len(parse_moves(scramble))
+
+
+def test_a_first_table_build_does_not_eat_the_timeout(solver_tables, monkeypatch):
+    """Regression: on a fresh machine the first solve builds the tables (~30 s); that time counted
+    against `timeout`, so `solve(cube)` from Python (and the planners) raised NoSolutionError."""
+    import rubikbot.solver as solver
+
+    def slow_load():
+        time.sleep(0.6)                  # longer than the timeout below
+        return solver_tables
+
+    monkeypatch.setattr(solver, "_load_tables", slow_load)
+    for seed in (300, 301):                # cubes whose search passes a deadline check first
+        cube = Cube.random(seed)
+        sol = solve(cube, timeout=0.5)
+        assert cube.apply(sol.moves).is_solved()

@@ -65,11 +65,11 @@ def _run(cube, max_length: int, timeout: float, deadline: list[float] | None,
 
     _check_limits(max_length, timeout)
     c = as_cube(cube)
-    started = time.perf_counter()
     if c.is_solved():
         yield Solution((), 0.0)
         return
     tables = _load_tables()
+    started = time.perf_counter()      # a first build of the tables does not count against `timeout`
     if deadline is None:
         deadline = [0.0]
     deadline[:] = [started + timeout]
