@@ -59,3 +59,23 @@ def write_atomic(path: str | os.PathLike, text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
+
+
+class UnreadableFile(ValueError):
+    """A file that cannot be read as text; the message is the reason (e.g. 'not UTF-8 text')."""
+
+
+def read_text(path: str | os.PathLike) -> str:
+    """The UTF-8 text of a file; UnreadableFile with the reason instead of OSError/UnicodeDecodeError."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise UnreadableFile(exc.strerror or str(exc)) from None
+    except UnicodeDecodeError:
+        raise UnreadableFile("not UTF-8 text") from None
+
+
+def yaml_problem(exc: Exception) -> tuple[int | None, str | None]:
+    """(1-based line, what the parser expected) of a yaml.YAMLError, each None if it does not say."""
+    mark = getattr(exc, "problem_mark", None)
+    return (mark.line + 1 if mark is not None else None), getattr(exc, "problem", None)

@@ -284,13 +284,13 @@ class Plan:
     @classmethod
     def load(cls, path: str | Path) -> "Plan":
         """Read a JSON or YAML document; PlanFormatError names the file and the problem."""
+        from rubikbot.files import UnreadableFile, read_text, yaml_problem
+
         p = Path(path)
         try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise PlanFormatError(f"{p}: cannot read ({exc.strerror or exc})") from None
-        except UnicodeDecodeError:
-            raise PlanFormatError(f"{p}: cannot read (not UTF-8 text)") from None
+            text = read_text(p)
+        except UnreadableFile as exc:
+            raise PlanFormatError(f"{p}: cannot read ({exc})") from None
         try:
             if p.suffix.lower() in (".yaml", ".yml"):
                 import yaml
@@ -298,8 +298,8 @@ class Plan:
                 try:
                     data = yaml.safe_load(text)
                 except yaml.YAMLError as exc:
-                    mark = getattr(exc, "problem_mark", None)
-                    where = f" (line {mark.line + 1}: {exc.problem})" if mark is not None else ""
+                    line, problem = yaml_problem(exc)
+                    where = f" (line {line}: {problem})" if line is not None else ""
                     raise PlanFormatError(f"not valid YAML{where}") from None
                 return cls.from_dict(data)
             return cls.from_json(text)

@@ -170,20 +170,19 @@ def load_profile(path: str | Path | None = None) -> Profile:
     """Load a profile (default: the PR2). Raises ProfileError (a ValueError) for a bad file."""
     import yaml
 
+    from rubikbot.files import UnreadableFile, read_text, yaml_problem
+
     file = Path(path) if path is not None else DEFAULT_PROFILE
     source = str(file)
     try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ProfileError(f"{source}: cannot read the robot profile ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise ProfileError(f"{source}: cannot read the robot profile (not UTF-8 text)") from None
+        text = read_text(file)
+    except UnreadableFile as exc:
+        raise ProfileError(f"{source}: cannot read the robot profile ({exc})") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None)
+        line, problem = yaml_problem(exc)
+        where = f" at line {line}" if line is not None else ""
         raise ProfileError(f"{source}: not valid YAML{where}" + (f": {problem}" if problem else "")) from None
     return profile_from_dict(data, source)
 
