@@ -108,8 +108,7 @@ def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: fl
             if improve <= 0:
                 return sol
             deadline[0] = min(deadline[0], time.perf_counter() + improve)
-        if best is None or len(sol) < len(best):
-            best = sol
+        best = sol                       # `solutions` yields strictly shorter ones
         if target_length is not None and len(sol) <= target_length:
             break
     if best is None:
