@@ -27,6 +27,7 @@ against exact schedules).
 
 from __future__ import annotations
 
+import bisect
 import heapq
 import math
 import random
@@ -99,7 +100,7 @@ def post_turn_samples(table, n: int, seed: int):
     turn_edges = [e for e in range(table.n_edges) if kinds[e] == K_TURN]
     while len(out) < n:
         e = rng.choice(turn_edges)
-        cfg = next(c for c in range(table.n_configs) if table.offsets[c] <= e < table.offsets[c + 1])
+        cfg = bisect.bisect_right(table.offsets, e) - 1       # the configuration edge e leaves
         state = rng.randrange(24) * table.n_configs + cfg
         edge = next(x for x in table.successors(state) if x.edge == e)
         out.append((edge.target, 1 - edge.gripper, edge.move // 3))
