@@ -22,6 +22,7 @@ from rubikbot.solver import (
 from rubikbot.solver import coords as C
 from rubikbot.solver import symmetry as S
 from rubikbot.solver.tables import PHASE2_MOVES
+from rubikbot.limits import Budget
 
 SUPERFLIP = "U R2 F B R B2 R U2 L B2 R U' D' R2 F R' L B2 U2 F2"
 FIXED_SEEDS = list(range(1, 21))
@@ -115,11 +116,11 @@ def test_target_length(solver_tables):
 
 def _shorter_solutions(cube, max_length=20, extra=0.7):
     """Every solution `solutions` yields until `extra` seconds after the first one."""
-    deadline = [0.0]
+    budget = Budget(10.0)
     found = []
-    for sol in solutions(cube, max_length=max_length, timeout=10.0, deadline=deadline):
+    for sol in solutions(cube, max_length=max_length, timeout=10.0, budget=budget):
         if not found:
-            deadline[0] = min(deadline[0], time.perf_counter() + extra)
+            budget.shorten(extra)
         found.append(sol)
     return found
 

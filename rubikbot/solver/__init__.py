@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Iterable, Iterator
 
 from rubikbot.cube import Cube, CubeLike, MoveLike, as_cube, format_moves, invert_moves, Move
+from rubikbot.limits import Budget
 
 __all__ = ["Solution", "NoSolutionError", "solve", "solutions", "alternatives", "random_scramble"]
 
@@ -59,7 +60,7 @@ def _check_limits(max_length: int, timeout: float) -> None:
         raise ValueError(f"timeout must be positive, got {timeout!r}")
 
 
-def _run(cube, max_length: int, timeout: float, deadline: list[float] | None,
+def _run(cube, max_length: int, timeout: float, budget: Budget | None,
          shorten: bool) -> Iterator[Solution]:
     from rubikbot.solver.search import multi_search
 
@@ -70,26 +71,27 @@ def _run(cube, max_length: int, timeout: float, deadline: list[float] | None,
         return
     tables = _load_tables()
     started = time.perf_counter()      # a first build of the tables does not count against `timeout`
-    if deadline is None:
-        deadline = [0.0]
-    deadline[:] = [started + timeout]
-    for found in multi_search(tables, c, max_length, deadline, shorten=shorten):
+    if budget is None:
+        budget = Budget(timeout)
+    else:
+        budget.restart(timeout)
+    for found in multi_search(tables, c, max_length, budget, shorten=shorten):
         yield _verified(c, found, started)
 
 
 def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
-              timeout: float = 10.0, deadline: list[float] | None = None) -> Iterator[Solution]:
+              timeout: float = 10.0, budget: Budget | None = None) -> Iterator[Solution]:
     """Successively shorter solutions, each at most `max_length` moves, until `timeout` seconds.
-    `deadline`, if given, is a one-element list holding the `time.perf_counter()` at which to stop;
-    it is set from `timeout` here and may be moved earlier by the caller while iterating."""
-    return _run(cube, max_length, timeout, deadline, shorten=True)
+    `budget`, if given, is restarted at `timeout` when the search starts; the caller may move it
+    earlier while iterating."""
+    return _run(cube, max_length, timeout, budget, shorten=True)
 
 
 def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
-                 timeout: float = 10.0, deadline: list[float] | None = None) -> Iterator[Solution]:
+                 timeout: float = 10.0, budget: Budget | None = None) -> Iterator[Solution]:
     """Different solutions of at most `max_length` moves, in the order the search meets them
-    (`deadline` as for `solutions`)."""
-    return _run(cube, max_length, timeout, deadline, shorten=False)
+    (`budget` as for `solutions`)."""
+    return _run(cube, max_length, timeout, budget, shorten=False)
 
 
 def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: float = 10.0,
@@ -102,17 +104,17 @@ def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: fl
     Raises NoSolutionError if none is found within the limits.
     """
     best: Solution | None = None
-    deadline = [0.0]
-    for sol in solutions(cube, max_length, timeout, deadline):
+    budget = Budget(timeout)
+    for sol in solutions(cube, max_length, timeout, budget):
         if best is None and target_length is None:
             if improve <= 0:
                 return sol
-            deadline[0] = min(deadline[0], time.perf_counter() + improve)
+            budget.shorten(improve)
         best = sol                       # `solutions` yields strictly shorter ones
         if target_length is not None and len(sol) <= target_length:
             break
     if best is None:
-        if deadline[0] and time.perf_counter() < deadline[0]:
+        if not budget.expired():
             # The search ran to completion, and within one bound it misses no solution.
             raise NoSolutionError(f"no solution of at most {max_length} moves exists "
                                   "(the search within that bound ran to completion)")

@@ -14,6 +14,7 @@ import time
 from typing import Iterator
 
 from rubikbot.cube import FACES, MOVE_CUBIES, Cube
+from rubikbot.limits import Budget
 from rubikbot.solver import coords as C
 from rubikbot.solver.tables import PHASE2_MOVES, Tables
 
@@ -82,14 +83,23 @@ class Deadline(Exception):
     """Raised inside the search when its time is up."""
 
 
-def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[float],
+class LengthBound:
+    """The longest solution still wanted, shared by the searches of several views of one cube."""
+
+    __slots__ = ("length",)
+
+    def __init__(self, length: int) -> None:
+        self.length = length
+
+
+def search(tables: Tables, cube: Cube, bound: LengthBound, budget: Budget,
            shorten: bool = True) -> Iterator[tuple[int, ...] | None]:
-    """Yield move-index tuples that solve `cube`, each no longer than `bound_ref[0]`.
+    """Yield move-index tuples that solve `cube`, each no longer than `bound.length`.
 
     With `shorten`, each solution lowers the shared bound below its length; without, every
     solution the two-phase search meets within the bound is yielded (distinct phase-1 paths give
     distinct solutions). Every 8 next-to-last phase-1 nodes it yields None, so that several searches can take
-    turns. Stops at `deadline[0]` (a `time.perf_counter()` value; the caller may move it).
+    turns. Stops at `budget.deadline` (the caller may move it).
     """
     twist_move = tables.twist_move
     flip_move = tables.flip_move
@@ -141,7 +151,7 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
     def start_phase2(corners: int, slc: int, ue: int, de: int, depth: int) -> int:
         """Length of the whole solution with an optimal phase-2 continuation within the bound,
         or -1."""
-        limit = bound_ref[0] - depth
+        limit = bound.length - depth
         d2 = cornslice[corners * 24 + slc]
         ud = ud_from_edge4[ue * 24 + de % 24]
         d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
@@ -170,15 +180,15 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
                 continue
             # Most ends are too far from solved for the bound, as corners and slice show.
             c2 = corners_move[corners * 18 + m]
-            if cornslice[c2 * 24 + sl] > bound_ref[0] - depth - 1:
+            if cornslice[c2 * 24 + sl] > bound.length - depth - 1:
                 continue
             moves[depth] = m
             length = start_phase2(c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1)
             if length >= 0:
                 if shorten:
-                    bound_ref[0] = length - 1
+                    bound.length = length - 1
                 found.append(tuple(moves[:length]))
-                if depth + 1 > bound_ref[0]:
+                if depth + 1 > bound.length:
                     break
         return found
 
@@ -212,9 +222,9 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
                     yield from found
                 elif counter & 7 == 0:
                     yield None
-                    if counter & 63 == 0 and clock() > deadline[0]:
+                    if counter & 63 == 0 and clock() > budget.deadline:
                         raise Deadline
-            if depth + togo >= bound_ref[0]:
+            if depth + togo >= bound.length:
                 # The bound dropped below this phase-1 length: no longer path can beat it.
                 return
 
@@ -229,10 +239,10 @@ def search(tables: Tables, cube: Cube, bound_ref: list[int], deadline: list[floa
             length = start_phase2(corners, slc, ue, de, 0)
             if length >= 0:
                 if shorten:
-                    bound_ref[0] = length - 1
+                    bound.length = length - 1
                 yield tuple(moves[:length])
         togo1 = max(dist1, 1)
-        while togo1 <= bound_ref[0]:
+        while togo1 <= bound.length:
             yield from phase1(twist, flip, slc, corners, ue, de, 0, togo1, NO_FACE)
             togo1 += 1
     except Deadline:
@@ -291,12 +301,12 @@ def symmetry_move_maps(cube: Cube) -> list[tuple[int, ...]]:
     return group
 
 
-def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: list[float],
+def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
                  shorten: bool = True, directions: int = 6) -> Iterator[tuple[int, ...]]:
     """Run up to six searches in turn (three axes, each for the cube and its inverse), sharing
     one length bound, and yield the solutions of `cube` they find (in `cube`'s own moves).
     Time to a first solution varies a lot between the six views, so taking turns finds one sooner."""
-    bound_ref = [max_length]
+    bound = LengthBound(max_length)
     views = []
     seen_views: list[Cube] = []
     for k in range(min(directions, 6)):
@@ -307,7 +317,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, deadline: list[flo
         if any(view == other for other in seen_views):
             continue  # a symmetric cube looks the same from several views: search each once
         seen_views.append(view)
-        views.append((search(tables, view, bound_ref, deadline, shorten), back, inverted))
+        views.append((search(tables, view, bound, budget, shorten), back, inverted))
     seen: set[tuple[int, ...]] = set()
     shortest = max_length + 1       # with `shorten`, only solutions shorter than every earlier one
     active = list(views)

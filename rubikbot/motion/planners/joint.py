@@ -67,6 +67,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     """
     from rubikbot.solver import NoSolutionError, alternatives, solutions, solve
     from rubikbot.solver.search import symmetry_move_maps
+    from rubikbot.limits import Budget
 
     started = time.perf_counter()
     deadline = started + time_budget
@@ -135,14 +136,14 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         for cand in list(cands):
             take(cand, new=True)
         shortest = min(len(c) for c in cands)
-        dl = [0.0]
+        dl = Budget(time_budget)
         for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, 0.1 * time_budget),
-                             deadline=dl):
+                             budget=dl):
             take(tuple(m.index for m in parse_moves(sol.moves)))
             shortest = min(shortest, len(sol))
         search_until = started + SEARCH_SHARE * time_budget
         for sol in alternatives(cube, max_length=min(max_length + slack, shortest + slack),
-                                timeout=max(0.05, search_until - time.perf_counter()), deadline=dl):
+                                timeout=max(0.05, search_until - time.perf_counter()), budget=dl):
             cand = tuple(m.index for m in parse_moves(sol.moves))
             if add(cand):
                 screen(cand)
