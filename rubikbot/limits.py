@@ -10,6 +10,10 @@ from __future__ import annotations
 import math
 import time
 
+MAX_PRIMITIVE_S = 600.0
+"""Longest one primitive motion may take, in seconds: a robot profile's `durations` lie in
+(0, 600], a plan action's `duration_s` in [0, 600]."""
+
 
 def check_seconds(seconds: float, name: str = "seconds") -> float:
     """`seconds` as a float if it is a finite number >= 0, else ValueError naming `name`."""

@@ -91,8 +91,8 @@ PR2_TEXT = DEFAULT_PROFILE.read_text(encoding="utf-8")
 
 # (old text, new text, message): each edit of the PR2 profile and the error it must give
 PROFILE_EDITS = {
-    "missing key": ("  close_s: 1.1\n", "", "r.yaml: durations.close_s: expected a positive number"),
-    "wrong type": ("close_s: 1.1", "close_s: fast", "r.yaml: durations.close_s: expected a positive number"),
+    "missing key": ("  close_s: 1.1\n", "", "r.yaml: durations.close_s: expected a number of seconds > 0"),
+    "wrong type": ("close_s: 1.1", "close_s: fast", "r.yaml: durations.close_s: expected a number of seconds > 0"),
     "unknown top-level key": ("\npretouch:", "\ncolour: red\npretouch:", "r.yaml: colour: unknown key"),
     "misspelt rules key": ("  reorient_angles:", "  reorient_angle:", "r.yaml: rules.reorient_angle: unknown key"),
     "unknown turner key": ("    span: C", "    span: C\n    width: 3", "r.yaml: rules.turner.width: unknown key"),

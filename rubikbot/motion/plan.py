@@ -18,13 +18,14 @@ Document (issue 3)::
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
+from rubikbot import fields as field_checks
 from rubikbot.cube import FACES, Move
+from rubikbot.limits import MAX_PRIMITIVE_S
 
 GRIPPERS: tuple[str, str] = ("left", "right")
 
@@ -42,8 +43,25 @@ ARM_MOVES: frozenset[str] = frozenset(KINDS) - {"pretouch"}
 ANGLE_TURNS: dict[int, int] = {90: 1, -90: 3, 180: 2, -180: 2}
 
 
+DOCUMENT_KEYS: tuple[str, ...] = ("planner", "robot", "scramble", "facelets", "turns", "actions", "summary",
+                                   "planner_stats")
+"""The top-level keys of a plan document; any other key is refused, as in robot profiles (a
+misspelt key would silently be ignored). `planner_stats` (from `rubikbot plan --json`) is read and
+dropped."""
+
+ACTION_KEYS: tuple[str, ...] = ("gripper", "kind", "grasp", "face", "angle", "duration_s", "orientation")
+
+SUMMARY_KEYS: tuple[str, ...] = ("turns", "motions", "primitive_moves", "estimated_time_s", "by_kind")
+
+
 class PlanFormatError(ValueError):
     """A plan document that cannot be read; the message says which field is wrong."""
+
+
+def _refuse_unknown(data: Mapping[str, Any], known: tuple[str, ...], where: str) -> None:
+    extra = [k for k in data if k not in known]
+    if extra:
+        raise PlanFormatError(f"unknown {where} {field_checks.shown(extra[0])} (known: {', '.join(known)})")
 
 
 def turns_of_angle(angle: int) -> int:
@@ -100,9 +118,11 @@ class Action:
                 Grasp.parse(self.grasp)
             except ValueError as exc:
                 raise PlanFormatError(str(exc)) from None
-        if (isinstance(self.duration_s, bool) or not isinstance(self.duration_s, (int, float))
-                or not math.isfinite(self.duration_s) or self.duration_s < 0):
-            raise PlanFormatError(f"duration_s must be a non-negative number, got {self.duration_s!r}")
+        try:
+            field_checks.number(self.duration_s, minimum=0.0, maximum=MAX_PRIMITIVE_S,
+                                what="a number of seconds")
+        except field_checks.FieldError as exc:
+            raise PlanFormatError(f"duration_s: {exc}") from None
 
     @property
     def move(self) -> Move | None:
@@ -119,16 +139,14 @@ class Action:
     def from_dict(cls, data: Mapping[str, Any]) -> "Action":
         if not isinstance(data, Mapping):
             raise PlanFormatError(f"an action must be a mapping, got {type(data).__name__}")
-        known = {"gripper", "kind", "grasp", "face", "angle", "duration_s", "orientation"}
-        extra = sorted(set(data) - known)
-        if extra:
-            raise PlanFormatError(f"unknown action field {extra[0]!r}")
+        _refuse_unknown(data, ACTION_KEYS, "action field")
         for key in ("gripper", "kind", "duration_s"):
             if key not in data:
                 raise PlanFormatError(f"an action is missing {key!r}")
         angle = data.get("angle")
         if angle is not None and (isinstance(angle, bool) or not isinstance(angle, int)):
-            raise PlanFormatError(f"action angle must be an integer number of degrees, got {angle!r}")
+            raise PlanFormatError(f"action angle must be an integer number of degrees, "
+                                  f"got {field_checks.shown(angle)}")
         return cls(gripper=data["gripper"], kind=data["kind"], grasp=data.get("grasp"),
                    face=data.get("face"), angle=angle, duration_s=data["duration_s"],
                    orientation=data.get("orientation"))
@@ -225,8 +243,11 @@ class Plan:
 
     @classmethod
     def from_dict(cls, data: Any) -> "Plan":
+        """The plan of a document, as strict as a robot profile: no unknown key, a `planner` that is
+        a registered planner, `scramble` and `facelets` (when present) describing one cube."""
         if not isinstance(data, Mapping):
             raise PlanFormatError("a plan document must be a mapping")
+        _refuse_unknown(data, DOCUMENT_KEYS, "key")
         for key in ("planner", "robot", "turns", "actions"):
             if key not in data:
                 raise PlanFormatError(f"the plan document has no {key!r}")
@@ -234,7 +255,12 @@ class Plan:
             raise PlanFormatError("'turns' and 'actions' must be lists")
         for key in ("planner", "robot"):
             if not isinstance(data[key], str) or not data[key].strip():
-                raise PlanFormatError(f"{key!r} must be a non-empty string, got {data[key]!r}")
+                raise PlanFormatError(f"{key!r} must be a non-empty string, got {field_checks.shown(data[key])}")
+        from rubikbot.motion import planners
+
+        if data["planner"] not in planners.names():
+            raise PlanFormatError(f"'planner' must name the planner that made the plan, one of "
+                                  f"{', '.join(planners.names())}; got {field_checks.shown(data['planner'])}")
         _check_cube_fields(data)
         actions = []
         for i, a in enumerate(data["actions"]):
@@ -252,9 +278,11 @@ class Plan:
             fresh = plan.summary.to_dict()
             if not isinstance(stored, Mapping):
                 raise PlanFormatError("'summary' must be a mapping")
+            _refuse_unknown(stored, SUMMARY_KEYS, "summary key")
             for key in ("turns", "motions", "primitive_moves", "estimated_time_s"):
                 if key in stored and not _same(stored[key], fresh[key]):
-                    raise PlanFormatError(f"summary {key} is {stored[key]!r} but the actions give {fresh[key]!r}")
+                    raise PlanFormatError(f"summary {key} is {field_checks.shown(stored[key])} but the "
+                                          f"actions give {fresh[key]!r}")
         return plan
 
     def to_json(self, indent: int | None = 1) -> str:
@@ -262,10 +290,12 @@ class Plan:
 
     @classmethod
     def from_json(cls, text: str) -> "Plan":
+        from rubikbot.files import DocumentError, parse_json
+
         try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise PlanFormatError(f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+            data = parse_json(text)
+        except DocumentError as exc:
+            raise PlanFormatError(str(exc)) from None
         return cls.from_dict(data)
 
     def save(self, path: str | Path) -> Path:
@@ -284,7 +314,7 @@ class Plan:
     @classmethod
     def load(cls, path: str | Path) -> "Plan":
         """Read a JSON or YAML document; PlanFormatError names the file and the problem."""
-        from rubikbot.files import UnreadableFile, read_text, yaml_problem
+        from rubikbot.files import DocumentError, UnreadableFile, parse_yaml, read_text
 
         p = Path(path)
         try:
@@ -293,14 +323,10 @@ class Plan:
             raise PlanFormatError(f"{p}: cannot read ({exc})") from None
         try:
             if p.suffix.lower() in (".yaml", ".yml"):
-                import yaml
-
                 try:
-                    data = yaml.safe_load(text)
-                except yaml.YAMLError as exc:
-                    line, problem = yaml_problem(exc)
-                    where = f" (line {line}: {problem})" if line is not None else ""
-                    raise PlanFormatError(f"not valid YAML{where}") from None
+                    data = parse_yaml(text)
+                except DocumentError as exc:
+                    raise PlanFormatError(str(exc)) from None
                 return cls.from_dict(data)
             return cls.from_json(text)
         except PlanFormatError as exc:
@@ -311,6 +337,7 @@ def _check_cube_fields(data: Mapping[str, Any]) -> None:
     """The document's `scramble` and `facelets`, when present, must describe a real cube."""
     from rubikbot.cube import Cube
 
+    cubes = {}
     for key, build in (("facelets", Cube.from_facelets), ("scramble", Cube.from_scramble)):
         value = data.get(key)
         if value is None:
@@ -318,9 +345,12 @@ def _check_cube_fields(data: Mapping[str, Any]) -> None:
         if not isinstance(value, str):
             raise PlanFormatError(f"{key!r} must be a string, got {type(value).__name__}")
         try:
-            build(value)
+            cubes[key] = build(value)
         except ValueError as exc:  # InvalidCubeError, InvalidMoveError
             raise PlanFormatError(f"{key}: {exc}") from None
+    if len(cubes) == 2 and cubes["facelets"] != cubes["scramble"]:
+        raise PlanFormatError("the scramble and the facelets describe different cubes (the scramble "
+                              f"gives {cubes['scramble'].facelets})")
 
 
 def _same(a: Any, b: Any) -> bool:

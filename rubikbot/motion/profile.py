@@ -14,7 +14,9 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
+from rubikbot import fields as field_checks
 from rubikbot.cube import FACES
+from rubikbot.limits import MAX_PRIMITIVE_S
 from rubikbot.motion.grasps import GRASPS, SPAN_NAMES, Grasp
 from rubikbot.motion.orientation import DIRECTION_NAMES, parse_direction, parse_orientation
 
@@ -24,6 +26,7 @@ DEFAULT_PROFILE = PROFILES_DIR / "pr2.yaml"
 SECTIONS: tuple[str, ...] = ("name", "description", "arms", "rules", "start", "durations", "fsm",
                              "error_model", "pretouch")
 """The top-level keys of a profile; any other key is refused (it would be a misspelling)."""
+
 
 
 class ProfileError(ValueError):
@@ -126,7 +129,8 @@ class _Reader:
         """Refuse a key the profile format does not have (a misspelt key would silently be ignored)."""
         unknown = [str(k) for k in data if str(k) not in keys]
         if unknown:
-            raise ProfileError(f"{self.source}: {path}{unknown[0]}: unknown key (known: {', '.join(keys)})")
+            raise ProfileError(f"{self.source}: {path}{field_checks.clip(unknown[0])}: unknown key "
+                               f"(known: {', '.join(keys)})")
 
     def section(self, data: Mapping, key: str, path: str = "", required: bool = True) -> Mapping:
         full = f"{path}{key}"
@@ -141,17 +145,21 @@ class _Reader:
             raise self.fail(full, f"a mapping, got {type(value).__name__}")
         return value
 
-    def number(self, data: Mapping, key: str, path: str) -> float:
-        value = data.get(key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
-            raise self.fail(f"{path}{key}", f"a positive number of seconds, got {value!r}")
-        return float(value)
+    def number(self, data: Mapping, key: str, path: str, *, minimum: float = 0.0, maximum: float,
+               strict: bool = True, what: str = "a number") -> float:
+        """A finite number in its stated range (`strict`: above `minimum`); ProfileError naming the
+        key otherwise (a missing key shows as None)."""
+        try:
+            return field_checks.number(data.get(key), minimum=minimum, maximum=maximum, strict=strict, what=what)
+        except field_checks.FieldError as exc:
+            raise ProfileError(f"{self.source}: {path}{key}: {exc}") from None
 
     def int_list(self, data: Mapping, key: str, path: str, allowed: tuple[int, ...]) -> tuple[int, ...]:
         value = data.get(key)
         if not isinstance(value, list) or not value or any(
-                isinstance(v, bool) or v not in allowed for v in value):
-            raise self.fail(f"{path}{key}", f"a non-empty list of values from {list(allowed)}, got {value!r}")
+                isinstance(v, bool) or not isinstance(v, int) or v not in allowed for v in value):
+            raise self.fail(f"{path}{key}", f"a non-empty list of values from {list(allowed)}, "
+                            f"got {field_checks.shown(value)}")
         return tuple(dict.fromkeys(value))
 
     def grasp(self, value: Any, key: str, allow_away: bool = False) -> int | None:
@@ -159,7 +167,7 @@ class _Reader:
             return None
         if not isinstance(value, str):
             raise self.fail(key, "a grasp id such as -y/r0/d2/C" + (" or away" if allow_away else "")
-                            + f", got {value!r}")
+                            + f", got {field_checks.shown(value)}")
         try:
             return Grasp.parse(value).index
         except ValueError as exc:
@@ -168,9 +176,7 @@ class _Reader:
 
 def load_profile(path: str | Path | None = None) -> Profile:
     """Load a profile (default: the PR2). Raises ProfileError (a ValueError) for a bad file."""
-    import yaml
-
-    from rubikbot.files import UnreadableFile, read_text, yaml_problem
+    from rubikbot.files import DocumentError, UnreadableFile, parse_yaml, read_text
 
     file = Path(path) if path is not None else DEFAULT_PROFILE
     source = str(file)
@@ -179,11 +185,9 @@ def load_profile(path: str | Path | None = None) -> Profile:
     except UnreadableFile as exc:
         raise ProfileError(f"{source}: cannot read the robot profile ({exc})") from None
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        line, problem = yaml_problem(exc)
-        where = f" at line {line}" if line is not None else ""
-        raise ProfileError(f"{source}: not valid YAML{where}" + (f": {problem}" if problem else "")) from None
+        data = parse_yaml(text)
+    except DocumentError as exc:
+        raise ProfileError(f"{source}: {exc}") from None
     return profile_from_dict(data, source)
 
 
@@ -222,13 +226,15 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
     turner = r.section(rd, "turner", "rules.")
     r.known(turner, "rules.turner.", ("depth", "span"))
     if turner.get("depth") not in (1, 2) or isinstance(turner.get("depth"), bool):
-        raise r.fail("rules.turner.depth", f"1 or 2, got {turner.get('depth')!r}")
+        raise r.fail("rules.turner.depth", f"1 or 2, got {field_checks.shown(turner.get('depth'))}")
     if turner.get("span") not in SPAN_NAMES:
-        raise r.fail("rules.turner.span", f"one of {', '.join(SPAN_NAMES)}, got {turner.get('span')!r}")
+        raise r.fail("rules.turner.span", f"one of {', '.join(SPAN_NAMES)}, "
+                     f"got {field_checks.shown(turner.get('span'))}")
     angles = (90, -90, 180, -180)
     spans = rd.get("reorient_spans", ["C"])
     if not isinstance(spans, list) or any(s not in SPAN_NAMES for s in spans):
-        raise r.fail("rules.reorient_spans", f"a list of spans from {', '.join(SPAN_NAMES)}, got {spans!r}")
+        raise r.fail("rules.reorient_spans", f"a list of spans from {', '.join(SPAN_NAMES)}, "
+                     f"got {field_checks.shown(spans)}")
     reorient_angles: tuple[int, ...] = ()
     if rd.get("reorient_angles") not in (None, []):
         reorient_angles = r.int_list(rd, "reorient_angles", "rules.", angles)
@@ -240,9 +246,11 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
     dd = r.section(data, "durations")
     unknown = sorted(set(map(str, dd)) - {f.name for f in fields(Durations)})
     if unknown:
-        raise r.fail(f"durations.{unknown[0]}", f"one of the known primitives "
+        raise r.fail(f"durations.{field_checks.clip(unknown[0])}", f"one of the known primitives "
                      f"({', '.join(f.name for f in fields(Durations))})")
-    durations = Durations(**{f.name: r.number(dd, f.name, "durations.") for f in fields(Durations)})
+    durations = Durations(**{f.name: r.number(dd, f.name, "durations.", maximum=MAX_PRIMITIVE_S,
+                                              what="a number of seconds")
+                             for f in fields(Durations)})
 
     sd = r.section(data, "start")
     r.known(sd, "start.", ("orientation", *ARMS))
@@ -266,9 +274,10 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
         for arm in ARMS:
             ad = r.section(fd, arm, "fsm.")
             r.known(ad, f"fsm.{arm}.", ("faces", "grasps"))
-            faces = str(ad.get("faces", ""))
-            if not faces or any(f not in FACES for f in faces) or len(set(faces)) != len(faces):
-                raise r.fail(f"fsm.{arm}.faces", f"distinct cube faces from {FACES}, got {faces!r}")
+            faces = ad.get("faces", "")
+            if not isinstance(faces, str) or not faces or any(f not in FACES for f in faces) or len(set(faces)) != len(faces):
+                raise r.fail(f"fsm.{arm}.faces", f"distinct cube faces from {FACES}, "
+                             f"got {field_checks.shown(faces)}")
             gl = ad.get("grasps")
             if not isinstance(gl, list) or not gl:
                 raise r.fail(f"fsm.{arm}.grasps", "a non-empty list of grasp ids")

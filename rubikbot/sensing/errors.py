@@ -21,11 +21,17 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from rubikbot import fields as field_checks
+
 # The named catastrophic failures.
 MISSED_LAYER = "missed layer"
 JAMMED_TURN = "jammed turn"
 DROPPED_CUBE = "dropped cube"
 FAILURE_CAUSES = (MISSED_LAYER, JAMMED_TURN, DROPPED_CUBE)
+
+MAX_MM = 1000.0
+"""Bound of every length (mm) and sigma in the error model and the pre-touch geometry unless a
+tighter one is stated: a cube-solving robot works within a metre."""
 
 # Events that disturb the holder's grip, each with its own slip parameters.
 SLIP_EVENTS = ("turn", "handoff", "regrasp", "reorient")
@@ -56,7 +62,7 @@ class _Section:
         return f"{self.source}: {self.path}.{key}"
 
     def fail(self, key: str, expected: str, value: Any) -> None:
-        raise SensingConfigError(f"{self.where(key)}: expected {expected}, got {value!r}")
+        raise SensingConfigError(f"{self.where(key)}: expected {expected}, got {field_checks.shown(value)}")
 
     def get(self, key: str, default: Any = ...) -> Any:
         self.used.add(key)
@@ -67,22 +73,20 @@ class _Section:
         return self.mapping[key]
 
     def number(self, key: str, default: Any = ..., *, minimum: float = 0.0, strict: bool = False,
-               maximum: float | None = None) -> float:
-        value = self.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.fail(key, "a number", value)
-        bound = f"> {minimum:g}" if strict else f">= {minimum:g}"
-        if (value <= minimum) if strict else (value < minimum):
-            self.fail(key, f"a number {bound}", value)
-        if maximum is not None and value > maximum:
-            self.fail(key, f"a number {bound} and <= {maximum:g}", value)
-        return float(value)
+               maximum: float = MAX_MM) -> float:
+        """A finite number in [minimum, maximum] (`strict`: above `minimum`)."""
+        try:
+            return field_checks.number(self.get(key, default), minimum=minimum, maximum=maximum,
+                                       strict=strict)
+        except field_checks.FieldError as exc:
+            raise SensingConfigError(f"{self.where(key)}: {exc}") from None
 
-    def integer(self, key: str, default: Any = ..., *, minimum: int = 0) -> int:
-        value = self.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            self.fail(key, f"an integer >= {minimum}", value)
-        return int(value)
+    def integer(self, key: str, default: Any = ..., *, minimum: int = 0, maximum: int) -> int:
+        """An integer in [minimum, maximum]: every count has an upper bound."""
+        try:
+            return field_checks.integer(self.get(key, default), minimum=minimum, maximum=maximum)
+        except field_checks.FieldError as exc:
+            raise SensingConfigError(f"{self.where(key)}: {exc}") from None
 
     def boolean(self, key: str, default: Any = ...) -> bool:
         value = self.get(key, default)
@@ -90,19 +94,23 @@ class _Section:
             self.fail(key, "true or false", value)
         return value
 
-    def vector(self, key: str, default: Any = ..., *, size: int = 3, nonnegative: bool = False) -> tuple:
-        """A list of `size` numbers; a single number is accepted and repeated."""
+    def vector(self, key: str, default: Any = ..., *, size: int = 3, nonnegative: bool = False,
+               bound: float = MAX_MM) -> tuple:
+        """A list of `size` finite numbers within [-bound, bound] ([0, bound] if `nonnegative`); a
+        single number is accepted and repeated."""
         value = self.get(key, default)
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             value = [value] * size
-        ok = isinstance(value, (list, tuple)) and len(value) == size and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
-        if ok and nonnegative:
-            ok = all(v >= 0 for v in value)
-        if not ok:
-            sign = "non-negative " if nonnegative else ""
-            self.fail(key, f"a {sign}number or a list of {size} {sign}numbers", value)
-        return tuple(float(v) for v in value)
+        low = 0.0 if nonnegative else -bound
+        ok = isinstance(value, (list, tuple)) and len(value) == size
+        if ok:
+            try:
+                return tuple(field_checks.number(v, minimum=low, maximum=bound) for v in value)
+            except field_checks.FieldError:
+                pass
+        sign = "non-negative " if nonnegative else ""
+        self.fail(key, f"a {sign}number or a list of {size} {sign}numbers, each within [{low:g}, {bound:g}]",
+                  value)
 
     def sub(self, key: str, default: Any = ...) -> "_Section":
         value = self.get(key, default)
@@ -113,7 +121,8 @@ class _Section:
         unknown = sorted(set(map(str, self.mapping)) - self.used)
         if unknown:
             known = ", ".join(sorted(self.used))
-            raise SensingConfigError(f"{self.source}: {self.path}: unknown key {unknown[0]!r} (known: {known})")
+            raise SensingConfigError(f"{self.source}: {self.path}: unknown key "
+                                     f"{field_checks.shown(unknown[0])} (known: {known})")
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -279,7 +288,7 @@ def parse_error_model(mapping: Any, source: str = "<profile>") -> ErrorModel:
         for event in SLIP_EVENTS:
             ev = section.sub(event)
             out[event] = Slip(position_mm=ev.vector("position_mm", nonnegative=True),
-                              rotation_deg=ev.vector("rotation_deg", nonnegative=True))
+                              rotation_deg=ev.vector("rotation_deg", nonnegative=True, bound=45.0))
             ev.finish()
         section.finish()
         return out

@@ -111,14 +111,22 @@ class GraspCorrection:
     as well as roll applies all three, so both pads land at the same depth."""
 
 
+MAX_BEAMS = 64
+"""Most beams per finger in `pretouch.beams`."""
+
+MAX_SAMPLES = 1000
+"""Most scan positions (`pretouch.samples`); each costs a ray cast per beam in every pre-touch."""
+
+
 def parse_pretouch(mapping: Any, source: str = "<profile>") -> PretouchConfig:
     """The profile's `pretouch:` section -> PretouchConfig, with errors naming file and key."""
     if mapping is None:
         raise SensingConfigError(f"{source}: pretouch: missing (required for pre-touch sensing)")
     top = _Section(mapping, "pretouch", source)
     raw_beams = top.get("beams")
-    if not isinstance(raw_beams, (list, tuple)) or not raw_beams:
-        top.fail("beams", "a non-empty list of {origin: [h, p, t], direction: [h, p, t]}", raw_beams)
+    if not isinstance(raw_beams, (list, tuple)) or not raw_beams or len(raw_beams) > MAX_BEAMS:
+        top.fail("beams", f"a list of 1 to {MAX_BEAMS} beams {{origin: [h, p, t], direction: [h, p, t]}}",
+                 raw_beams)
     beams = []
     for i, raw in enumerate(raw_beams):
         sec = _Section(raw, f"pretouch.beams[{i}]", source)
@@ -132,9 +140,9 @@ def parse_pretouch(mapping: Any, source: str = "<profile>") -> PretouchConfig:
     scan = top.vector("scan_mm", size=2)
     if not scan[0] < scan[1] <= 0:
         top.fail("scan_mm", "[start, end] along h with start < end <= 0 (before the grasp pose)", list(scan))
-    samples = top.integer("samples", minimum=1)
+    samples = top.integer("samples", minimum=1, maximum=MAX_SAMPLES)
     capture = top.number("capture_mm", strict=True)
-    min_returns = top.integer("min_returns", 4, minimum=1)
+    min_returns = top.integer("min_returns", 4, minimum=1, maximum=MAX_SAMPLES * MAX_BEAMS)
     edge_margin = top.number("edge_margin_mm", 2.0)
     top.finish()
     return PretouchConfig(beams=tuple(beams), scan_mm=scan, samples=samples, capture_mm=capture,
