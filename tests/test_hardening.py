@@ -101,3 +101,98 @@ def test_profile_read_is_capped(tmp_path):
     os.mkfifo(fifo)
     with pytest.raises(ProfileError, match="expected a mapping"):  # no writer: empty, no wait
         load_profile(fifo)
+
+
+# -- outputs -----------------------------------------------------------------------------------------
+
+def _special_targets(tmp_path):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    real = tmp_path / "real.json"
+    real.write_text("keep me")
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    dangling = tmp_path / "dangling.json"
+    dangling.symlink_to(tmp_path / "nowhere.json")
+    return {"FIFO": fifo, "symbolic link": link, "dangling link": dangling, "device": Path("/dev/null")}
+
+
+@pytest.mark.parametrize("option", [["plan", "R", "--turns", "R'", "-o"],
+                                    ["simulate", "R", "--trials", "1", "--plot"]], ids=["plan -o", "--plot"])
+def test_outputs_never_replace_devices_fifos_or_links(tmp_path, option):
+    for name, target in _special_targets(tmp_path).items():
+        line = one_line_error(CliRunner().invoke(main, [*option, str(target)]))
+        kind = "a symbolic link" if "link" in name else ("a device" if name == "device" else "a FIFO")
+        assert f"{target} is {kind}" in line, (name, line)
+    assert Path("/dev/null").is_char_device()
+    assert (tmp_path / "real.json").read_text() == "keep me"
+    assert (tmp_path / "link.json").is_symlink() and (tmp_path / "fifo").is_fifo()
+
+
+def test_every_writer_goes_through_the_guard(tmp_path):
+    """The library's writers refuse too, at the moment they write (after the CLI's early check)."""
+    from rubikbot.files import OutputPathError, atomic_path, write_atomic
+    from rubikbot.sensing.vision import save_png
+    import numpy as np
+
+    targets = _special_targets(tmp_path)
+    for target in targets.values():
+        with pytest.raises(OutputPathError):
+            write_atomic(target, "x")
+        with pytest.raises(OutputPathError):
+            save_png(target, np.zeros((2, 2, 3), np.uint8))
+        with pytest.raises(OutputPathError):
+            with atomic_path(target):
+                pass
+    late = tmp_path / "late.png"
+    with pytest.raises(OutputPathError, match="is a FIFO"):  # the node appeared while writing
+        with atomic_path(late) as tmp:
+            tmp.write_text("data")
+            os.mkfifo(late)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+    new = tmp_path / "new.txt"
+    write_atomic(new, "fine")
+    write_atomic(new, b"again")
+    assert new.read_bytes() == b"again"
+
+
+# -- plan files --------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def plan_doc():
+    from rubikbot.motion import planners
+    from rubikbot.motion.model import load_model
+    from rubikbot.cube import Cube
+
+    cube = Cube.from_scramble("R")
+    return planners.get("fsm")(load_model(), cube, ("R'",), scramble="R").to_dict()
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda d: d.update(colour="red"), "unknown key 'colour' (known: planner, robot"),
+    (lambda d: d["summary"].update(speed=3), "unknown summary key 'speed'"),
+    (lambda d: d.update(scramble="U"), "the scramble and the facelets describe different cubes"),
+    (lambda d: d.update(planner="my-planner"), "'planner' must name the planner that made the plan, one of fsm"),
+    (lambda d: d["actions"][0].update(duration_s=float("nan")), "action 0: duration_s: expected a finite number"),
+    (lambda d: d["actions"][0].update(duration_s=1e9), "action 0: duration_s: expected a number of seconds >= 0 "
+                                                       "and <= 600"),
+])
+def test_plan_files_are_as_strict_as_profiles(tmp_path, plan_doc, edit, message):
+    import copy
+    import json
+
+    doc = copy.deepcopy(plan_doc)
+    edit(doc)
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(doc))
+    line = one_line_error(CliRunner().invoke(main, ["simulate", "--plan", str(path), "--trials", "1"]))
+    assert f"{path}: " in line and message in line
+
+
+def test_plan_json_output_still_loads(tmp_path, plan_doc):
+    import json
+
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps({**plan_doc, "planner_stats": {"candidates": 3}}))
+    result = CliRunner().invoke(main, ["simulate", "--plan", str(path), "--trials", "1"])
+    assert result.exit_code == 0, result.output

@@ -237,7 +237,9 @@ def save_png(path, image) -> None:
 
     png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0))
     png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
-    Path(path).write_bytes(png)
+    from rubikbot.files import write_atomic
+
+    write_atomic(path, png)  # never through a FIFO, a device or a link; never half-written
 
 
 MAX_PIXELS = 40_000_000
