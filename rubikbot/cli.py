@@ -7,6 +7,7 @@ import importlib
 import click
 
 from rubikbot import __version__
+from rubikbot.console import EXIT_FAILED, CLIError
 
 # Command name -> "module:attribute". Each command lives in rubikbot/commands/ and
 # imports its heavy dependencies only when it runs, so `rubikbot --help` is instant.
@@ -32,7 +33,8 @@ SHORT_HELP: dict[str, str] = {
 
 
 class LazyGroup(click.Group):
-    """A click group that imports a command's module only when that command is used."""
+    """A click group that imports a command's module only when that command is used, and prints
+    click's own usage errors (an unknown option, a bad value) as one line, like every other error."""
 
     def list_commands(self, ctx: click.Context) -> list[str]:
         return sorted(COMMANDS)
@@ -44,11 +46,38 @@ class LazyGroup(click.Group):
         module_name, attr = target.split(":")
         try:
             module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name and exc.name.startswith("rubikbot"):
-                return None  # command not built yet
-            raise
+        except ImportError as exc:
+            # A module the command needs is missing: a broken installation, not a typo of the user.
+            # The command line was well formed, so exit 1 (an optional extra that is missing is
+            # reported by the command itself, exit 2, naming the extra to install).
+            missing = f"module {exc.name!r} is missing" if exc.name else str(exc)
+            raise CLIError(f"the {cmd_name} command cannot start: {missing} (a broken installation; "
+                           f"reinstall rubikbot, e.g. pip install -e .)", EXIT_FAILED) from None
         return getattr(module, attr)
+
+    def make_context(self, info_name, args, parent=None, **extra) -> click.Context:
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except click.UsageError as exc:
+            raise _one_line(exc) from None
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except click.UsageError as exc:
+            raise _one_line(exc) from None
+
+
+def _one_line(exc: click.UsageError) -> click.ClickException:
+    """click's three-line usage error (usage, hint, message) as `Error: message (see 'CMD --help')`;
+    `rubikbot` or `rubikbot tables` alone still print their help."""
+    no_args_help = getattr(click.exceptions, "NoArgsIsHelpError", None)
+    if no_args_help is not None and isinstance(exc, no_args_help):
+        return exc
+    where = exc.ctx.command_path if exc.ctx is not None else "rubikbot"
+    message = " ".join(exc.format_message().split())
+    return CLIError(f"{message.rstrip('.')} (see '{where} --help')", exc.exit_code)
+
 
     def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         # The listing in `rubikbot --help` uses the summaries above and imports nothing.

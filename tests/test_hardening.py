@@ -196,3 +196,88 @@ def test_plan_json_output_still_loads(tmp_path, plan_doc):
     path.write_text(json.dumps({**plan_doc, "planner_stats": {"candidates": 3}}))
     result = CliRunner().invoke(main, ["simulate", "--plan", str(path), "--trials", "1"])
     assert result.exit_code == 0, result.output
+
+
+# -- options -----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args", [
+    ["solve", "R", "--timeout", "nan"], ["solve", "R", "-t", "inf"], ["solve", "R", "--improve", "nan"],
+    ["plan", "R", "--timeout", "nan"], ["plan", "R", "--joint", "--time-budget", "inf"],
+    ["plan", "R", "--joint", "--time-budget", "nan"], ["plan", "R", "--time-budget", "-inf"],
+])
+def test_float_options_refuse_nan_and_inf(args):
+    started = time.perf_counter()
+    line = one_line_error(CliRunner().invoke(main, args))
+    assert "is not a finite number" in line and f"see 'main {args[0]} --help'" in line
+    assert time.perf_counter() - started < 2
+
+
+def test_every_float_option_is_finite():
+    """No float option anywhere keeps click's FloatRange or float, which let nan through."""
+    import click
+
+    from rubikbot.cli import COMMANDS
+    from rubikbot.params import FiniteFloat
+
+    def options(command):
+        if isinstance(command, click.Group):
+            for sub in command.commands.values():
+                yield from options(sub)
+        yield from ((command.name, p) for p in command.params)
+
+    for name in COMMANDS:
+        for command, param in options(main.get_command(None, name)):
+            if isinstance(param.type, (click.types.FloatParamType, click.FloatRange)):
+                assert isinstance(param.type, FiniteFloat), (command, param.name)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["solve", "--bogus"], "Error: No such option '--bogus' (see 'main solve --help')"),
+    (["solve", "R", "--max-length", "x"], "Error: Invalid value for '--max-length' / '-n': 'x' is not a valid "
+                                          "integer"),
+    (["plan"], "Error: Missing argument 'CUBE' (see 'main plan --help')"),
+    (["simulate", "R", "--planner", "nope"], "'nope' is not one of 'fsm', 'joint', 'sequential-optimal'"),
+    (["simulate", "R", "--backend", "nope"], "'nope' is not one of 'dryrun', 'pybullet'"),
+    (["tables", "nope"], "Error: No such command 'nope' (see 'main tables --help')"),
+    (["nope"], "Error: No such command 'nope' (see 'main --help')"),
+    (["--nope"], "Error: No such option '--nope'"),
+])
+def test_usage_errors_are_one_line(args, message):
+    assert message in one_line_error(CliRunner().invoke(main, args))
+
+
+def test_help_lists_planners_and_backends():
+    plan_help = CliRunner().invoke(main, ["plan", "--help"]).output
+    assert "--planner [fsm|joint|sequential-optimal]" in plan_help
+    simulate_help = CliRunner().invoke(main, ["simulate", "--help"]).output
+    assert "[dryrun|pybullet]" in simulate_help and "[fsm|joint|sequential-optimal]" in simulate_help
+    bare = CliRunner().invoke(main, [])
+    assert "Commands:" in bare.output  # `rubikbot` alone still shows its help
+
+
+def test_help_imports_no_planner_or_backend():
+    import subprocess
+    import sys
+
+    code = ("import sys; from rubikbot.cli import main; sys.argv = ['rubikbot', 'simulate', '--help']\n"
+            "try:\n    main()\nexcept SystemExit:\n    pass\n"
+            "heavy = [m for m in sys.modules if m.startswith(('rubikbot.motion.planners.', 'rubikbot.backends.',"
+            " 'numpy', 'pybullet', 'matplotlib'))]\nprint('HEAVY', heavy)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60).stdout
+    assert "HEAVY []" in out, out
+
+
+def test_a_broken_command_module_says_what_is_missing(monkeypatch):
+    import importlib
+
+    real = importlib.import_module
+
+    def broken(name, *args):
+        if name == "rubikbot.commands.inspect":
+            raise ModuleNotFoundError("No module named 'rubikbot.sensing.vision'", name="rubikbot.sensing.vision")
+        return real(name, *args)
+
+    monkeypatch.setattr(importlib, "import_module", broken)
+    line = one_line_error(CliRunner().invoke(main, ["inspect", "a.png"]), code=1)
+    assert "the inspect command cannot start: module 'rubikbot.sensing.vision' is missing" in line
+    assert "No such command" not in line

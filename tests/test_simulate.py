@@ -170,8 +170,8 @@ def test_cube_argument_plans_with_the_solver():
 
 
 @pytest.mark.parametrize("args, message", [
-    (("--protocol", "5-20", "--planner", "nope"), "unknown planner 'nope' (known: fsm"),
-    (("--protocol", "5-20", "--backend", "nope"), "unknown backend 'nope' (known: dryrun"),
+    (("--protocol", "5-20", "--planner", "nope"), "'nope' is not one of 'fsm', 'joint', 'sequential-optimal'"),
+    (("--protocol", "5-20", "--backend", "nope"), "'nope' is not one of 'dryrun', 'pybullet'"),
     (("--protocol", "5-x",), "protocol must be M-N"),
     (("--protocol", "5-20", "--trials", "7"), "contradicts --protocol"),
     ((), "give exactly one of CUBE, --plan FILE or --protocol M-N"),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from rubikbot.console import die
+from rubikbot.params import planner_choice, seconds
 
 ROBOT_HELP = "Robot profile YAML (default: the bundled PR2 profile)."
 
@@ -90,7 +91,7 @@ def grasps(robot: str | None, as_json: bool) -> None:
 
 @click.command()
 @click.argument("cube")
-@click.option("--planner", "planner_name", default=None, metavar="NAME",
+@click.option("--planner", "planner_name", default=None, type=planner_choice(),
               help="Motion planner: fsm (the paper's system; default), sequential-optimal or joint.")
 @click.option("--robot", metavar="FILE", default=None, help=ROBOT_HELP)
 @click.option("--turns", "turns_text", metavar="MOVES", default=None,
@@ -99,11 +100,12 @@ def grasps(robot: str | None, as_json: bool) -> None:
               help="Insert a pre-touch scan before every approach.")
 @click.option("--max-length", default=20, show_default=True, type=click.IntRange(0, 30),
               help="Longest task plan the solver may return.")
-@click.option("--timeout", default=10.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
-              help="Seconds the solver may search.")
+@click.option("--timeout", default=10.0, show_default=True, type=seconds(),
+              help="Seconds the solver may search (honoured to about 0.1 s).")
 @click.option("--joint", "joint", is_flag=True, help="Same as --planner joint.")
-@click.option("--time-budget", default=2.0, show_default=True, type=click.FloatRange(min=0, min_open=True),
-              metavar="S", help="Seconds the joint planner may spend.")
+@click.option("--time-budget", default=2.0, show_default=True, type=seconds(),
+              metavar="S", help="Seconds the joint planner may spend; it always completes one plan, "
+                                "so it takes at least about 1.5 s whatever the budget.")
 @click.option("--compare", is_flag=True,
               help="Plan with fsm, sequential-optimal and joint and print them side by side.")
 @click.option("--json", "as_json", is_flag=True, help="Print the plan document as JSON.")

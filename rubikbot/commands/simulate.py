@@ -5,14 +5,15 @@ from __future__ import annotations
 import click
 
 from rubikbot.console import die
+from rubikbot.params import backend_choice, planner_choice
 
 
 @click.command()
 @click.argument("cube", required=False)
-@click.option("--backend", "backend_name", default="dryrun", show_default=True,
-              help="Backend that executes the plan (dryrun, pybullet, ...).")
-@click.option("--planner", "planner_name", default=None,
-              help="Motion planner (fsm, joint, ...; default fsm).")
+@click.option("--backend", "backend_name", default="dryrun", show_default=True, type=backend_choice(),
+              help="Backend that executes the plan.")
+@click.option("--planner", "planner_name", default=None, type=planner_choice(),
+              help="Motion planner (default fsm).")
 @click.option("--robot", metavar="FILE", default=None, help="Robot profile YAML (default: the PR2).")
 @click.option("--trials", type=int, default=None, help="Executions of the plan, at most 100,000  [default: 100 on the dry run, 1 on a "
                    "physical backend].")

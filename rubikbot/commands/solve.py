@@ -9,6 +9,7 @@ from typing import Iterable, Iterator
 import click
 
 from rubikbot.console import EXIT_BAD_INPUT, EXIT_FAILED, die, print_json
+from rubikbot.params import seconds
 
 
 def _inputs(cubes: tuple[str, ...], file: str | None) -> Iterator[str]:
@@ -72,9 +73,9 @@ def table_progress(always: bool = False):
               help="Read one cube per line from this file.")
 @click.option("--max-length", "-n", type=click.IntRange(0, 30), default=20, show_default=True,
               help="Longest solution accepted.")
-@click.option("--timeout", "-t", type=click.FloatRange(min=0.001), default=10.0, show_default=True,
-              help="Seconds allowed per cube.")
-@click.option("--improve", type=click.FloatRange(min=0.0), default=0.1, show_default=True,
+@click.option("--timeout", "-t", type=seconds(0.001, min_open=False), default=10.0, show_default=True,
+              help="Seconds allowed per cube (honoured to about 0.1 s).")
+@click.option("--improve", type=seconds(0.0, min_open=False), default=0.1, show_default=True,
               help="After the first solution, keep looking this many seconds for a shorter one.")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per cube per line.")
 def solve(cubes: tuple[str, ...], file: str | None, max_length: int, timeout: float, improve: float,
