@@ -67,6 +67,12 @@ class LazyGroup(click.Group):
         except click.UsageError as exc:
             raise _one_line(exc) from None
 
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        # The listing in `rubikbot --help` uses the summaries above and imports nothing.
+        rows = [(name, SHORT_HELP.get(name, "")) for name in self.list_commands(ctx)]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
 
 def _one_line(exc: click.UsageError) -> click.ClickException:
     """click's three-line usage error (usage, hint, message) as `Error: message (see 'CMD --help')`;
@@ -77,13 +83,6 @@ def _one_line(exc: click.UsageError) -> click.ClickException:
     where = exc.ctx.command_path if exc.ctx is not None else "rubikbot"
     message = " ".join(exc.format_message().split())
     return CLIError(f"{message.rstrip('.')} (see '{where} --help')", exc.exit_code)
-
-
-    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
-        # The listing in `rubikbot --help` uses the summaries above and imports nothing.
-        rows = [(name, SHORT_HELP.get(name, "")) for name in self.list_commands(ctx)]
-        with formatter.section("Commands"):
-            formatter.write_dl(rows)
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -13,6 +13,7 @@ from __future__ import annotations
 import random as _random
 from dataclasses import dataclass
 from enum import IntEnum
+from functools import total_ordering
 from typing import Iterable, Sequence, Union
 
 FACES = "URFDLB"
@@ -95,9 +96,11 @@ class InvalidMoveError(ValueError):
 # Moves
 
 
-@dataclass(frozen=True, order=True)
+@total_ordering
+@dataclass(frozen=True)
 class Move:
-    """A face turn: `face` in URFDLB, `turns` clockwise quarter turns 1, 2 or 3 (3 is `X'`)."""
+    """A face turn: `face` in URFDLB, `turns` clockwise quarter turns 1, 2 or 3 (3 is `X'`).
+    Moves sort by `index`: U U2 U' R ... B'."""
 
     face: str
     turns: int
@@ -132,6 +135,11 @@ class Move:
 
     def inverse(self) -> "Move":
         return Move(self.face, 4 - self.turns)
+
+    def __lt__(self, other: object) -> bool:
+        if not isinstance(other, Move):
+            return NotImplemented
+        return self.index < other.index
 
     def __str__(self) -> str:
         return self.face + {1: "", 2: "2", 3: "'"}[self.turns]
@@ -188,13 +196,17 @@ def invert_moves(moves: MovesLike) -> tuple[Move, ...]:
 def looks_like_moves(text: str) -> bool:
     """True when `text` reads as a move sequence rather than a facelet string.
 
-    Facelets are one token of 20 or more symbols, or six tokens of nine symbols each; anything else
-    (`"R U R' U'"`, `"R2"`, an empty string) is taken as moves.
+    Moves when every token is a move (`"R U R' U'"`, `"R2"`, an empty string). Otherwise facelets
+    when the text holds 54 symbols besides spaces (one token, six rows of nine, rows of three...) or
+    is one token of 20 or more symbols (a facelet string of the wrong length); anything else is
+    taken as moves, so that a typo is reported as an unknown move.
     """
-    tokens = text.split()
-    if len(tokens) == 6 and all(len(t) == 9 for t in tokens):
+    tokens = text.replace(",", " ").split()
+    if len(tokens) == 1 and len(tokens[0]) >= 20:
         return False
-    return not (len(tokens) == 1 and len(tokens[0]) >= 20)
+    if all(_parse_token(t) is not None for t in tokens):
+        return True
+    return sum(map(len, tokens)) != 54
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -275,19 +287,39 @@ class Cube:
     ep: Perm
     eo: Perm
 
+    def __post_init__(self) -> None:
+        """Refuse an impossible state: `Cube(...)` holds a valid cube however it is built."""
+        for name, size in (("cp", 8), ("co", 8), ("ep", 12), ("eo", 12)):
+            value = getattr(self, name)
+            try:
+                items = tuple(value)
+            except TypeError:
+                raise InvalidCubeError(f"{name} must be a sequence of {size} integers, "
+                                       f"got {type(value).__name__}") from None
+            if len(items) != size or any(isinstance(v, bool) or not isinstance(v, int) for v in items):
+                raise InvalidCubeError(f"{name} must be {size} integers, got {items[:size + 1]!r}"[:120])
+            object.__setattr__(self, name, items)
+        self._check()
+
+    @classmethod
+    def _trusted(cls, state: CubieState) -> "Cube":
+        """A Cube from a state known to be valid (a product of valid states), without the check."""
+        cube = object.__new__(cls)
+        for name, value in zip(("cp", "co", "ep", "eo"), state):
+            object.__setattr__(cube, name, value)
+        return cube
+
     # -- construction ------------------------------------------------------------------------------
 
     @classmethod
     def solved(cls) -> "Cube":
-        return cls(*IDENTITY)
+        return cls._trusted(IDENTITY)
 
     @classmethod
     def from_cubies(cls, cp: Sequence[int], co: Sequence[int], ep: Sequence[int],
                     eo: Sequence[int]) -> "Cube":
         """A cube from cubie arrays; raises InvalidCubeError for an unreachable state."""
-        cube = cls(tuple(cp), tuple(co), tuple(ep), tuple(eo))
-        cube._check()
-        return cube
+        return cls(tuple(cp), tuple(co), tuple(ep), tuple(eo))
 
     @classmethod
     def from_scramble(cls, moves: MovesLike) -> "Cube":
@@ -367,11 +399,13 @@ class Cube:
             return cls.from_facelets(text)
         try:
             return cls.from_scramble(text)
-        except InvalidMoveError:
+        except InvalidMoveError as exc:
             tokens = text.split()
-            if len(tokens) == 1 and len(tokens[0]) > 3:
+            symbols = sum(map(len, tokens))
+            if (len(tokens) == 1 and len(exc.token) > 3) or (len(exc.token) >= 3 and 40 <= symbols <= 70):
+                spaced = " (spaces do not count)" if len(tokens) > 1 else ""
                 raise WrongLengthError("neither moves (separate moves by spaces) nor a facelet "
-                                       f"string (54 symbols, got {len(tokens[0])})") from None
+                                       f"string (54 symbols{spaced}, got {symbols})") from None
             raise
 
     @classmethod
@@ -418,17 +452,17 @@ class Cube:
         state = self.cubies
         for m in parse_moves(moves):
             state = _multiply(state, MOVE_CUBIES[m.index])
-        return Cube(*state)
+        return Cube._trusted(state)
 
     def apply_indices(self, indices: Iterable[int]) -> "Cube":
         state = self.cubies
         for i in indices:
             state = _multiply(state, MOVE_CUBIES[i])
-        return Cube(*state)
+        return Cube._trusted(state)
 
     def multiply(self, other: "Cube") -> "Cube":
         """The composition self * other (first self, then other)."""
-        return Cube(*_multiply(self.cubies, other.cubies))
+        return Cube._trusted(_multiply(self.cubies, other.cubies))
 
     def inverse(self) -> "Cube":
         cp = [0] * 8
@@ -443,7 +477,7 @@ class Cube:
             ep[j] = i
         for j in range(12):
             eo[j] = self.eo[ep[j]]
-        return Cube(tuple(cp), tuple(co), tuple(ep), tuple(eo))
+        return Cube._trusted((tuple(cp), tuple(co), tuple(ep), tuple(eo)))
 
     def is_solved(self) -> bool:
         return self.cubies == IDENTITY

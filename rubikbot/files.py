@@ -10,7 +10,7 @@ import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, BinaryIO, Iterator
+from typing import Any, BinaryIO, Iterator, TextIO
 
 
 def _kind(mode: int) -> str | None:
@@ -171,10 +171,11 @@ def read_text(path: str | os.PathLike, limit: int = MAX_DOCUMENT_BYTES) -> str:
         raise UnreadableFile("not UTF-8 text") from None
 
 
-def text_lines(stream: BinaryIO, limit: int = MAX_LINE_CHARS) -> Iterator[tuple[int, str]]:
+def text_lines(stream: BinaryIO | TextIO, limit: int = MAX_LINE_CHARS) -> Iterator[tuple[int, str]]:
     """(1-based number, text) of each line of a binary stream, decoded as UTF-8 (a byte-order mark
-    at the start dropped), without its line end. UnreadableFile names the line for bytes that are
-    not UTF-8 and for a line longer than `limit` bytes (/dev/zero is one endless line)."""
+    at the start dropped), without its line end; a text stream is read the same way, undecoded.
+    UnreadableFile names the line for bytes that are not UTF-8 and for a line longer than `limit`
+    (/dev/zero is one endless line)."""
     number = 0
     while True:
         try:
@@ -184,13 +185,18 @@ def text_lines(stream: BinaryIO, limit: int = MAX_LINE_CHARS) -> Iterator[tuple[
         if not raw:
             return
         number += 1
-        if len(raw) > limit and not raw.endswith(b"\n"):
-            raise UnreadableFile(f"line {number} is longer than {limit} bytes")
-        try:
-            text = raw.decode("utf-8-sig" if number == 1 else "utf-8")
-        except UnicodeDecodeError as exc:
-            raise UnreadableFile(f"line {number} is not UTF-8 text (invalid byte "
-                                 f"0x{raw[exc.start]:02x})") from None
+        if len(raw) > limit and not raw.endswith(b"\n" if isinstance(raw, bytes) else "\n"):
+            raise UnreadableFile(f"line {number} is longer than {limit} characters")
+        if isinstance(raw, bytes):
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise UnreadableFile(f"line {number} is not UTF-8 text (invalid byte "
+                                     f"0x{raw[exc.start]:02x})") from None
+        else:
+            text = raw
+        if number == 1:
+            text = text.removeprefix("\ufeff")
         yield number, text.rstrip("\r\n")
 
 

@@ -281,3 +281,144 @@ def test_a_broken_command_module_says_what_is_missing(monkeypatch):
     line = one_line_error(CliRunner().invoke(main, ["inspect", "a.png"]), code=1)
     assert "the inspect command cannot start: module 'rubikbot.sensing.vision' is missing" in line
     assert "No such command" not in line
+
+
+# -- cube input --------------------------------------------------------------------------------------
+
+ROWS_OF_THREE = " ".join(face * 3 for face in "URFDLB" for _ in range(3))
+
+
+def test_solve_file_with_a_byte_order_mark(tmp_path, solver_tables):
+    path = tmp_path / "cubes.txt"
+    path.write_bytes("\ufeffR U\n".encode("utf-8"))
+    result = CliRunner().invoke(main, ["solve", "-f", str(path)])
+    assert result.exit_code == 0 and result.output.strip() == "U' R'", result.output
+
+
+def test_binary_stdin_is_not_utf8():
+    result = CliRunner().invoke(main, ["solve", "-"], input=b"\xff\xfe\x00R\n")
+    assert "cannot read stdin: line 1 is not UTF-8 text (invalid byte 0xff)" in one_line_error(result)
+
+
+def test_endless_line_is_refused():
+    import subprocess
+    import sys
+
+    started = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "rubikbot.cli", "solve", "-f", "/dev/zero"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stderr.strip() == \
+        "Error: cannot read /dev/zero: line 1 is longer than 4096 characters"
+    assert time.perf_counter() - started < 30
+
+
+@pytest.mark.parametrize("args", [["solve", ""], ["solve", "R", "  "], ["plan", ""], ["simulate", ""]])
+def test_empty_cube_is_refused(args):
+    line = one_line_error(CliRunner().invoke(main, args))
+    assert "empty CUBE" in line or "give exactly one of CUBE" in line
+
+
+def test_scramble_output_pipes_into_solve(solver_tables):
+    from rubikbot.cube import Cube
+
+    runner = CliRunner()
+    for extra in ([], ["--json"]):
+        lines = runner.invoke(main, ["scramble", "--seed", "5", "-k", "3", *extra]).output
+        result = runner.invoke(main, ["solve", "-", "--json"], input=lines)
+        assert result.exit_code == 0, result.output
+        import json
+
+        docs = [json.loads(line) for line in result.output.splitlines()]
+        sources = lines.splitlines()
+        assert len(docs) == 3
+        for doc, source in zip(docs, sources):
+            facelets = json.loads(source)["facelets"] if extra else source.split("\t")[1]
+            assert doc["facelets"] == facelets
+            assert Cube.from_facelets(facelets).apply(doc["solution"]).is_solved()
+
+
+@pytest.mark.parametrize("line, message", [
+    ("R U\tUUUUUUUUURRRRRRRRRFFFFFFFFFDDDDDDDDDLLLLLLLLLBBBBBBBBB", "its 2 fields describe different cubes"),
+    ('{"scramble": "R", "facelets": "UUUUUUUUURRRRRRRRRFFFFFFFFFDDDDDDDDDLLLLLLLLLBBBBBBBBB"}',
+     "its 2 fields describe different cubes"),
+    ('{"index": 3}', "a JSON line needs 'facelets' or 'scramble' as a string, got keys ['index']"),
+    ('{"scramble": ', "a line starting with '{' must be a JSON object"),
+])
+def test_bad_composite_lines(line, message):
+    result = CliRunner().invoke(main, ["solve", "-"], input=line + "\n")
+    assert result.exit_code == 2 and message in result.output and "Traceback" not in result.output
+
+
+def test_facelets_in_rows_of_three(solver_tables):
+    from rubikbot.cube import Cube, looks_like_moves
+
+    scrambled = Cube.from_scramble("R U F").facelets
+    rows = " ".join(scrambled[i:i + 3] for i in range(0, 54, 3))
+    assert not looks_like_moves(rows) and not looks_like_moves(ROWS_OF_THREE)
+    assert Cube.parse(rows).facelets == scrambled
+    result = CliRunner().invoke(main, ["solve", rows])
+    assert result.exit_code == 0 and Cube.parse(rows).apply(result.output.strip()).is_solved()
+    # 54 non-space symbols that are all moves stay moves; a facelet typo says what is wrong
+    moves = " ".join(["R2'"] * 18)
+    assert looks_like_moves(moves) and Cube.parse(moves) == Cube.from_scramble("R2 " * 18)
+    with pytest.raises(ValueError, match=r"54 symbols \(spaces do not count\), got 53"):
+        Cube.parse(rows[:-1])
+
+
+def test_simulate_keeps_the_scramble_of_a_long_move_sequence():
+    import json
+
+    moves = " ".join(["R2'", "U2'"] * 9)  # 54 non-space characters, and a move sequence
+    assert len(moves.replace(" ", "")) == 54
+    for cube, scramble in ((moves, moves), ("R U", "R U"), (ROWS_OF_THREE, None)):
+        result = CliRunner().invoke(main, ["simulate", cube, "--trials", "1", "--no-errors", "--json"])
+        assert result.exit_code == 0, result.output
+        assert json.loads(result.output)["plan"]["scramble"] == scramble
+
+
+# -- library arguments -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"max_length": -1}, "max_length must be a non-negative integer"),
+    ({"max_length": True}, "max_length must be a non-negative integer"),
+    ({"timeout": float("nan")}, "timeout must be a finite number of seconds"),
+    ({"timeout": 0}, "timeout must be positive"),
+])
+def test_solutions_check_arguments_when_called(kwargs, message):
+    from rubikbot.solver import alternatives, solutions, solve
+
+    for fn in (solutions, alternatives):
+        with pytest.raises(ValueError, match=message):
+            fn("R U", **kwargs)  # no next(): the call itself refuses
+    with pytest.raises(ValueError, match=message):
+        solve("R U", **kwargs)
+    with pytest.raises(ValueError, match="improve must be a finite number"):
+        solve("R U", improve=float("nan"))
+    with pytest.raises(ValueError, match="unknown move"):
+        solutions("R Q")
+
+
+@pytest.mark.parametrize("state, error", [
+    (((1, 0, 2, 3, 4, 5, 6, 7), (0,) * 8, tuple(range(12)), (0,) * 12), "ParityError"),
+    ((tuple(range(8)), (1,) + (0,) * 7, tuple(range(12)), (0,) * 12), "CornerTwistError"),
+    ((tuple(range(8)), (0,) * 8, tuple(range(12)), (1,) + (0,) * 11), "EdgeFlipError"),
+    (((0,) * 8, (0,) * 8, tuple(range(12)), (0,) * 12), "DuplicatePieceError"),
+    ((tuple(range(7)), (0,) * 7, tuple(range(12)), (0,) * 12), "InvalidCubeError"),
+    ((tuple(range(8)), (0.0,) * 8, tuple(range(12)), (0,) * 12), "InvalidCubeError"),
+])
+def test_cube_constructor_refuses_impossible_states(state, error):
+    from rubikbot.cube import Cube, InvalidCubeError
+
+    with pytest.raises(InvalidCubeError) as info:
+        Cube(*state)
+    assert type(info.value).__name__ == error
+    assert Cube(*Cube.from_scramble("R U").cubies) == Cube.from_scramble("R U")
+
+
+def test_moves_sort_by_index():
+    from rubikbot.cube import ALL_MOVES, Move
+
+    shuffled = sorted(ALL_MOVES, key=str)
+    assert sorted(shuffled) == list(ALL_MOVES)
+    assert Move.parse("U'") < Move.parse("R") < Move.parse("B")
+    assert max(ALL_MOVES) == Move.parse("B'")

@@ -137,6 +137,8 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
         problem = output_problem(output)
         if problem:
             die(f"--output: {problem}")
+    if not cube.strip():
+        die("an empty CUBE: give a scramble or 54 facelets")
     try:
         start = Cube.parse(cube)
     except (InvalidCubeError, InvalidMoveError) as exc:

@@ -61,7 +61,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
 
     from rubikbot import backends, montecarlo, stats
     from rubikbot.console import print_json, progress
-    from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, format_moves, invert_moves
+    from rubikbot.cube import (Cube, InvalidCubeError, InvalidMoveError, format_moves, invert_moves,
+                               looks_like_moves)
     from rubikbot.motion import planners
     from rubikbot.motion.plan import Plan, PlanFormatError
     from rubikbot.motion.validate import ValidationError, validate
@@ -179,7 +180,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                 start = Cube.parse(cube)
             except (InvalidCubeError, InvalidMoveError) as exc:
                 die(f"bad CUBE {cube!r}: {exc}")
-            turns, scramble = None, (cube if len(cube.replace(" ", "")) != 54 else None)
+            turns, scramble = None, (cube.strip() if looks_like_moves(cube) else None)
             if hasattr(backend_cls, "inspect"):
                 # the robot reads the cube itself; it plans in each trial from what it saw
                 inspect = {"planner": planner_name, "pretouch": not no_pretouch}
@@ -224,7 +225,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         plan_doc.pop("moves", None)
         head = {"planner": planner_name, "robot": model.profile.name, "pretouch": not no_pretouch}
     else:
-        plan_doc = {"turns": len(plan.turns), "motions": plan.summary.motions,
+        plan_doc = {"scramble": plan.scramble, "turns": len(plan.turns), "motions": plan.summary.motions,
                     "primitive_moves": plan.summary.primitive_moves,
                     "estimated_time_s": plan.summary.estimated_time_s}
         head = {"planner": plan.planner, "robot": plan.robot,

@@ -16,25 +16,61 @@ def _inputs(cubes: tuple[str, ...], file: str | None) -> Iterator[str]:
     """Cube descriptions from the arguments, `-` (stdin) or --file, one per line for streams."""
     if file is not None:
         try:
-            with open(file, encoding="utf-8") as fh:
-                yield from _lines(fh, file)
+            fh = open(file, "rb")
         except OSError as exc:
             die(f"cannot read {file}: {exc.strerror}")
+        with fh:
+            yield from _lines(fh, file)
     for cube in cubes:
         if cube == "-":
-            yield from _lines(sys.stdin, "stdin")
+            yield from _lines(getattr(sys.stdin, "buffer", sys.stdin), "stdin")
         else:
             yield cube
 
 
-def _lines(stream: Iterable[str], name: str) -> Iterator[str]:
+def _lines(stream, name: str) -> Iterator[str]:
+    """The non-empty, non-comment lines of a stream (UTF-8, a byte-order mark dropped, each line at
+    most `files.MAX_LINE_CHARS` long: `-f /dev/zero` is refused, not read forever)."""
+    from rubikbot.files import UnreadableFile, text_lines
+
     try:
-        for line in stream:
+        for _, line in text_lines(stream):
             text = line.strip()
             if text and not text.startswith("#"):
                 yield text
-    except UnicodeDecodeError as exc:
-        die(f"cannot read {name}: not UTF-8 text (invalid byte 0x{exc.object[exc.start]:02x})")
+    except UnreadableFile as exc:
+        die(f"cannot read {name}: {exc}")
+
+
+def _cube_of(text: str):
+    """(the description solved, its Cube) for one input: a scramble, facelets, a line of `rubikbot
+    scramble` (scramble TAB facelets) or a JSON line of `rubikbot scramble --json` or `solve --json`
+    (its `facelets`, checked against its `scramble` when both are there)."""
+    import json
+
+    from rubikbot.cube import Cube, InvalidCubeError
+    from rubikbot.fields import shown
+
+    if text.startswith("{"):
+        try:
+            doc = json.loads(text)
+        except ValueError:
+            raise InvalidCubeError("a line starting with '{' must be a JSON object (as printed by "
+                                   "rubikbot scramble --json)") from None
+        if not isinstance(doc, dict):
+            raise InvalidCubeError("a JSON line must be an object with 'facelets' or 'scramble'")
+        parts = [doc[k] for k in ("facelets", "scramble") if k in doc]
+        if not parts and "input" in doc:
+            parts = [doc["input"]]
+        if not parts or not all(isinstance(p, str) for p in parts):
+            raise InvalidCubeError(f"a JSON line needs 'facelets' or 'scramble' as a string, got keys "
+                                   f"{shown(sorted(map(str, doc)))}")
+    else:
+        parts = [p for p in text.split("\t") if p.strip()] or [text]
+    cubes = [Cube.parse(p) for p in parts]
+    if any(c != cubes[0] for c in cubes[1:]):
+        raise InvalidCubeError(f"its {len(parts)} fields describe different cubes")
+    return parts[0].strip(), cubes[0]
 
 
 def table_progress(always: bool = False):
@@ -81,21 +117,26 @@ def table_progress(always: bool = False):
 def solve(cubes: tuple[str, ...], file: str | None, max_length: int, timeout: float, improve: float,
           as_json: bool) -> None:
     """Solve each CUBE: a scramble ("R U R' U'") or a 54-symbol facelet string in URFDLB order
-    (any six symbols, named by the centres). `-` reads one cube per line from stdin.
+    (any six symbols, named by the centres; spaces between groups allowed). `-` reads one cube per
+    line from stdin, where the lines of `rubikbot scramble` (with or without --json) work too:
+    `rubikbot scramble -k 5 | rubikbot solve -`.
 
     Exit codes: 0 all solved; 1 some cube had no solution within the limits; 2 bad input.
     """
-    from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError
+    from rubikbot.cube import InvalidCubeError, InvalidMoveError
     from rubikbot.solver import NoSolutionError, solve as solve_cube
     from rubikbot.solver import tables
 
     if not cubes and file is None:
         die("give at least one CUBE, '-' for stdin, or --file FILE")
+    if any(not c.strip() for c in cubes):
+        die("an empty CUBE: give a scramble, 54 facelets, or '-' for stdin")
     status = 0
     loaded = False
-    for text in _inputs(cubes, file):
+    for line in _inputs(cubes, file):
+        text = line
         try:
-            cube = Cube.parse(text)
+            text, cube = _cube_of(line)
         except (InvalidCubeError, InvalidMoveError) as exc:
             status = max(status, EXIT_BAD_INPUT)
             _report_error(text, str(exc), as_json)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Iterable, Iterator
 
 from rubikbot.cube import Cube, CubeLike, MoveLike, as_cube, format_moves, invert_moves, Move
-from rubikbot.limits import Budget
+from rubikbot.limits import Budget, check_seconds
 
 __all__ = ["Solution", "NoSolutionError", "solve", "solutions", "alternatives", "random_scramble"]
 
@@ -53,19 +53,21 @@ def _verified(cube: Cube, indices: Iterable[int], started: float) -> Solution:
     return Solution(moves, time.perf_counter() - started)
 
 
-def _check_limits(max_length: int, timeout: float) -> None:
-    if not isinstance(max_length, int) or max_length < 0:
+def _check_limits(max_length: int, timeout: float) -> float:
+    """ValueError for a max_length that is not a non-negative integer or a timeout that is not a
+    finite number of seconds > 0; the timeout as a float otherwise."""
+    if isinstance(max_length, bool) or not isinstance(max_length, int) or max_length < 0:
         raise ValueError(f"max_length must be a non-negative integer, got {max_length!r}")
-    if timeout <= 0:
+    seconds = check_seconds(timeout, "timeout")
+    if seconds <= 0:
         raise ValueError(f"timeout must be positive, got {timeout!r}")
+    return seconds
 
 
-def _run(cube, max_length: int, timeout: float, budget: Budget | None,
+def _run(c: Cube, max_length: int, timeout: float, budget: Budget | None,
          shorten: bool) -> Iterator[Solution]:
     from rubikbot.solver.search import multi_search
 
-    _check_limits(max_length, timeout)
-    c = as_cube(cube)
     if c.is_solved():
         yield Solution((), 0.0)
         return
@@ -83,15 +85,18 @@ def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
               timeout: float = 10.0, budget: Budget | None = None) -> Iterator[Solution]:
     """Successively shorter solutions, each at most `max_length` moves, until `timeout` seconds.
     `budget`, if given, is restarted at `timeout` when the search starts; the caller may move it
-    earlier while iterating."""
-    return _run(cube, max_length, timeout, budget, shorten=True)
+    earlier while iterating. The arguments are checked when it is called (ValueError,
+    InvalidCubeError, InvalidMoveError), not at the first `next()`."""
+    seconds = _check_limits(max_length, timeout)
+    return _run(as_cube(cube), max_length, seconds, budget, shorten=True)
 
 
 def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
                  timeout: float = 10.0, budget: Budget | None = None) -> Iterator[Solution]:
     """Different solutions of at most `max_length` moves, in the order the search meets them
-    (`budget` as for `solutions`)."""
-    return _run(cube, max_length, timeout, budget, shorten=False)
+    (`budget` and the argument checks as for `solutions`)."""
+    seconds = _check_limits(max_length, timeout)
+    return _run(as_cube(cube), max_length, seconds, budget, shorten=False)
 
 
 def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: float = 10.0,
@@ -103,6 +108,8 @@ def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: fl
     it keeps looking until one of at most that many moves turns up. Both end at `timeout`; the shortest found is returned.
     Raises NoSolutionError if none is found within the limits.
     """
+    _check_limits(max_length, timeout)
+    check_seconds(improve, "improve")
     best: Solution | None = None
     budget = Budget(timeout)
     for sol in solutions(cube, max_length, timeout, budget):
