@@ -1,5 +1,6 @@
 """PNG figures for `rubikbot simulate --plot`: a Gantt chart of both grippers' actions in one trial
-and a histogram of turns completed before failure across trials.
+and, below it, the outcome of all trials (turns completed before failure, or the execution times
+when none failed).
 
 matplotlib is an optional extra (`pip install rubikbot[plot]`); without it `PlotUnavailable` says so.
 """
@@ -71,10 +72,50 @@ def timeline(actions: Sequence[Any], steps: int | None = None) -> list[dict[str,
     return rows
 
 
+def draw_outcomes(ax: Any, turns_before_failure: Sequence[int], trial_times: Sequence[float],
+                  rows: Sequence[dict[str, Any]]) -> str:
+    """The lower panel, whatever the trials show: the turns completed before failure when some trial
+    failed; else the distribution of execution times over the trials when they differ; else (one
+    trial, or trials that all took the same time) the time by action kind. Returns the panel's title."""
+    if turns_before_failure:
+        lo, hi = min(turns_before_failure), max(turns_before_failure)
+        bins = range(lo, hi + 2) if hi - lo < 60 else 40
+        ax.hist(turns_before_failure, bins=bins, color="#3182bd", edgecolor="white")
+        mean = sum(turns_before_failure) / len(turns_before_failure)
+        ax.axvline(mean, color="black", linestyle="--", linewidth=1)
+        title = (f"turns completed before failure ({len(turns_before_failure)} failed trials, "
+                 f"mean {mean:.1f})")
+        ax.set_xlabel("turns completed")
+        ax.set_ylabel("trials")
+    elif len({round(t, 3) for t in trial_times}) >= 2:
+        times = sorted(trial_times)
+        mean = sum(times) / len(times)
+        ax.hist(times, bins=min(40, max(5, len(times) // 5)), color="#31a354", edgecolor="white")
+        ax.axvline(mean, color="black", linestyle="--", linewidth=1)
+        title = (f"execution time over {len(times)} trials, none failed (mean {mean:.1f} s, "
+                 f"min {times[0]:.1f} s, max {times[-1]:.1f} s)")
+        ax.set_xlabel("execution time (s)")
+        ax.set_ylabel("trials")
+    else:
+        by_kind: dict[str, float] = {}
+        for r in rows:
+            by_kind[r["kind"]] = by_kind.get(r["kind"], 0.0) + r["duration"]
+        kinds = sorted(by_kind, key=lambda k: -by_kind[k])
+        ax.barh(kinds, [by_kind[k] for k in kinds], color=[KIND_COLOURS.get(k, "grey") for k in kinds])
+        ax.invert_yaxis()
+        n = len(trial_times) or 1
+        every = "trial 0 succeeded" if n == 1 else f"all {n} trials succeeded, each"
+        title = f"time by action kind ({every} in {sum(by_kind.values()):.1f} s)"
+        ax.set_xlabel("robot time (s)")
+    ax.set_title(title)
+    return title
+
+
 def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_before_failure: Sequence[int],
-                title: str = "") -> Path:
+                title: str = "", trial_times: Sequence[float] = ()) -> Path:
     """One figure (PNG unless the suffix names another format, see `image_format`): the Gantt chart
-    of `report`'s trial (its executed actions) above the histogram. Written atomically."""
+    of `report`'s trial (its executed actions) above `draw_outcomes` of all trials (`trial_times`:
+    each trial's execution time). Written atomically."""
     fmt = image_format(path)
     plt = _pyplot()
     from matplotlib.patches import Patch
@@ -102,19 +143,7 @@ def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_bef
     gantt.legend(handles=[Patch(color=KIND_COLOURS[k], label=k) for k in used], ncol=len(used) or 1,
                  fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.28), frameon=False)
 
-    if turns_before_failure:
-        lo, hi = min(turns_before_failure), max(turns_before_failure)
-        bins = range(lo, hi + 2) if hi - lo < 60 else 40
-        hist.hist(turns_before_failure, bins=bins, color="#3182bd", edgecolor="white")
-        mean = sum(turns_before_failure) / len(turns_before_failure)
-        hist.axvline(mean, color="black", linestyle="--", linewidth=1)
-        hist.set_title(f"turns completed before failure ({len(turns_before_failure)} failed trials, "
-                       f"mean {mean:.1f})")
-    else:
-        hist.text(0.5, 0.5, "no trial failed", ha="center", va="center", transform=hist.transAxes)
-        hist.set_title("turns completed before failure")
-    hist.set_xlabel("turns completed")
-    hist.set_ylabel("trials")
+    draw_outcomes(hist, turns_before_failure, trial_times, rows)
     fig.tight_layout()
     from rubikbot.files import atomic_path
 

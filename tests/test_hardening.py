@@ -422,3 +422,34 @@ def test_moves_sort_by_index():
     assert sorted(shuffled) == list(ALL_MOVES)
     assert Move.parse("U'") < Move.parse("R") < Move.parse("B")
     assert max(ALL_MOVES) == Move.parse("B'")
+
+
+# -- simulate --plot ---------------------------------------------------------------------------------
+
+def test_plot_lower_panel_shows_what_there_is(tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    from rubikbot import plots
+
+    titles = []
+    real = plots.draw_outcomes
+
+    def recording(ax, *args):
+        titles.append(real(ax, *args))
+        assert ax.patches, "an empty panel"
+        return titles[-1]
+
+    monkeypatch.setattr(plots, "draw_outcomes", recording)
+    for args in (["R U", "--trials", "20"], ["R U", "--trials", "1"], ["--protocol", "6-30", "--no-pretouch"]):
+        result = CliRunner().invoke(main, ["simulate", *args, "--plot", str(tmp_path / "run.png"), "--json"])
+        assert result.exit_code == 0, result.output
+        assert (tmp_path / "run.png").stat().st_size > 1000
+    assert titles[0].startswith("time by action kind (all 20 trials succeeded, each in")
+    assert titles[1].startswith("time by action kind (trial 0 succeeded in")
+    assert titles[2].startswith("turns completed before failure (")
+    # trials that took different times (a physical backend): their distribution
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    title = real(ax, [], [30.0, 31.5, 29.0, 30.2], [])
+    plt.close(fig)
+    assert title.startswith("execution time over 4 trials, none failed (mean 30.2 s, min 29.0 s, max 31.5 s)")

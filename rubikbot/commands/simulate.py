@@ -25,8 +25,9 @@ from rubikbot.params import backend_choice, planner_choice
               help="Processes to spread trials over, at most one per CPU (same results as 1).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 @click.option("--plot", metavar="FILE.png", default=None,
-              help="Save a Gantt chart of trial 0 and a histogram of turns before failure: PNG, or the "
-                   "format of the suffix (.svg, .pdf, ...); needs matplotlib.")
+              help="Save a Gantt chart of trial 0 and a histogram of turns before failure (of execution "
+                   "times when no trial fails): PNG, or the format of the suffix (.svg, .pdf, ...); "
+                   "needs matplotlib.")
 @click.option("--plan", "plan_file", metavar="FILE", default=None,
               help="Execute a saved plan (JSON or YAML from `rubikbot plan --output`) instead of planning.")
 @click.option("--protocol", metavar="M-N", default=None,
@@ -252,8 +253,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                 reports[0].extras.get("inspected_facelets") or start.facelets), None,
                 pretouch=not no_pretouch)
         try:
-            save_figure(plot, plan.actions, reports[0], failed,
-                        title=f"{plan.planner} on {backend_name}")
+            save_figure(plot, plan.actions, reports[0], failed, title=f"{plan.planner} on {backend_name}",
+                        trial_times=[r.total_time_s for r in reports])
         except OSError as exc:
             die(f"cannot write {plot}: {exc.strerror or exc}")
 
