@@ -18,8 +18,18 @@ class CLIError(click.ClickException):
     """A one-line error with an exit code; click prints it as `Error: message`."""
 
     def __init__(self, message: str, exit_code: int = EXIT_BAD_INPUT) -> None:
-        super().__init__(message)
+        super().__init__(one_line(message))
         self.exit_code = exit_code
+
+
+MAX_MESSAGE_CHARS = 1000
+"""Longest error message printed: a message quotes the user's input, which may be megabytes."""
+
+
+def one_line(message: str) -> str:
+    """`message` on one line (line breaks become spaces), cut to MAX_MESSAGE_CHARS."""
+    text = " ".join(message.split("\n")).replace("\r", " ")
+    return text if len(text) <= MAX_MESSAGE_CHARS else text[:MAX_MESSAGE_CHARS - 3] + "..."
 
 
 def die(message: str, exit_code: int = EXIT_BAD_INPUT) -> NoReturn:

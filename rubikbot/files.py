@@ -209,7 +209,11 @@ def parse_yaml(text: str) -> Any:
 
     from rubikbot.fields import clip
 
-    loader = yaml.SafeLoader(text)  # the pure-Python parser: libyaml's crashes on deep nesting
+    try:
+        loader = yaml.SafeLoader(text)  # the pure-Python parser: libyaml's crashes on deep nesting
+    except yaml.reader.ReaderError as exc:
+        raise DocumentError(f"not valid YAML: unacceptable character #x{exc.character:04x} at "
+                            f"position {exc.position} (control characters are not allowed)") from None
     try:
         node = loader.get_single_node()
         if node is None:

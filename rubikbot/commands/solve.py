@@ -165,10 +165,14 @@ def solve(cubes: tuple[str, ...], file: str | None, max_length: int, timeout: fl
 
 
 def _report_error(text: str, message: str, as_json: bool) -> None:
+    """One cube's error: a JSON line on stdout with --json, else one line on stderr."""
+    from rubikbot.console import one_line
+    from rubikbot.fields import shown
+
     if as_json:
         print_json({"input": text, "error": message})
     else:
-        click.echo(f"Error: {text!r}: {message}", err=True)
+        click.echo(one_line(f"Error: {shown(text)}: {message}"), err=True)
 
 
 @click.command()

@@ -82,26 +82,26 @@ class Action:
 
     def __post_init__(self) -> None:
         if self.gripper not in GRIPPERS:
-            raise PlanFormatError(f"action gripper must be left or right, got {self.gripper!r}")
+            raise PlanFormatError(f"action gripper must be left or right, got {field_checks.shown(self.gripper)}")
         if self.kind not in KINDS:
-            raise PlanFormatError(f"action kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+            raise PlanFormatError(f"action kind must be one of {', '.join(KINDS)}, got {field_checks.shown(self.kind)}")
         if self.kind == "turn":
             if self.face not in tuple(FACES) or self.angle not in ANGLE_TURNS:
                 raise PlanFormatError(f"a turn needs a face from {FACES} and an angle of 90, -90, 180 "
-                                      f"or -180, got face {self.face!r}, angle {self.angle!r}")
+                                      f"or -180, got face {field_checks.shown(self.face)}, angle {field_checks.shown(self.angle)}")
         elif self.face is not None:
-            raise PlanFormatError(f"only turns name a face, got face {self.face!r} on a {self.kind}")
+            raise PlanFormatError(f"only turns name a face, got face {field_checks.shown(self.face)} on a {self.kind}")
         if self.kind == "reorient" and self.angle not in ANGLE_TURNS:
-            raise PlanFormatError(f"a reorient needs an angle of 90, -90, 180 or -180, got {self.angle!r}")
+            raise PlanFormatError(f"a reorient needs an angle of 90, -90, 180 or -180, got {field_checks.shown(self.angle)}")
         if self.kind not in ("turn", "reorient") and self.angle is not None:
             raise PlanFormatError(f"only turns and reorients have an angle, got one on a {self.kind}")
         if self.orientation is not None:
             if self.kind != "reorient":
-                raise PlanFormatError(f"only reorients name an orientation, got {self.orientation!r} on a "
+                raise PlanFormatError(f"only reorients name an orientation, got {field_checks.shown(self.orientation)} on a "
                                       f"{self.kind}")
             if not isinstance(self.orientation, str):
                 raise PlanFormatError(f"a reorient's orientation must be a name such as UL, got "
-                                      f"{self.orientation!r}")
+                                      f"{field_checks.shown(self.orientation)}")
             from rubikbot.motion.orientation import parse_orientation
 
             try:
@@ -113,7 +113,7 @@ class Action:
 
             if not isinstance(self.grasp, str):
                 raise PlanFormatError(f"action grasp must be a grasp id such as -y/r0/d2/C or null, "
-                                      f"got {self.grasp!r}")
+                                      f"got {field_checks.shown(self.grasp)}")
             try:
                 Grasp.parse(self.grasp)
             except ValueError as exc:
@@ -282,7 +282,7 @@ class Plan:
             for key in ("turns", "motions", "primitive_moves", "estimated_time_s"):
                 if key in stored and not _same(stored[key], fresh[key]):
                     raise PlanFormatError(f"summary {key} is {field_checks.shown(stored[key])} but the "
-                                          f"actions give {fresh[key]!r}")
+                                          f"actions give {fresh[key]}")
         return plan
 
     def to_json(self, indent: int | None = 1) -> str:
