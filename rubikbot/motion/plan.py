@@ -24,6 +24,7 @@ from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
 from rubikbot import fields as field_checks
+from rubikbot.fields import shown
 from rubikbot.cube import FACES, Move
 from rubikbot.limits import MAX_PRIMITIVE_S
 
@@ -61,7 +62,7 @@ class PlanFormatError(ValueError):
 def _refuse_unknown(data: Mapping[str, Any], known: tuple[str, ...], where: str) -> None:
     extra = [k for k in data if k not in known]
     if extra:
-        raise PlanFormatError(f"unknown {where} {field_checks.shown(extra[0])} (known: {', '.join(known)})")
+        raise PlanFormatError(f"unknown {where} {shown(extra[0])} (known: {', '.join(known)})")
 
 
 def turns_of_angle(angle: int) -> int:
@@ -82,26 +83,26 @@ class Action:
 
     def __post_init__(self) -> None:
         if self.gripper not in GRIPPERS:
-            raise PlanFormatError(f"action gripper must be left or right, got {field_checks.shown(self.gripper)}")
+            raise PlanFormatError(f"action gripper must be left or right, got {shown(self.gripper)}")
         if self.kind not in KINDS:
-            raise PlanFormatError(f"action kind must be one of {', '.join(KINDS)}, got {field_checks.shown(self.kind)}")
+            raise PlanFormatError(f"action kind must be one of {', '.join(KINDS)}, got {shown(self.kind)}")
         if self.kind == "turn":
             if self.face not in tuple(FACES) or self.angle not in ANGLE_TURNS:
                 raise PlanFormatError(f"a turn needs a face from {FACES} and an angle of 90, -90, 180 "
-                                      f"or -180, got face {field_checks.shown(self.face)}, angle {field_checks.shown(self.angle)}")
+                                      f"or -180, got face {shown(self.face)}, angle {shown(self.angle)}")
         elif self.face is not None:
-            raise PlanFormatError(f"only turns name a face, got face {field_checks.shown(self.face)} on a {self.kind}")
+            raise PlanFormatError(f"only turns name a face, got face {shown(self.face)} on a {self.kind}")
         if self.kind == "reorient" and self.angle not in ANGLE_TURNS:
-            raise PlanFormatError(f"a reorient needs an angle of 90, -90, 180 or -180, got {field_checks.shown(self.angle)}")
+            raise PlanFormatError(f"a reorient needs an angle of 90, -90, 180 or -180, got {shown(self.angle)}")
         if self.kind not in ("turn", "reorient") and self.angle is not None:
             raise PlanFormatError(f"only turns and reorients have an angle, got one on a {self.kind}")
         if self.orientation is not None:
             if self.kind != "reorient":
-                raise PlanFormatError(f"only reorients name an orientation, got {field_checks.shown(self.orientation)} on a "
+                raise PlanFormatError(f"only reorients name an orientation, got {shown(self.orientation)} on a "
                                       f"{self.kind}")
             if not isinstance(self.orientation, str):
                 raise PlanFormatError(f"a reorient's orientation must be a name such as UL, got "
-                                      f"{field_checks.shown(self.orientation)}")
+                                      f"{shown(self.orientation)}")
             from rubikbot.motion.orientation import parse_orientation
 
             try:
@@ -113,7 +114,7 @@ class Action:
 
             if not isinstance(self.grasp, str):
                 raise PlanFormatError(f"action grasp must be a grasp id such as -y/r0/d2/C or null, "
-                                      f"got {field_checks.shown(self.grasp)}")
+                                      f"got {shown(self.grasp)}")
             try:
                 Grasp.parse(self.grasp)
             except ValueError as exc:
@@ -146,7 +147,7 @@ class Action:
         angle = data.get("angle")
         if angle is not None and (isinstance(angle, bool) or not isinstance(angle, int)):
             raise PlanFormatError(f"action angle must be an integer number of degrees, "
-                                  f"got {field_checks.shown(angle)}")
+                                  f"got {shown(angle)}")
         return cls(gripper=data["gripper"], kind=data["kind"], grasp=data.get("grasp"),
                    face=data.get("face"), angle=angle, duration_s=data["duration_s"],
                    orientation=data.get("orientation"))
@@ -255,12 +256,12 @@ class Plan:
             raise PlanFormatError("'turns' and 'actions' must be lists")
         for key in ("planner", "robot"):
             if not isinstance(data[key], str) or not data[key].strip():
-                raise PlanFormatError(f"{key!r} must be a non-empty string, got {field_checks.shown(data[key])}")
+                raise PlanFormatError(f"{key!r} must be a non-empty string, got {shown(data[key])}")
         from rubikbot.motion import planners
 
         if data["planner"] not in planners.names():
             raise PlanFormatError(f"'planner' must name the planner that made the plan, one of "
-                                  f"{', '.join(planners.names())}; got {field_checks.shown(data['planner'])}")
+                                  f"{', '.join(planners.names())}; got {shown(data['planner'])}")
         _check_cube_fields(data)
         actions = []
         for i, a in enumerate(data["actions"]):
@@ -281,7 +282,7 @@ class Plan:
             _refuse_unknown(stored, SUMMARY_KEYS, "summary key")
             for key in ("turns", "motions", "primitive_moves", "estimated_time_s"):
                 if key in stored and not _same(stored[key], fresh[key]):
-                    raise PlanFormatError(f"summary {key} is {field_checks.shown(stored[key])} but the "
+                    raise PlanFormatError(f"summary {key} is {shown(stored[key])} but the "
                                           f"actions give {fresh[key]}")
         return plan
 

@@ -15,6 +15,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from rubikbot import fields as field_checks
+from rubikbot.fields import shown
 from rubikbot.cube import FACES
 from rubikbot.limits import MAX_PRIMITIVE_S
 from rubikbot.motion.grasps import GRASPS, SPAN_NAMES, Grasp
@@ -150,7 +151,8 @@ class _Reader:
         """A finite number in its stated range (`strict`: above `minimum`); ProfileError naming the
         key otherwise (a missing key shows as None)."""
         try:
-            return field_checks.number(data.get(key), minimum=minimum, maximum=maximum, strict=strict, what=what)
+            return field_checks.number(data.get(key), minimum=minimum, maximum=maximum, strict=strict,
+                                       what=what)
         except field_checks.FieldError as exc:
             raise ProfileError(f"{self.source}: {path}{key}: {exc}") from None
 
@@ -159,7 +161,7 @@ class _Reader:
         if not isinstance(value, list) or not value or any(
                 isinstance(v, bool) or not isinstance(v, int) or v not in allowed for v in value):
             raise self.fail(f"{path}{key}", f"a non-empty list of values from {list(allowed)}, "
-                            f"got {field_checks.shown(value)}")
+                            f"got {shown(value)}")
         return tuple(dict.fromkeys(value))
 
     def grasp(self, value: Any, key: str, allow_away: bool = False) -> int | None:
@@ -167,7 +169,7 @@ class _Reader:
             return None
         if not isinstance(value, str):
             raise self.fail(key, "a grasp id such as -y/r0/d2/C" + (" or away" if allow_away else "")
-                            + f", got {field_checks.shown(value)}")
+                            + f", got {shown(value)}")
         try:
             return Grasp.parse(value).index
         except ValueError as exc:
@@ -226,15 +228,15 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
     turner = r.section(rd, "turner", "rules.")
     r.known(turner, "rules.turner.", ("depth", "span"))
     if turner.get("depth") not in (1, 2) or isinstance(turner.get("depth"), bool):
-        raise r.fail("rules.turner.depth", f"1 or 2, got {field_checks.shown(turner.get('depth'))}")
+        raise r.fail("rules.turner.depth", f"1 or 2, got {shown(turner.get('depth'))}")
     if turner.get("span") not in SPAN_NAMES:
         raise r.fail("rules.turner.span", f"one of {', '.join(SPAN_NAMES)}, "
-                     f"got {field_checks.shown(turner.get('span'))}")
+                     f"got {shown(turner.get('span'))}")
     angles = (90, -90, 180, -180)
     spans = rd.get("reorient_spans", ["C"])
     if not isinstance(spans, list) or any(s not in SPAN_NAMES for s in spans):
         raise r.fail("rules.reorient_spans", f"a list of spans from {', '.join(SPAN_NAMES)}, "
-                     f"got {field_checks.shown(spans)}")
+                     f"got {shown(spans)}")
     reorient_angles: tuple[int, ...] = ()
     if rd.get("reorient_angles") not in (None, []):
         reorient_angles = r.int_list(rd, "reorient_angles", "rules.", angles)
@@ -275,9 +277,10 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
             ad = r.section(fd, arm, "fsm.")
             r.known(ad, f"fsm.{arm}.", ("faces", "grasps"))
             faces = ad.get("faces", "")
-            if not isinstance(faces, str) or not faces or any(f not in FACES for f in faces) or len(set(faces)) != len(faces):
+            if (not isinstance(faces, str) or not faces or any(f not in FACES for f in faces)
+                    or len(set(faces)) != len(faces)):
                 raise r.fail(f"fsm.{arm}.faces", f"distinct cube faces from {FACES}, "
-                             f"got {field_checks.shown(faces)}")
+                             f"got {shown(faces)}")
             gl = ad.get("grasps")
             if not isinstance(gl, list) or not gl:
                 raise r.fail(f"fsm.{arm}.grasps", "a non-empty list of grasp ids")
