@@ -142,10 +142,10 @@ class DocumentError(ValueError):
     """Text that is no usable YAML or JSON document; the message is the reason, with its line."""
 
 
-def read_text(path: str | os.PathLike, limit: int = MAX_DOCUMENT_BYTES) -> str:
-    """The UTF-8 text of a file (a leading byte-order mark dropped); UnreadableFile with the reason
-    instead of OSError/UnicodeDecodeError, for a file over `limit` bytes, and for a device. A FIFO
-    with no writer reads as empty rather than waiting for one."""
+def read_bytes(path: str | os.PathLike, limit: int) -> bytes:
+    """The bytes of a file of at most `limit` bytes; UnreadableFile with the reason instead of
+    OSError, for a larger file, and for a device (`/dev/zero` would never end). A FIFO with no
+    writer reads as empty rather than waiting for one."""
     try:
         fd = os.open(os.fspath(path), os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
@@ -165,9 +165,16 @@ def read_text(path: str | os.PathLike, limit: int = MAX_DOCUMENT_BYTES) -> str:
         os.close(fd)
     if len(data) > limit:
         raise UnreadableFile(f"larger than {limit // (1024 * 1024)} MB")
+    return data
+
+
+def read_text(path: str | os.PathLike, limit: int = MAX_DOCUMENT_BYTES) -> str:
+    """The UTF-8 text of a file (a leading byte-order mark dropped), read as by `read_bytes`;
+    UnreadableFile with the reason instead of OSError/UnicodeDecodeError."""
+    data = read_bytes(path, limit)
     try:
         return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
+    except UnicodeDecodeError:
         raise UnreadableFile("not UTF-8 text") from None
 
 

@@ -453,3 +453,15 @@ def test_plot_lower_panel_shows_what_there_is(tmp_path, monkeypatch):
     title = real(ax, [], [30.0, 31.5, 29.0, 30.2], [])
     plt.close(fig)
     assert title.startswith("execution time over 4 trials, none failed (mean 30.2 s, min 29.0 s, max 31.5 s)")
+
+
+def test_inputs_of_every_reader_are_capped(tmp_path):
+    """Images are read like documents: a device is refused at once, not read forever."""
+    from rubikbot.sensing import vision
+
+    with pytest.raises(vision.ImageError, match="/dev/zero: cannot read \\(it is a device, not a file\\)"):
+        vision.load_image("/dev/zero")
+    path = profile_with(tmp_path, '    grasps: ["-y/r0/d2/LC", "-y/r0/d2/C", "-y/r0/d2/CR"]',
+                        '    grasps: [' + ", ".join(['"-y/r0/d2/C"'] * 121) + ']')
+    with pytest.raises(ProfileError, match="fsm.left.grasps: expected a list of 1 to 120 grasp ids"):
+        load_profile(path)

@@ -282,8 +282,8 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
                 raise r.fail(f"fsm.{arm}.faces", f"distinct cube faces from {FACES}, "
                              f"got {shown(faces)}")
             gl = ad.get("grasps")
-            if not isinstance(gl, list) or not gl:
-                raise r.fail(f"fsm.{arm}.grasps", "a non-empty list of grasp ids")
+            if not isinstance(gl, list) or not gl or len(gl) > len(GRASPS):
+                raise r.fail(f"fsm.{arm}.grasps", f"a list of 1 to {len(GRASPS)} grasp ids")
             ids = tuple(r.grasp(g, f"fsm.{arm}.grasps") for g in gl)
             fsm[arm] = FsmArm(faces, ids)  # type: ignore[arg-type]
             seen += faces

@@ -242,6 +242,9 @@ def save_png(path, image) -> None:
     write_atomic(path, png)  # never through a FIFO, a device or a link; never half-written
 
 
+MAX_IMAGE_BYTES = 256 * 1024 * 1024
+"""Largest image file read (a 40-megapixel PNG is well under this; /dev/zero is refused at once)."""
+
 MAX_PIXELS = 40_000_000
 """Largest image read (a face photo needs far fewer; a bigger header is damage, not a picture)."""
 
@@ -340,11 +343,13 @@ def _read_ppm(data: bytes, name: str) -> np.ndarray:
 
 def load_image(path) -> np.ndarray:
     """An H×W×3 uint8 array from a PNG, binary PPM or .npy file."""
+    from rubikbot.files import UnreadableFile, read_bytes
+
     path = Path(path)
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ImageError(f"{path}: cannot read ({exc.strerror or exc})") from exc
+        data = read_bytes(path, MAX_IMAGE_BYTES)
+    except UnreadableFile as exc:
+        raise ImageError(f"{path}: cannot read ({exc})") from None
     try:
         if data.startswith(b"\x89PNG\r\n\x1a\n"):
             return _read_png(data, str(path))
