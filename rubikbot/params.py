@@ -1,7 +1,8 @@
 """click parameter types shared by the commands.
 
-`Seconds` (and any `FiniteFloat`) refuses nan and inf, which click's own `FloatRange` lets through
-(`nan >= 0` is false, so no bound rejects it, and `--timeout nan` would search without an end).
+`FiniteFloat` (and `seconds_type`, a time budget) refuses nan and inf, which click's own
+`FloatRange` lets through (`nan >= 0` is false, so no bound rejects it, and `--timeout nan` would
+search without an end).
 `Choice`s of planners and backends come from their registries, which import no planner or backend
 module, so `--help` stays instant.
 """
@@ -26,7 +27,7 @@ class FiniteFloat(click.FloatRange):
         return super().convert(number, param, ctx)
 
 
-def seconds(minimum: float = 0.0, min_open: bool = True) -> FiniteFloat:
+def seconds_type(minimum: float = 0.0, min_open: bool = True) -> FiniteFloat:
     """A time budget: finite seconds above `minimum` (or from it, without `min_open`)."""
     return FiniteFloat(min=minimum, min_open=min_open)
 

@@ -343,6 +343,7 @@ def test_scramble_output_pipes_into_solve(solver_tables):
      "its 2 fields describe different cubes"),
     ('{"index": 3}', "a JSON line needs 'facelets' or 'scramble' as a string, got keys ['index']"),
     ('{"scramble": ', "a line starting with '{' must be a JSON object"),
+    ('{"a": ' + "[" * 2000 + "]" * 2000 + "}", "nested deeper than 64 levels"),
 ])
 def test_bad_composite_lines(line, message):
     result = CliRunner().invoke(main, ["solve", "-"], input=line + "\n")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from rubikbot.console import die
-from rubikbot.params import planner_choice, seconds
+from rubikbot.params import planner_choice, seconds_type
 
 ROBOT_HELP = "Robot profile YAML (default: the bundled PR2 profile)."
 
@@ -100,10 +100,10 @@ def grasps(robot: str | None, as_json: bool) -> None:
               help="Insert a pre-touch scan before every approach.")
 @click.option("--max-length", default=20, show_default=True, type=click.IntRange(0, 30),
               help="Longest task plan the solver may return.")
-@click.option("--timeout", default=10.0, show_default=True, type=seconds(),
+@click.option("--timeout", default=10.0, show_default=True, type=seconds_type(),
               help="Seconds the solver may search (honoured to about 0.1 s).")
 @click.option("--joint", "joint", is_flag=True, help="Same as --planner joint.")
-@click.option("--time-budget", default=2.0, show_default=True, type=seconds(),
+@click.option("--time-budget", default=2.0, show_default=True, type=seconds_type(),
               metavar="S", help="Seconds the joint planner may spend; it always completes one plan, "
                                 "so it takes at least about 1.5 s whatever the budget.")
 @click.option("--compare", is_flag=True,

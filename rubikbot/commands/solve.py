@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Iterable, Iterator
+from typing import Iterator
 
 import click
 
 from rubikbot.console import EXIT_BAD_INPUT, EXIT_FAILED, die, print_json
-from rubikbot.params import seconds
+from rubikbot.params import seconds_type
 
 
 def _inputs(cubes: tuple[str, ...], file: str | None) -> Iterator[str]:
@@ -46,17 +46,16 @@ def _cube_of(text: str):
     """(the description solved, its Cube) for one input: a scramble, facelets, a line of `rubikbot
     scramble` (scramble TAB facelets) or a JSON line of `rubikbot scramble --json` or `solve --json`
     (its `facelets`, checked against its `scramble` when both are there)."""
-    import json
-
     from rubikbot.cube import Cube, InvalidCubeError
     from rubikbot.fields import shown
+    from rubikbot.files import DocumentError, parse_json
 
     if text.startswith("{"):
         try:
-            doc = json.loads(text)
-        except ValueError:
-            raise InvalidCubeError("a line starting with '{' must be a JSON object (as printed by "
-                                   "rubikbot scramble --json)") from None
+            doc = parse_json(text)
+        except DocumentError as exc:
+            raise InvalidCubeError(f"a line starting with '{{' must be a JSON object as printed by "
+                                   f"rubikbot scramble --json ({exc})") from None
         if not isinstance(doc, dict):
             raise InvalidCubeError("a JSON line must be an object with 'facelets' or 'scramble'")
         parts = [doc[k] for k in ("facelets", "scramble") if k in doc]
@@ -109,9 +108,9 @@ def table_progress(always: bool = False):
               help="Read one cube per line from this file.")
 @click.option("--max-length", "-n", type=click.IntRange(0, 30), default=20, show_default=True,
               help="Longest solution accepted.")
-@click.option("--timeout", "-t", type=seconds(0.001, min_open=False), default=10.0, show_default=True,
+@click.option("--timeout", "-t", type=seconds_type(0.001, min_open=False), default=10.0, show_default=True,
               help="Seconds allowed per cube (honoured to about 0.1 s).")
-@click.option("--improve", type=seconds(0.0, min_open=False), default=0.1, show_default=True,
+@click.option("--improve", type=seconds_type(0.0, min_open=False), default=0.1, show_default=True,
               help="After the first solution, keep looking this many seconds for a shorter one.")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per cube per line.")
 def solve(cubes: tuple[str, ...], file: str | None, max_length: int, timeout: float, improve: float,
