@@ -198,6 +198,36 @@ def test_fuzz_solve_stdin(runner, rng, solver_tables):
         check(runner, ["solve", "-", "--timeout", "1", "--improve", "0", "--json"], f"stdin case {k}", stdin=data)
 
 
+# -- options of plan and simulate -------------------------------------------------------------------
+
+OPTION_VALUES = ["nan", "inf", "-inf", "-1", "0", "1e-9", "1e999", "x", "", "10" * 30, "0.5", "1", "2", "R U"]
+PLAN_OPTIONS = ["--timeout", "--time-budget", "--max-length", "--turns", "--planner", "--robot", "-o"]
+SIMULATE_OPTIONS = ["--trials", "--seed", "--workers", "--protocol", "--planner", "--backend", "--plan",
+                    "--record", "--plot"]
+
+
+def test_fuzz_plan_and_simulate_options(runner, rng, solver_tables, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # an -o or --plot that happens to be valid writes here
+    for k in range(80):
+        command, options = (("plan", PLAN_OPTIONS), ("simulate", SIMULATE_OPTIONS))[k % 2]
+        args = [command]
+        if rng.random() < 0.8:
+            args.append(rng.choice([mutated_scramble(rng), mutated_facelets(rng), "R U", random_text(rng, 8)]))
+        for _ in range(rng.randrange(0, 3)):
+            option = rng.choice(options)
+            value = rng.choice(OPTION_VALUES + ["fsm", "joint", "dryrun", "1-2", "2-1", "0-5", "/dev/null"])
+            if command == "simulate" and option == "--trials" and value not in ("0", "-1", "x", "nan"):
+                value = "1"  # keep the valid runs short
+            args += [option, value]
+        if rng.random() < 0.3:
+            args.append(rng.choice(["--json", "--no-pretouch", "--no-errors", "--joint", "--compare", "--gui"]))
+        if command == "simulate" and "--trials" not in args and "--protocol" not in args:
+            args += ["--trials", "1"]
+        if command == "plan" and "--time-budget" not in args:
+            args += ["--time-budget", "0.2"]
+        check(runner, args, f"options case {k}")
+
+
 # -- plan files --------------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
