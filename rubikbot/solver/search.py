@@ -1,9 +1,10 @@
 """The two-phase search in pure Python.
 
-Phase 1 walks from the cube to the subgroup H = <U, D, R2, L2, F2, B2> along paths of every length
-from the exact phase-1 distance upwards; each phase-1 path that ends in H with a quarter turn of R, F,
-L or B is extended by an optimal phase-2 search within H. Every solution shorter than the current bound
-is yielded; in "shorten" mode the bound then drops below it, so solutions come shortest-last.
+Phase 1 walks from the cube to the subgroup H = <U, D, R2, L2, F2, B2> along paths of a given length
+(a "level", from the exact phase-1 distance upwards); each phase-1 path that ends in H with a quarter
+turn of R, F, L or B is extended by an optimal phase-2 search within H. Every solution shorter than
+the current bound is yielded; in "shorten" mode the bound then drops below it, so solutions come
+shortest-last. Six views of the cube are searched level by level (`multi_search`).
 
 Hot loops use flat lists and byte memoryviews, local variables, and no numpy scalars.
 """
@@ -92,161 +93,178 @@ class LengthBound:
         self.length = length
 
 
-def search(tables: Tables, cube: Cube, bound: LengthBound, budget: Budget,
-           shorten: bool = True) -> Iterator[tuple[int, ...] | None]:
-    """Yield move-index tuples that solve `cube`, each no longer than `bound.length`.
+class ViewSearch:
+    """The two-phase search of one cube, one phase-1 length at a time (`level`), so that several
+    searches (views of one cube) can be run level by level."""
 
-    With `shorten`, each solution lowers the shared bound below its length; without, every
-    solution the two-phase search meets within the bound is yielded (distinct phase-1 paths give
-    distinct solutions). Every 8 next-to-last phase-1 nodes it yields None, so that several searches can take
-    turns. Stops at `budget.deadline` (the caller may move it).
-    """
-    twist_move = tables.twist_move
-    flip_move = tables.flip_move
-    slice_move = tables.slice_sorted_move
-    corners_move = tables.corners_move
-    ud_move = tables.ud_edges_move
-    twist_conj = tables.twist_conj
-    ud_conj = tables.ud_edges_conj
-    fs_class = tables.flipslice_class_offset
-    slice_fs = tables.slice_sorted_flipslice
-    fs_sym = tables.flipslice_sym
-    c_class = tables.corner_class
-    c_sym = tables.corner_sym
-    prun1 = tables.phase1_prun
-    prun2 = tables.phase2_prun
-    cornslice = tables.cornslice_prun
-    next_moves = NEXT_MOVES
-    next_moves2 = NEXT_MOVES2
-    phase1_last = PHASE1_LAST
-    last_moves = _LAST_MOVES
-    clock = time.perf_counter
+    def __init__(self, tables: Tables, cube: Cube, bound: LengthBound, budget: Budget,
+                 shorten: bool = True) -> None:
+        self.tables = tables
+        self.cube = cube
+        self.bound = bound
+        self.budget = budget
+        self.shorten = shorten
+        self.start = start_coordinates(cube) + start_edge4(cube)
+        self.root_moves = _root_moves(cube)
+        twist, flip, slc = self.start[:3]
+        fs = tables.slice_sorted_flipslice[slc] + flip
+        self.phase1_distance: int = tables.phase1_prun[
+            tables.flipslice_class_offset[fs] + tables.twist_conj[twist * 16 + tables.flipslice_sym[fs]]]
+        """Exact number of moves from the cube to H: the shortest phase-1 length."""
 
-    u_move = tables.u_edges_move
-    d_move = tables.d_edges_move
-    ud_from_edge4 = tables.ud_edges_from_edge4
-    moves = [0] * 40
-    counter = 0
+    def level(self, phase1_length: int) -> Iterator[tuple[int, ...] | None]:
+        """Yield move-index tuples that solve the cube with a phase 1 of exactly `phase1_length`
+        moves, each no longer than `bound.length`.
 
-    def phase2(corners: int, ud: int, slc: int, depth: int, togo: int, last: int) -> bool:
-        if togo == 0:
-            return corners == 0 and ud == 0 and slc == 0
-        togo -= 1
-        cb = corners * 18
-        sb = slc * 18
-        ub = ud * 10
-        for i, m in next_moves2[last]:
-            c2 = corners_move[cb + m]
-            s2 = slice_move[sb + m]
-            if cornslice[c2 * 24 + s2] > togo:
-                continue
-            u2 = ud_move[ub + i]
-            if prun2[c_class[c2] * 40320 + ud_conj[u2 * 16 + c_sym[c2]]] > togo:
-                continue
-            moves[depth] = m
-            if phase2(c2, u2, s2, depth + 1, togo, m // 3):
-                return True
-        return False
-
-    def start_phase2(corners: int, slc: int, ue: int, de: int, depth: int) -> int:
-        """Length of the whole solution with an optimal phase-2 continuation within the bound,
-        or -1."""
-        limit = bound.length - depth
-        d2 = cornslice[corners * 24 + slc]
-        ud = ud_from_edge4[ue * 24 + de % 24]
-        d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
-        if d_ud > d2:
-            d2 = d_ud
-        last = moves[depth - 1] // 3 if depth else NO_FACE
-        for togo2 in range(d2, limit + 1):
-            if phase2(corners, ud, slc, depth, togo2, last):
-                return depth + togo2
-        return -1
-
-    def last_move(twist: int, flip: int, slc: int, corners: int, ue: int, de: int, depth: int,
-                  candidates: tuple[int, ...]) -> list[tuple[int, ...]]:
-        """Solutions whose phase 1 ends with one more move: a quarter turn of R, F, L or B that
-        lands in H (twist, flip and slice all solved), checked without the pruning table. A plain
-        function, not a generator: it runs at most phase-1 nodes."""
-        found = []
-        tb = twist * 18
-        fb = flip * 18
-        sb = slc * 18
-        for m in candidates:
-            if twist_move[tb + m] or flip_move[fb + m]:
-                continue
-            sl = slice_move[sb + m]
-            if sl >= 24:
-                continue
-            # Most ends are too far from solved for the bound, as corners and slice show.
-            c2 = corners_move[corners * 18 + m]
-            if cornslice[c2 * 24 + sl] > bound.length - depth - 1:
-                continue
-            moves[depth] = m
-            length = start_phase2(c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1)
-            if length >= 0:
-                if shorten:
-                    bound.length = length - 1
-                found.append(tuple(moves[:length]))
-                if depth + 1 > bound.length:
-                    break
-        return found
-
-    def phase1(twist: int, flip: int, slc: int, corners: int, ue: int, de: int, depth: int,
-               togo: int, last: int) -> Iterator[tuple[int, ...] | None]:
-        """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root)."""
-        nonlocal counter
-        togo -= 1
-        if togo == 0:  # only at the root, when the cube is one move from H
-            yield from last_move(twist, flip, slc, corners, ue, de, depth, root_last_moves)
+        With `shorten`, each solution lowers the shared bound below its length; without, every
+        solution the two-phase search meets within the bound is yielded (distinct phase-1 paths
+        give distinct solutions). Every 8 next-to-last phase-1 nodes it yields None, so that
+        several searches can take turns. Stops at `budget.deadline` (the caller may move it).
+        """
+        if phase1_length < self.phase1_distance or phase1_length > self.bound.length:
             return
-        tb = twist * 18
-        fb = flip * 18
-        sb = slc * 18
-        for m in (next_moves[last] if depth else root_moves):
-            tw = twist_move[tb + m]
-            fl = flip_move[fb + m]
-            sl = slice_move[sb + m]
-            fs = slice_fs[sl] + fl
-            if prun1[fs_class[fs] + twist_conj[tw * 16 + fs_sym[fs]]] > togo:
-                continue
-            moves[depth] = m
-            if togo > 1:
-                yield from phase1(tw, fl, sl, corners_move[corners * 18 + m],
-                                  u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo, m // 3)
-            else:
-                counter += 1
-                found = last_move(tw, fl, sl, corners_move[corners * 18 + m], u_move[ue * 18 + m],
-                                  d_move[de * 18 + m], depth + 1, last_moves[m // 3])
-                if found:
-                    yield from found
-                elif counter & 7 == 0:
-                    yield None
-                    if counter & 63 == 0 and clock() > budget.deadline:
-                        raise Deadline
-            if depth + togo >= bound.length:
-                # The bound dropped below this phase-1 length: no longer path can beat it.
-                return
+        tables = self.tables
+        bound = self.bound
+        budget = self.budget
+        shorten = self.shorten
+        twist_move = tables.twist_move
+        flip_move = tables.flip_move
+        slice_move = tables.slice_sorted_move
+        corners_move = tables.corners_move
+        ud_move = tables.ud_edges_move
+        twist_conj = tables.twist_conj
+        ud_conj = tables.ud_edges_conj
+        fs_class = tables.flipslice_class_offset
+        fs_move = tables.flipslice_move
+        slice_fs = tables.slice_sorted_flipslice
+        fs_sym = tables.flipslice_sym
+        c_class = tables.corner_class
+        c_sym = tables.corner_sym
+        prun1 = tables.phase1_prun
+        prun2 = tables.phase2_prun
+        cornslice = tables.cornslice_prun
+        next_moves = NEXT_MOVES
+        next_moves2 = NEXT_MOVES2
+        last_moves = _LAST_MOVES
+        clock = time.perf_counter
 
-    twist, flip, slc, corners = start_coordinates(cube)
-    ue, de = start_edge4(cube)
-    root_moves = _root_moves(cube)
-    root_last_moves = tuple(m for m in root_moves if m in phase1_last)
-    fs = slice_fs[slc] + flip
-    dist1 = prun1[fs_class[fs] + twist_conj[twist * 16 + fs_sym[fs]]]
-    try:
-        if dist1 == 0:
-            length = start_phase2(corners, slc, ue, de, 0)
-            if length >= 0:
-                if shorten:
-                    bound.length = length - 1
-                yield tuple(moves[:length])
-        togo1 = max(dist1, 1)
-        while togo1 <= bound.length:
-            yield from phase1(twist, flip, slc, corners, ue, de, 0, togo1, NO_FACE)
-            togo1 += 1
-    except Deadline:
-        return
+        u_move = tables.u_edges_move
+        d_move = tables.d_edges_move
+        ud_from_edge4 = tables.ud_edges_from_edge4
+        moves = [0] * 40
+        counter = 0
+
+        def phase2(corners: int, ud: int, slc: int, depth: int, togo: int, last: int) -> bool:
+            if togo == 0:
+                return corners == 0 and ud == 0 and slc == 0
+            togo -= 1
+            cb = corners * 18
+            sb = slc * 18
+            ub = ud * 10
+            for i, m in next_moves2[last]:
+                c2 = corners_move[cb + m]
+                s2 = slice_move[sb + m]
+                if cornslice[c2 * 24 + s2] > togo:
+                    continue
+                u2 = ud_move[ub + i]
+                if prun2[c_class[c2] * 40320 + ud_conj[u2 * 16 + c_sym[c2]]] > togo:
+                    continue
+                moves[depth] = m
+                if phase2(c2, u2, s2, depth + 1, togo, m // 3):
+                    return True
+            return False
+
+        def start_phase2(corners: int, slc: int, ue: int, de: int, depth: int) -> int:
+            """Length of the whole solution with an optimal phase-2 continuation within the bound,
+            or -1."""
+            limit = bound.length - depth
+            d2 = cornslice[corners * 24 + slc]
+            ud = ud_from_edge4[ue * 24 + de % 24]
+            d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
+            if d_ud > d2:
+                d2 = d_ud
+            last = moves[depth - 1] // 3 if depth else NO_FACE
+            for togo2 in range(d2, limit + 1):
+                if phase2(corners, ud, slc, depth, togo2, last):
+                    return depth + togo2
+            return -1
+
+        def last_move(twist: int, fs: int, slc: int, corners: int, ue: int, de: int, depth: int,
+                      candidates: tuple[int, ...]) -> list[tuple[int, ...]]:
+            """Solutions whose phase 1 ends with one more move: a quarter turn of R, F, L or B that
+            lands in H (twist and flipslice 0), checked without the pruning table. A plain function,
+            not a generator: it runs at most phase-1 nodes."""
+            found = []
+            tb = twist * 18
+            fb = fs * 18
+            for m in candidates:
+                if twist_move[tb + m] or fs_move[fb + m]:
+                    continue
+                sl = slice_move[slc * 18 + m]
+                # Most ends are too far from solved for the bound, as corners and slice show.
+                c2 = corners_move[corners * 18 + m]
+                if cornslice[c2 * 24 + sl] > bound.length - depth - 1:
+                    continue
+                moves[depth] = m
+                length = start_phase2(c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1)
+                if length >= 0:
+                    if shorten:
+                        bound.length = length - 1
+                    found.append(tuple(moves[:length]))
+                    if depth + 1 > bound.length:
+                        break
+            return found
+
+        def phase1(twist: int, fs: int, slc: int, corners: int, ue: int, de: int, depth: int,
+                   togo: int, last: int) -> Iterator[tuple[int, ...] | None]:
+            """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root); `fs` is the
+            flipslice coordinate, `slc` the slice_sorted one (only phase 2 needs the order)."""
+            nonlocal counter
+            togo -= 1
+            if togo == 0:  # only at the root, when the cube is one move from H
+                yield from last_move(twist, fs, slc, corners, ue, de, depth,
+                                     tuple(m for m in root_moves if m in PHASE1_LAST))
+                return
+            tb = twist * 18
+            fb = fs * 18
+            for m in (next_moves[last] if depth else root_moves):
+                fs2 = fs_move[fb + m]
+                tw = twist_move[tb + m]
+                if prun1[fs_class[fs2] + twist_conj[tw * 16 + fs_sym[fs2]]] > togo:
+                    continue
+                moves[depth] = m
+                if togo > 1:
+                    yield from phase1(tw, fs2, slice_move[slc * 18 + m], corners_move[corners * 18 + m],
+                                      u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo, m // 3)
+                else:
+                    counter += 1
+                    found = last_move(tw, fs2, slice_move[slc * 18 + m], corners_move[corners * 18 + m],
+                                      u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1,
+                                      last_moves[m // 3])
+                    if found:
+                        yield from found
+                    elif counter & 7 == 0:
+                        yield None
+                        if counter & 63 == 0 and clock() > budget.deadline:
+                            raise Deadline
+                if depth + togo >= bound.length:
+                    # The bound dropped below this phase-1 length: no longer path can beat it.
+                    return
+
+        twist, flip, slc, corners, ue, de = self.start
+        root_moves = self.root_moves
+        fs = slice_fs[slc] + flip
+        try:
+            if phase1_length == 0:
+                length = start_phase2(corners, slc, ue, de, 0)
+                if length >= 0:
+                    if shorten:
+                        bound.length = length - 1
+                    yield tuple(moves[:length])
+            else:
+                yield from phase1(twist, fs, slc, corners, ue, de, 0, phase1_length, NO_FACE)
+        except Deadline:
+            return
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -303,9 +321,13 @@ def symmetry_move_maps(cube: Cube) -> list[tuple[int, ...]]:
 
 def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
                  shorten: bool = True, directions: int = 6) -> Iterator[tuple[int, ...]]:
-    """Run up to six searches in turn (three axes, each for the cube and its inverse), sharing
-    one length bound, and yield the solutions of `cube` they find (in `cube`'s own moves).
-    Time to a first solution varies a lot between the six views, so taking turns finds one sooner."""
+    """Run up to six searches (three axes, each for the cube and its inverse), sharing one length
+    bound, and yield the solutions of `cube` they find (in `cube`'s own moves).
+
+    The searches go level by level: every view's phase-1 paths of length L are tried, taking turns,
+    before any view tries L + 1. A level costs about 13 times the one before, and the chance that a
+    path of length L ends in a short enough phase 2 depends on L, not on the view: so a view whose
+    solution needs a longer phase 1 never holds up one whose solution is a level shorter."""
     bound = LengthBound(max_length)
     views = []
     seen_views: list[Cube] = []
@@ -317,27 +339,31 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
         if any(view == other for other in seen_views):
             continue  # a symmetric cube looks the same from several views: search each once
         seen_views.append(view)
-        views.append((search(tables, view, bound, budget, shorten), back, inverted))
+        views.append((ViewSearch(tables, view, bound, budget, shorten), back, inverted))
     seen: set[tuple[int, ...]] = set()
     shortest = max_length + 1       # with `shorten`, only solutions shorter than every earlier one
-    active = list(views)
-    while active:
-        for entry in list(active):
-            gen, back, inverted = entry
-            try:
-                found = next(gen)
-            except StopIteration:
-                active.remove(entry)
-                continue
-            if found is None:
-                continue
-            moves = tuple(back[m] for m in found)
-            if inverted:
-                moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
-            if moves in seen or (shorten and len(moves) >= shortest):
-                # a view may hand over a solution it found before another view lowered the bound
-                continue
-            seen.add(moves)
-            if shorten:
-                shortest = len(moves)
-            yield moves
+    phase1_length = min(search.phase1_distance for search, _, _ in views)
+    while phase1_length <= bound.length and not budget.expired():
+        active = [(search.level(phase1_length), back, inverted) for search, back, inverted in views
+                  if search.phase1_distance <= phase1_length]
+        while active:
+            for entry in list(active):
+                gen, back, inverted = entry
+                try:
+                    found = next(gen)
+                except StopIteration:
+                    active.remove(entry)
+                    continue
+                if found is None:
+                    continue
+                moves = tuple(back[m] for m in found)
+                if inverted:
+                    moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
+                if moves in seen or (shorten and len(moves) >= shortest):
+                    # a view may hand over a solution it found before another view lowered the bound
+                    continue
+                seen.add(moves)
+                if shorten:
+                    shortest = len(moves)
+                yield moves
+        phase1_length += 1

@@ -445,6 +445,7 @@ class Tables:
     ud_edges_conj: list
     flipslice_class_offset: list  # flipslice_class * N_TWIST: the row of phase1_prun
     slice_sorted_flipslice: list  # slice_sorted -> slice * N_FLIP, the flipslice of zero flip
+    flipslice_move: memoryview    # flipslice_move[flipslice * 18 + m], int32: flip and slice moved at once
     flipslice_sym: list
     corner_class: list
     corner_sym: list
@@ -466,12 +467,23 @@ class Tables:
             ud_edges_conj=flat("ud_edges_conj"),
             flipslice_class_offset=(a["flipslice_class"].astype(np.int64) * C.N_TWIST).tolist(),
             slice_sorted_flipslice=((np.arange(C.N_SLICE_SORTED) // C.N_PERM_4) * C.N_FLIP).tolist(),
+            flipslice_move=memoryview(_flipslice_move(a)),
             flipslice_sym=flat("flipslice_sym"), corner_class=flat("corner_class"),
             corner_sym=flat("corner_sym"),
             phase1_prun=memoryview(np.ascontiguousarray(a["phase1_prun"])),
             phase2_prun=memoryview(np.ascontiguousarray(a["phase2_prun"])),
             cornslice_prun=memoryview(np.ascontiguousarray(a["cornslice_prun"])),
         )
+
+
+def _flipslice_move(a: dict[str, np.ndarray]) -> np.ndarray:
+    """flipslice (slice * N_FLIP + flip) after each move, flattened: one lookup in the search's
+    hottest loop where the separate flip and slice tables take three. Derived at load (18 M int32,
+    tens of milliseconds), not stored."""
+    slice_next = a["slice_sorted_move"][::C.N_PERM_4].astype(np.int32) // C.N_PERM_4  # (495, 18)
+    flip_next = a["flip_move"].astype(np.int32)                                       # (2048, 18)
+    table = slice_next[:, None, :] * np.int32(C.N_FLIP) + flip_next[None, :, :]
+    return table.reshape(-1)
 
 
 _loaded: Tables | None = None
