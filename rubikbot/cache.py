@@ -1,20 +1,25 @@
 """On-disk cache for generated tables (solver pruning tables, compiled transition tables).
 
 Location: `$RUBIKBOT_CACHE_DIR`, else `$XDG_CACHE_HOME/rubikbot`, else `~/.cache/rubikbot`.
-Each entry is one `.tables` file (a JSON header and raw arrays) whose name carries a hash of the definition that produced it; writes go
-to a temporary file that is renamed into place, so concurrent first runs cannot corrupt an entry. A
-checksum stored inside the file detects truncation or corruption, in which case the entry is rebuilt
-with a warning. If the directory cannot be written, tables stay in memory with a warning.
+Each entry is one `.tables` file (a JSON header and raw arrays) whose name carries a hash of the
+definition that produced it (and of this file format). Writes go to a temporary file that is renamed
+into place, so a reader never sees half an entry; a build holds a lock (`NAME.lock` beside the
+entries), so two first runs at once build once: the second waits, says so on stderr, and loads.
+A SHA-256 of the data stored inside the file (hashed in parallel pieces, so a warm load stays fast)
+detects truncation, changed bytes and moved ones, in which case the entry is rebuilt with a warning.
+If the directory cannot be written, tables stay in memory with a warning.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import sys
 import warnings
-import zlib
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -35,13 +40,22 @@ def cache_dir() -> Path:
     return base / "rubikbot"
 
 
+FILE_FORMAT = 2
+"""Bumped when the file layout or its checksum changes; part of every entry's name, so an entry
+written by another format is never read (it is removed as stale when its table is saved again)."""
+
+
 def definition_hash(*parts: object) -> str:
-    """A short stable hash of the values that define a table (sizes, move definitions, profile)."""
-    digest = hashlib.sha256(repr(parts).encode()).hexdigest()
+    """A short stable hash of the values that define a table (sizes, move definitions, profile)
+    and of the cache's file format."""
+    digest = hashlib.sha256(repr((FILE_FORMAT,) + parts).encode()).hexdigest()
     return digest[:12]
 
 
-MAGIC = b"RUBIKBOT-TABLES\x01"
+MAGIC = b"RUBIKBOT-TABLES\x02"
+HASH_CHUNK = 1 << 24
+"""Bytes per piece of the data hash: the pieces are hashed in parallel threads (hashlib releases
+the GIL), and the digest of the entry is the SHA-256 of the pieces' digests in order."""
 PROFILE_VERSIONS = 4
 """Versions kept of a table keyed by a robot profile (edited copies share the profile's name)."""
 
@@ -50,18 +64,27 @@ def entry_path(name: str, version: str) -> Path:
     return cache_dir() / f"{name}-{version}.tables"
 
 
-def _checksum(arrays: Mapping[str, np.ndarray]) -> int:
-    """A fast content checksum: names, dtypes, shapes, and the 64-bit word sum of each array's
-    bytes (position-insensitive, but any truncation or changed byte alters it)."""
-    header = repr([(k, str(arrays[k].dtype), arrays[k].shape) for k in sorted(arrays)]).encode()
-    total = zlib.crc32(header)
+def _checksum(arrays: Mapping[str, np.ndarray]) -> str:
+    """SHA-256 (hex) over the names, dtypes and shapes and every byte of the arrays in order: any
+    truncation, changed byte, or bytes moved within or between arrays alters it."""
+    layout = repr([(k, str(arrays[k].dtype), arrays[k].shape) for k in sorted(arrays)]).encode()
+    pieces = []
     for key in sorted(arrays):
         raw = np.ascontiguousarray(arrays[key]).reshape(-1).view(np.uint8)
-        body = len(raw) // 8 * 8
-        words = int(raw[:body].view(np.uint64).sum(dtype=np.uint64))
-        tail = int(raw[body:].astype(np.uint64).sum())
-        total = (total * 1_000_003 + words + tail + len(raw)) % (1 << 63)
-    return total
+        pieces += [raw[i:i + HASH_CHUNK] for i in range(0, len(raw), HASH_CHUNK)] or [raw]
+
+    def digest(piece: np.ndarray) -> bytes:
+        return hashlib.sha256(memoryview(piece)).digest()
+
+    if len(pieces) > 1 and (os.cpu_count() or 1) > 1:
+        with ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
+            digests = list(pool.map(digest, pieces))
+    else:
+        digests = [digest(p) for p in pieces]
+    total = hashlib.sha256(layout)
+    for d, piece in zip(digests, pieces):
+        total.update(len(piece).to_bytes(8, "little") + d)
+    return total.hexdigest()
 
 
 def _encode(arrays: Mapping[str, np.ndarray]) -> tuple[bytes, list[np.ndarray]]:
@@ -169,21 +192,64 @@ def save(name: str, version: str, arrays: Mapping[str, np.ndarray], versions: in
         return None
 
 
+def _stderr(message: str) -> None:
+    print(f"rubikbot: {message}", file=sys.stderr, flush=True)
+
+
+@contextmanager
+def build_lock(name: str, what: str, notify: Callable[[str], None] | None = None) -> Iterator[None]:
+    """Hold the lock that lets one process at a time build table `name`; a process that finds it
+    taken says so once (through `notify`, else on stderr) and waits. Without a writable cache
+    directory, or without fcntl, there is nothing to share and no lock."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    path = cache_dir() / f"{name}.lock"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    except OSError:
+        yield
+        return
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            (notify or _stderr)(f"waiting for another process that is building {what} "
+                                f"in {path.parent}")
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
+
+
 def load_or_build(name: str, version: str, build: Callable[[], Mapping[str, np.ndarray]],
-                  versions: int = 1) -> Arrays:
+                  versions: int = 1, notify: Callable[[str], None] | None = None,
+                  what: str | None = None) -> Arrays:
     """Cached arrays if valid, else build them, try to cache them, and return them. `versions`: how
-    many versions of this table may stay on disk (see `save`); a load marks its entry as used."""
+    many versions of this table may stay on disk (see `save`); a load marks its entry as used.
+    One process builds at a time (`build_lock`); `notify(message)`, if given, hears once that a
+    build starts and where, and that this process waits for another one's build; `what` names the
+    tables in those messages."""
     arrays = load(name, version)
-    if arrays is not None:
-        if versions > 1:
-            try:
-                os.utime(entry_path(name, version))
-            except OSError:
-                pass
-        return arrays
-    built = {key: np.asarray(value) for key, value in build().items()}
-    save(name, version, built, versions=versions)
-    return built
+    if arrays is None:
+        what = what or f"the {name} tables"
+        with build_lock(name, what, notify):
+            arrays = load(name, version)  # built by the process this one waited for?
+            if arrays is None:
+                if notify is not None:
+                    notify(f"building {what} into {entry_path(name, version)}; later runs load it")
+                built = {key: np.asarray(value) for key, value in build().items()}
+                save(name, version, built, versions=versions)
+                return built
+    if versions > 1:
+        try:
+            os.utime(entry_path(name, version))
+        except OSError:
+            pass
+    return arrays
 
 
 def entries() -> list[Path]:

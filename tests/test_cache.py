@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -47,6 +48,11 @@ def assert_same(got: dict[str, np.ndarray], want: dict[str, np.ndarray]) -> None
         assert got[key].dtype == want[key].dtype, key
         assert got[key].shape == want[key].shape, key
         assert np.array_equal(got[key], want[key]), key
+
+
+def entry_files(directory: Path) -> list[str]:
+    """The files in a cache directory but the build locks (which stay, empty, once created)."""
+    return sorted(p.name for p in directory.iterdir() if p.suffix != ".lock")
 
 
 class Builder:
@@ -304,7 +310,7 @@ def test_concurrent_processes_leave_a_valid_entry(cache_dir):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert_same(cache.load("shared", "v1"), big_arrays())
-    assert [p.name for p in cache_dir.iterdir()] == ["shared-v1.tables"]  # no temporary files left
+    assert entry_files(cache_dir) == ["shared-v1.tables"]  # no temporary files left
 
 
 def test_readers_never_see_a_partial_entry(cache_dir):
@@ -358,7 +364,7 @@ def test_concurrent_threads(cache_dir):
     for r in results:
         assert_same(r, big_arrays())
     assert_same(cache.load("threads", "v1"), big_arrays())
-    assert [p.name for p in cache_dir.iterdir()] == ["threads-v1.tables"]
+    assert entry_files(cache_dir) == ["threads-v1.tables"]
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -444,3 +450,168 @@ def test_profile_keyed_tables_keep_recent_versions(cache_dir):
     assert {p.name.split("-")[1].split(".")[0] for p in cache_dir.glob("prof-*.tables")} == {"v1", "v3", "v4"}
     cache.load_or_build("prof", "v5", build("v5"))                        # default: only the newest stays
     assert [p.name for p in cache_dir.glob("prof-*.tables")] == ["prof-v5.tables"]
+
+
+# ---------------------------------------------------------------------------------------------------
+# The checksum depends on where each byte is
+
+
+def _data_start(path: Path) -> int:
+    raw = path.read_bytes()
+    header_len = int.from_bytes(raw[len(cache.MAGIC):len(cache.MAGIC) + 8], "little")
+    return len(cache.MAGIC) + 8 + header_len
+
+
+@pytest.mark.parametrize("width", [8, 64, 4096])
+def test_swapped_words_and_blocks_are_detected(cache_dir, width):
+    """Exchanging two different words or blocks keeps every byte value and their sum: a real hash
+    still tells the file apart."""
+    arrays = {"data": np.arange(3 * 4096, dtype=np.uint16), "tail": np.arange(100, dtype=np.uint8)}
+    path = cache.save("demo", "v1", arrays)
+    start = _data_start(path)
+    data = bytearray(path.read_bytes())
+    a, b = start, start + 2 * width
+    assert data[a:a + width] != data[b:b + width]
+    data[a:a + width], data[b:b + width] = data[b:b + width], data[a:a + width]
+    path.write_bytes(bytes(data))
+    with pytest.warns(CacheWarning, match="checksum"):
+        assert cache.load("demo", "v1") is None
+
+
+def test_arrays_swapped_between_names_are_detected(cache_dir):
+    arrays = {"a": np.arange(16, dtype=np.uint8), "b": np.arange(16, 32, dtype=np.uint8)}
+    path = cache.save("demo", "v1", arrays)
+    start = _data_start(path)
+    data = bytearray(path.read_bytes())
+    data[start:start + 16], data[start + 16:start + 32] = data[start + 16:start + 32], data[start:start + 16]
+    path.write_bytes(bytes(data))
+    with pytest.warns(CacheWarning, match="checksum"):
+        assert cache.load("demo", "v1") is None
+
+
+def test_large_entries_are_hashed_whole(cache_dir):
+    """An entry larger than a hashing chunk (hashed in parallel pieces): a change at the end of
+    any piece, or two pieces exchanged, is detected."""
+    chunk = cache.HASH_CHUNK
+    arrays = {"big": np.arange(3 * chunk // 8, dtype=np.int64)}
+    path = cache.save("demo", "v1", arrays)
+    assert_same(cache.load("demo", "v1"), arrays)
+    start = _data_start(path)
+    original = path.read_bytes()
+    data = bytearray(original)
+    data[start:start + chunk], data[start + chunk:start + 2 * chunk] = (
+        data[start + chunk:start + 2 * chunk], data[start:start + chunk])
+    path.write_bytes(bytes(data))
+    with pytest.warns(CacheWarning, match="checksum"):
+        assert cache.load("demo", "v1") is None
+    data = bytearray(original)
+    data[start + 2 * chunk - 1] ^= 1
+    path.write_bytes(bytes(data))
+    with pytest.warns(CacheWarning, match="checksum"):
+        assert cache.load("demo", "v1") is None
+
+
+# ---------------------------------------------------------------------------------------------------
+# One build at a time
+
+
+_LOCKED_BUILD = r"""
+import os, sys, time
+import numpy as np
+from rubikbot import cache
+
+def build():
+    with open(os.path.join(sys.argv[1], "builds"), "a") as fh:
+        fh.write("x")
+    time.sleep(float(sys.argv[2]))
+    return {"big": np.arange(1 << 16, dtype=np.int64)}
+
+arrays = cache.load_or_build("locked", "v1", build)
+assert arrays["big"][-1] == (1 << 16) - 1
+print("ok")
+"""
+
+
+def test_two_processes_build_an_entry_once(cache_dir, tmp_path):
+    """Two first runs at once: the second waits for the first (saying so once) and then loads."""
+    env = dict(os.environ, RUBIKBOT_CACHE_DIR=str(cache_dir))
+    first = subprocess.Popen([sys.executable, "-c", _LOCKED_BUILD, str(tmp_path), "3"], env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "builds").exists():  # the first one is building
+        assert time.monotonic() < deadline and first.poll() is None
+        time.sleep(0.02)
+    second = subprocess.run([sys.executable, "-c", _LOCKED_BUILD, str(tmp_path), "0"], env=env,
+                            capture_output=True, text=True, timeout=120)
+    out, err = first.communicate(timeout=120)
+    assert (first.returncode, out.strip()) == (0, "ok"), err
+    assert (second.returncode, second.stdout.strip()) == (0, "ok"), second.stderr
+    assert (tmp_path / "builds").read_text() == "x"           # built once
+    lines = second.stderr.strip().splitlines()
+    assert len(lines) == 1 and "waiting" in lines[0] and "locked" in lines[0], second.stderr
+    assert err == ""
+
+
+def test_build_and_wait_are_announced(cache_dir):
+    said = []
+    cache.load_or_build("told", "v1", lambda: {"a": np.arange(3)}, notify=said.append,
+                        what="the demo tables")
+    assert len(said) == 1 and "building the demo tables" in said[0]
+    assert str(cache.entry_path("told", "v1")) in said[0]
+    cache.load_or_build("told", "v1", lambda: {"a": np.arange(3)}, notify=said.append)
+    assert len(said) == 1  # a load says nothing
+
+
+# ---------------------------------------------------------------------------------------------------
+# The table builder's processes end with it
+
+
+def _stat(pid: int) -> list[str]:
+    """The fields of /proc/PID/stat after the command name (state, parent, ...), [] if gone."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return []
+
+
+def _children(pid: int) -> list[int]:
+    return [int(p.name) for p in Path("/proc").iterdir()
+            if p.name.isdigit() and _stat(int(p.name))[1:2] == [str(pid)]]
+
+
+def _running(pid: int) -> bool:
+    return _stat(pid)[:1] not in ([], ["Z"])   # a zombie has ended
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="the build forks its two searches only on 2+ cores")
+@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_table_build_leaves_no_process_behind(tmp_path, signum):
+    """`tables build` killed while its two breadth-first searches run: both end with it, within
+    seconds (they used to run on for ~45 s under PID 1, a gigabyte each)."""
+    env = dict(os.environ, RUBIKBOT_CACHE_DIR=str(tmp_path / "cache"))
+    proc = subprocess.Popen([sys.executable, "-m", "rubikbot.cli", "tables", "build"], env=env,
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 240
+        while len(workers) < 2:
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "the build never started its two searches"
+            time.sleep(0.05)
+            workers = _children(proc.pid)
+        time.sleep(1.0)  # both searches under way
+        os.kill(proc.pid, signum)
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while any(_running(w) for w in workers):
+            assert time.monotonic() < deadline, "a builder process outlived the build"
+            time.sleep(0.05)
+    finally:
+        for w in workers:
+            if _running(w):
+                os.kill(w, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert not list((tmp_path / "cache").glob("*.tables"))  # nothing half-written was left as an entry

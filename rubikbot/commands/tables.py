@@ -21,19 +21,15 @@ def tables() -> None:
 @click.option("--force", is_flag=True, help="Rebuild even if the tables are cached.")
 def build(force: bool) -> None:
     """Build the solver tables now (otherwise the first solve builds them)."""
-    from rubikbot import cache
     from rubikbot.commands.solve import table_progress
     from rubikbot.solver import tables as solver_tables
 
     started = time.perf_counter()
     was_cached = solver_tables.is_cached() and not force
-    if force:
-        # built in memory first, then swapped in atomically: an interrupted rebuild keeps the old tables
-        with table_progress(always=True) as report:
-            arrays = solver_tables.build(report)
-        cache.save(solver_tables.TABLE_NAME, solver_tables.version(), arrays)
-    else:
-        with table_progress() as report:
+    with table_progress(always=force) as report:
+        if force:
+            solver_tables.rebuild(report)
+        else:
             solver_tables.load_arrays(report)
     seconds = time.perf_counter() - started
     info = solver_tables.describe()

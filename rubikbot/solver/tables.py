@@ -352,9 +352,41 @@ def _compact(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return out
 
 
-def _worker(which: str, small: dict[str, np.ndarray], buffer, queue) -> None:
+def _die_with_parent(parent_pid: int) -> None:
+    """End this worker process when the process that started it ends, however it ends (a killed
+    build must not leave two searches of a gigabyte each running): on Linux the kernel sends SIGKILL
+    on the parent's death (PR_SET_PDEATHSIG); everywhere, a thread watches the parent's sentinel
+    pipe, which closes when the parent dies."""
+    import multiprocessing
+    import signal
+    import sys
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)   # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no usable libc
+            pass
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+    parent = multiprocessing.parent_process()
+    if parent is not None and parent.sentinel is not None:
+        from multiprocessing.connection import wait
+
+        def watch() -> None:
+            wait([parent.sentinel])
+            os._exit(1)
+
+        threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+
+
+def _worker(which: str, small: dict[str, np.ndarray], buffer, queue, parent_pid: int) -> None:
     import signal
 
+    _die_with_parent(parent_pid)
     # Ctrl-C is the parent's to handle: it stops this process (no traceback from each worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     out = np.frombuffer(buffer, dtype=np.uint8)
@@ -394,7 +426,8 @@ def _build_pruning_in_parallel(small, progress):
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
     queue = ctx.Queue()
     buffers = {"phase1": ctx.RawArray("B", PHASE1_SIZE), "phase2": ctx.RawArray("B", PHASE2_SIZE)}
-    workers = [ctx.Process(target=_worker, args=(which, small, buffers[which], queue), daemon=True)
+    workers = [ctx.Process(target=_worker, args=(which, small, buffers[which], queue, os.getpid()),
+                           daemon=True)
                for which in buffers]
     for w in workers:
         w.start()
@@ -489,17 +522,38 @@ def _flipslice_move(a: dict[str, np.ndarray]) -> np.ndarray:
 _loaded: Tables | None = None
 
 
-def load_arrays(progress: Progress | None = None) -> dict[str, np.ndarray]:
-    """The cached arrays, built (and cached) first if needed."""
-    return cache.load_or_build(TABLE_NAME, version(), lambda: build(progress))
+BUILD_DESCRIPTION = "the solver tables (about 35 s on two cores, 2.2 GB of memory at its peak)"
 
 
-def load(progress: Progress | None = None) -> Tables:
-    """The tables for the search, loaded once per process."""
+def _stderr_notice(message: str) -> None:
+    import sys
+
+    print(f"rubikbot: {message}", file=sys.stderr, flush=True)
+
+
+def load_arrays(progress: Progress | None = None,
+                notify: Callable[[str], None] | None = None) -> dict[str, np.ndarray]:
+    """The cached arrays, built (and cached) first if needed. `notify(message)` hears once that a
+    build starts, and where (default: a line on stderr; a build is long, and must not be silent)."""
+    return cache.load_or_build(TABLE_NAME, version(), lambda: build(progress),
+                               notify=notify or _stderr_notice, what=BUILD_DESCRIPTION)
+
+
+def load(progress: Progress | None = None, notify: Callable[[str], None] | None = None) -> Tables:
+    """The tables for the search, loaded once per process (`notify` as for `load_arrays`)."""
     global _loaded
     if _loaded is None:
-        _loaded = Tables.from_arrays(load_arrays(progress))
+        _loaded = Tables.from_arrays(load_arrays(progress, notify))
     return _loaded
+
+
+def rebuild(progress: Progress | None = None, notify: Callable[[str], None] | None = None) -> None:
+    """Build the tables anew and replace the cached entry (an interrupted rebuild keeps the old
+    one: the new tables are built in memory first, then written atomically)."""
+    with cache.build_lock(TABLE_NAME, BUILD_DESCRIPTION, notify):
+        (notify or _stderr_notice)(f"building {BUILD_DESCRIPTION} into "
+                                   f"{cache.entry_path(TABLE_NAME, version())}")
+        cache.save(TABLE_NAME, version(), build(progress))
 
 
 def is_cached() -> bool:
