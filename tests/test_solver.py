@@ -549,3 +549,60 @@ def test_a_first_table_build_does_not_eat_the_timeout(solver_tables, monkeypatch
         cube = Cube.random(seed)
         sol = solve(cube, timeout=0.5)
         assert cube.apply(sol.moves).is_solved()
+
+
+# ---------------------------------------------------------------------------------------------------
+# A result that fails verification, and the first build's notice, through the CLI
+
+
+def test_a_non_solution_is_one_error_and_the_batch_goes_on(solver_tables, monkeypatch, tmp_path):
+    """Damaged tables can make the search hand back moves that do not solve the cube: that cube
+    gets a one-line error, the other cubes of the batch are still solved, and the exit code is 1."""
+    from click.testing import CliRunner
+
+    import rubikbot.solver.search as search
+    from rubikbot.cli import main
+
+    bad = Cube.from_scramble("R U F")
+    real = search.multi_search
+
+    def damaged(tables, cube, *args, **kwargs):
+        if cube == bad:
+            yield (0, 3)                      # U R: not a solution of R U F
+            return
+        yield from real(tables, cube, *args, **kwargs)
+
+    monkeypatch.setattr(search, "multi_search", damaged)
+    batch = tmp_path / "batch.txt"
+    batch.write_text("L2 D\nR U F\nB' R2\n")
+    result = CliRunner().invoke(main, ["solve", "-f", str(batch)])
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output
+    lines = result.stdout.splitlines()
+    assert [Cube.from_scramble(s).apply(m).is_solved() for s, m in zip(["L2 D", "B' R2"], lines)] == [True, True]
+    errors = result.stderr.strip().splitlines()
+    assert len(errors) == 1 and "'R U F'" in errors[0] and "U R" in errors[0], result.stderr
+    with pytest.raises(NoSolutionError, match="not a solution"):   # the API: a typed error
+        solve(bad)
+
+
+def test_the_first_build_says_what_it_builds_and_where(solver_tables, monkeypatch, tmp_path):
+    """Off a terminal a first solve used to be silent for ~36 s: it now says once, on stderr,
+    that it builds the solver tables and where."""
+    from click.testing import CliRunner
+
+    from rubikbot import cache
+    from rubikbot.cli import main
+    from rubikbot.solver import tables
+
+    arrays = cache.load(tables.TABLE_NAME, tables.version())   # stands in for the 35 s build
+    monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(tables, "_loaded", None)
+    monkeypatch.setattr(tables, "build", lambda progress=None: arrays)
+    result = CliRunner().invoke(main, ["solve", "R U", "F2"])
+    assert result.exit_code == 0, result.output
+    notes = result.stderr.strip().splitlines()
+    assert len(notes) == 1, result.stderr
+    assert "building the solver tables" in notes[0]
+    assert str(cache.entry_path(tables.TABLE_NAME, tables.version())) in notes[0]
+    assert cache.entry_path(tables.TABLE_NAME, tables.version()).exists()

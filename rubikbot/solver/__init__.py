@@ -19,11 +19,17 @@ from typing import Iterable, Iterator
 from rubikbot.cube import Cube, CubeLike, MoveLike, as_cube, format_moves, invert_moves, Move
 from rubikbot.limits import Budget
 
-__all__ = ["Solution", "NoSolutionError", "solve", "solutions", "alternatives", "random_scramble"]
+__all__ = ["Solution", "NoSolutionError", "UnverifiedSolutionError", "solve", "solutions",
+           "alternatives", "random_scramble"]
 
 
 class NoSolutionError(RuntimeError):
     """No solution within the length bound was found in the time allowed."""
+
+
+class UnverifiedSolutionError(NoSolutionError):
+    """The search returned moves that do not solve the cube (damaged tables, or a solver bug):
+    there is no verified solution, so callers that handle NoSolutionError handle this too."""
 
 
 @dataclass(frozen=True)
@@ -48,8 +54,10 @@ def _load_tables():
 
 def _verified(cube: Cube, indices: Iterable[int], started: float) -> Solution:
     moves = tuple(str(Move.from_index(i)) for i in indices)
-    if not cube.apply(moves).is_solved():  # pragma: no cover - would be a solver bug
-        raise AssertionError(f"solver produced a non-solution {' '.join(moves)}")
+    if not cube.apply(moves).is_solved():
+        raise UnverifiedSolutionError(
+            f"the search returned {' '.join(moves) or 'no moves'}, which is not a solution (damaged "
+            "tables? `rubikbot tables build --force` rebuilds them)")
     return Solution(moves, time.perf_counter() - started)
 
 
