@@ -1,10 +1,12 @@
 """Solver benchmark: table build and load, time to a <= 20-move solution, length under a budget.
 
-Runs rubikbot's solver and, when they are installed, Kociemba's pure-Python `RubikTwoPhase`
-(module `twophase`) and the C `kociemba` package on the same random states in this process,
-and prints the ratios.
+Runs rubikbot's solver and, when they are installed (`pip install 'rubikbot[bench]'`), Kociemba's
+pure-Python `RubikTwoPhase` (module `twophase`) and the C `kociemba` package on the same uniformly
+random states in this process, and prints the ratios. The states come from a seed drawn at run time
+(printed; `--seed` repeats a run), so that the figures are not tuned to one set of states; the
+cubes given with `--cube` (by default one a user found hard) are timed on their own.
 
-    python benchmarks/solver_bench.py                       # 1000 states, 100 with a 1 s budget
+    python benchmarks/solver_bench.py                       # 2000 states, 100 with a 1 s budget
     python benchmarks/solver_bench.py --cold                # also time a cold table build
     python benchmarks/solver_bench.py --states 200 --budget-states 30 --json
 
@@ -30,9 +32,15 @@ def percentile(values, q):
     return ordered[k]
 
 
+HARD_CUBES = ("LBBDUFRURDULURDBFUBRFDFBBRULFRLDLUDFFFDBLRLUDURDLBLRBF",)
+"""A state a user found slow: every view needs a phase 1 of 10 moves, and a 20-move solution
+needs 13 of them."""
+
+
 def summary(times, lengths):
     return {"median_ms": 1000 * statistics.median(times), "mean_ms": 1000 * statistics.fmean(times),
-            "p95_ms": 1000 * percentile(times, 95), "max_ms": 1000 * max(times),
+            "p95_ms": 1000 * percentile(times, 95), "p99_ms": 1000 * percentile(times, 99),
+            "max_ms": 1000 * max(times),
             "mean_length": statistics.fmean(lengths), "max_length": max(lengths)}
 
 
@@ -101,12 +109,15 @@ def peer_moves(text):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--states", type=int, default=1000, help="random states for time-to-20")
+    parser.add_argument("--states", type=int, default=2000, help="random states for time-to-20")
     parser.add_argument("--budget-states", type=int, default=100, help="states for the budget run")
     parser.add_argument("--peer-states", type=int, default=1000,
                         help="the peers solve the first this many states (ratios use the same ones)")
     parser.add_argument("--budget", type=float, default=1.0, help="seconds per cube for length")
-    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--seed", type=int, default=None,
+                        help="seed of the random states (default: drawn now, and printed)")
+    parser.add_argument("--cube", action="append", default=None, metavar="FACELETS",
+                        help="also time this cube on its own (repeatable; default: a known hard one)")
     parser.add_argument("--cold", action="store_true", help="also time a cold table build")
     parser.add_argument("--no-peers", action="store_true", help="skip kociemba / RubikTwoPhase")
     parser.add_argument("--twophase-dir", default=os.environ.get("TWOPHASE_DIR", os.getcwd()),
@@ -117,7 +128,13 @@ def main(argv=None):
     from rubikbot.cube import Cube, parse_moves
     from rubikbot.solver import solutions, solve, tables
 
-    figures = {"machine": f"{os.cpu_count()}-core {platform.machine()}, Python {platform.python_version()}"}
+    if args.seed is None:
+        import random
+
+        args.seed = random.SystemRandom().randrange(1 << 32)
+    print(f"seed {args.seed} (repeat with --seed {args.seed})", file=sys.stderr)
+    figures = {"machine": f"{os.cpu_count()}-core {platform.machine()}, Python {platform.python_version()}",
+               "seed": args.seed}
     if args.cold:
         figures["cold_build_s"] = time_cold_build()
     figures["warm_load_s"] = time_warm_load()
@@ -131,20 +148,35 @@ def main(argv=None):
     results = {}
     per_state = {}
     for name, run in runners.items():
-        times, lengths = [], []
+        times, cpu_times, lengths = [], [], []
         for cube in (states if name == "rubikbot" else states[:args.peer_states]):
-            started = time.perf_counter()
+            started, cpu_started = time.perf_counter(), time.process_time()
             answer = run(cube.facelets, 60.0)
             times.append(time.perf_counter() - started)
+            cpu_times.append(time.process_time() - cpu_started)
             moves = parse_moves(peer_moves(answer))
             assert cube.apply(moves).is_solved(), (name, cube.facelets, answer)
             lengths.append(len(moves))
         results[name] = summary(times, lengths)
+        # CPU seconds of this process: what the wall clock shows on an otherwise idle machine
+        results[name]["cpu"] = summary(cpu_times, lengths)
         per_state[name] = (times, lengths)
         print(f"{name:14s} <=20: median {results[name]['median_ms']:.1f} ms, "
               f"mean {results[name]['mean_ms']:.1f} ms, max {results[name]['max_ms']:.0f} ms, "
               f"mean length {results[name]['mean_length']:.2f}", file=sys.stderr)
     figures["to_20"] = results
+
+    hard = {}
+    for facelets in args.cube if args.cube is not None else HARD_CUBES:
+        cube = Cube.from_facelets(facelets)
+        hard[facelets] = {}
+        for name, run in runners.items():
+            started, cpu_started = time.perf_counter(), time.process_time()
+            answer = run(cube.facelets, 60.0)
+            hard[facelets][name] = {"wall_s": time.perf_counter() - started,
+                                    "cpu_s": time.process_time() - cpu_started}
+            assert cube.apply(parse_moves(peer_moves(answer))).is_solved(), (name, facelets, answer)
+    figures["cubes_s"] = hard
 
     budget_states = states[:args.budget_states]
     lengths = []
@@ -175,14 +207,20 @@ def main(argv=None):
     if args.json:
         print(json.dumps(figures, indent=2))
         return
-    print(f"machine: {figures['machine']}")
+    print(f"machine: {figures['machine']}; seed {figures['seed']}")
     if "cold_build_s" in figures:
         print(f"cold table build: {figures['cold_build_s']:.1f} s")
     print(f"warm table load:  {figures['warm_load_s']:.2f} s")
-    print(f"{'solver':14s} {'median':>9s} {'mean':>9s} {'p95':>9s} {'max':>9s} {'mean len':>9s}")
+    print(f"{'solver':20s} {'states':>6s} {'median':>9s} {'mean':>9s} {'p95':>9s} {'p99':>9s} "
+          f"{'max':>9s} {'mean len':>9s}")
     for name, res in results.items():
-        print(f"{name:14s} {res['median_ms']:7.1f}ms {res['mean_ms']:7.1f}ms {res['p95_ms']:7.1f}ms "
-              f"{res['max_ms']:7.0f}ms {res['mean_length']:9.2f}")
+        for clock, r in (("wall", res), ("cpu", res["cpu"])):
+            label = f"{name} ({clock})"
+            print(f"{label:20s} {len(per_state[name][0]):6d} {r['median_ms']:7.1f}ms {r['mean_ms']:7.1f}ms "
+                  f"{r['p95_ms']:7.1f}ms {r['p99_ms']:7.1f}ms {r['max_ms']:7.0f}ms {r['mean_length']:9.2f}")
+    for facelets, by_solver in figures["cubes_s"].items():
+        print(f"{facelets}: " + ", ".join(f"{name} {t['wall_s']:.2f} s ({t['cpu_s']:.2f} s CPU)"
+                                          for name, t in by_solver.items()))
     for name, r in ratios.items():
         print(f"{name} / rubikbot time on the same {r['states']} states: median x{r['median_ms']:.2f}, "
               f"mean x{r['mean_ms']:.2f}, max x{r['max_ms']:.2f}")

@@ -20,6 +20,9 @@ from rubikbot.solver import coords as C
 from rubikbot.solver.tables import PHASE2_MOVES, Tables
 
 NO_FACE = 6
+TURN_SECONDS = 0.002
+"""How long one view searches before the next one takes its turn (turns by time, not by nodes: a
+node costs more in some views than in others)."""
 # Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
 # and of two opposite faces only U before D, R before L, F before B.
 NEXT_MOVES = tuple(
@@ -324,10 +327,11 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
     """Run up to six searches (three axes, each for the cube and its inverse), sharing one length
     bound, and yield the solutions of `cube` they find (in `cube`'s own moves).
 
-    The searches go level by level: every view's phase-1 paths of length L are tried, taking turns,
-    before any view tries L + 1. A level costs about 13 times the one before, and the chance that a
-    path of length L ends in a short enough phase 2 depends on L, not on the view: so a view whose
-    solution needs a longer phase 1 never holds up one whose solution is a level shorter."""
+    The searches go level by level: every view's phase-1 paths of length L are tried, taking turns
+    of TURN_SECONDS, before any view tries L + 1. A level costs about 13 times the one before, and
+    the chance that a path of length L ends in a short enough phase 2 depends on L, not on the
+    view: so a view whose solution needs a longer phase 1 never holds up one whose solution is a
+    level shorter."""
     bound = LengthBound(max_length)
     views = []
     seen_views: list[Cube] = []
@@ -340,6 +344,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
             continue  # a symmetric cube looks the same from several views: search each once
         seen_views.append(view)
         views.append((ViewSearch(tables, view, bound, budget, shorten), back, inverted))
+    clock = time.perf_counter
     seen: set[tuple[int, ...]] = set()
     shortest = max_length + 1       # with `shorten`, only solutions shorter than every earlier one
     phase1_length = min(search.phase1_distance for search, _, _ in views)
@@ -349,21 +354,24 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
         while active:
             for entry in list(active):
                 gen, back, inverted = entry
-                try:
-                    found = next(gen)
-                except StopIteration:
-                    active.remove(entry)
-                    continue
-                if found is None:
-                    continue
-                moves = tuple(back[m] for m in found)
-                if inverted:
-                    moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
-                if moves in seen or (shorten and len(moves) >= shortest):
-                    # a view may hand over a solution it found before another view lowered the bound
-                    continue
-                seen.add(moves)
-                if shorten:
-                    shortest = len(moves)
-                yield moves
+                turn_ends = clock() + TURN_SECONDS
+                while True:
+                    try:
+                        found = next(gen)
+                    except StopIteration:
+                        active.remove(entry)
+                        break
+                    if found is not None:
+                        moves = tuple(back[m] for m in found)
+                        if inverted:
+                            moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
+                        # a view may hand over a solution it found before another view lowered
+                        # the bound
+                        if moves not in seen and not (shorten and len(moves) >= shortest):
+                            seen.add(moves)
+                            if shorten:
+                                shortest = len(moves)
+                            yield moves
+                    if clock() > turn_ends:
+                        break
         phase1_length += 1
