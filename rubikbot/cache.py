@@ -192,7 +192,9 @@ def save(name: str, version: str, arrays: Mapping[str, np.ndarray], versions: in
         return None
 
 
-def _stderr(message: str) -> None:
+def notice_on_stderr(message: str) -> None:
+    """A line for the user on stderr: the default voice of `build_lock` (and of the solver tables'
+    build, which must not be silent)."""
     print(f"rubikbot: {message}", file=sys.stderr, flush=True)
 
 
@@ -217,7 +219,7 @@ def build_lock(name: str, what: str, notify: Callable[[str], None] | None = None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            (notify or _stderr)(f"waiting for another process that is building {what} "
+            (notify or notice_on_stderr)(f"waiting for another process that is building {what} "
                                 f"in {path.parent}")
             fcntl.flock(fd, fcntl.LOCK_EX)
         yield

@@ -429,7 +429,8 @@ def test_ctrl_c_during_a_table_build_is_one_short_message(tmp_path, interrupt):
     code, out, text, left = interrupt([sys.executable, "-m", "rubikbot.cli", "tables", "build"],
                                       ready=lambda proc: processes(proc.pid) >= 2, env=env)
     assert code != 0 and "Traceback" not in text, text
-    assert text.strip() == "Aborted!", text
+    notice, aborted = [line for line in text.splitlines() if line]  # the build's notice, Ctrl-C's
+    assert notice.startswith("rubikbot: building the solver tables") and aborted == "Aborted!", text
     assert list(tmp_path.glob("*.tables")) == [] and left == 0
 
 

@@ -522,13 +522,7 @@ def _flipslice_move(a: dict[str, np.ndarray]) -> np.ndarray:
 _loaded: Tables | None = None
 
 
-BUILD_DESCRIPTION = "the solver tables (about 35 s on two cores, 2.2 GB of memory at its peak)"
-
-
-def _stderr_notice(message: str) -> None:
-    import sys
-
-    print(f"rubikbot: {message}", file=sys.stderr, flush=True)
+BUILD_DESCRIPTION = "the solver tables (about 35 s on two idle cores, 3.5 GB of memory at the peak)"
 
 
 def load_arrays(progress: Progress | None = None,
@@ -536,7 +530,7 @@ def load_arrays(progress: Progress | None = None,
     """The cached arrays, built (and cached) first if needed. `notify(message)` hears once that a
     build starts, and where (default: a line on stderr; a build is long, and must not be silent)."""
     return cache.load_or_build(TABLE_NAME, version(), lambda: build(progress),
-                               notify=notify or _stderr_notice, what=BUILD_DESCRIPTION)
+                               notify=notify or cache.notice_on_stderr, what=BUILD_DESCRIPTION)
 
 
 def load(progress: Progress | None = None, notify: Callable[[str], None] | None = None) -> Tables:
@@ -551,7 +545,7 @@ def rebuild(progress: Progress | None = None, notify: Callable[[str], None] | No
     """Build the tables anew and replace the cached entry (an interrupted rebuild keeps the old
     one: the new tables are built in memory first, then written atomically)."""
     with cache.build_lock(TABLE_NAME, BUILD_DESCRIPTION, notify):
-        (notify or _stderr_notice)(f"building {BUILD_DESCRIPTION} into "
+        (notify or cache.notice_on_stderr)(f"building {BUILD_DESCRIPTION} into "
                                    f"{cache.entry_path(TABLE_NAME, version())}")
         cache.save(TABLE_NAME, version(), build(progress))
 
