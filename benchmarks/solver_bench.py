@@ -126,7 +126,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
 
     from rubikbot.cube import Cube, parse_moves
-    from rubikbot.solver import solutions, solve, tables
+    from rubikbot.solver import NoSolutionError, solutions, solve, tables
 
     if args.seed is None:
         import random
@@ -141,12 +141,20 @@ def main(argv=None):
     tables.load()
 
     states = [Cube.random(args.seed * 100_003 + i) for i in range(args.states)]
-    runners = {"rubikbot": lambda facelets, budget: str(solve(facelets, 20, timeout=60.0, improve=0.0))}
+    def run_rubikbot(facelets, budget):
+        try:
+            return str(solve(facelets, 20, timeout=budget, improve=0.0))
+        except NoSolutionError:      # counted at the budget and named, rather than ending the run
+            print(f"rubikbot: no solution within {budget:g} s for {facelets}", file=sys.stderr)
+            return None
+
+    runners = {"rubikbot": run_rubikbot}
     if not args.no_peers:
         runners.update(peers(args.twophase_dir))
 
     results = {}
     per_state = {}
+    unsolved: dict[str, int] = {}
     for name, run in runners.items():
         times, cpu_times, lengths = [], [], []
         for cube in (states if name == "rubikbot" else states[:args.peer_states]):
@@ -154,6 +162,9 @@ def main(argv=None):
             answer = run(cube.facelets, 60.0)
             times.append(time.perf_counter() - started)
             cpu_times.append(time.process_time() - cpu_started)
+            if answer is None:
+                unsolved[name] = unsolved.get(name, 0) + 1
+                continue
             moves = parse_moves(peer_moves(answer))
             assert cube.apply(moves).is_solved(), (name, cube.facelets, answer)
             lengths.append(len(moves))
@@ -165,6 +176,7 @@ def main(argv=None):
               f"mean {results[name]['mean_ms']:.1f} ms, max {results[name]['max_ms']:.0f} ms, "
               f"mean length {results[name]['mean_length']:.2f}", file=sys.stderr)
     figures["to_20"] = results
+    figures["unsolved_within_60s"] = unsolved
 
     hard = {}
     for facelets in args.cube if args.cube is not None else HARD_CUBES:
@@ -175,7 +187,8 @@ def main(argv=None):
             answer = run(cube.facelets, 60.0)
             hard[facelets][name] = {"wall_s": time.perf_counter() - started,
                                     "cpu_s": time.process_time() - cpu_started}
-            assert cube.apply(parse_moves(peer_moves(answer))).is_solved(), (name, facelets, answer)
+            assert answer is None or cube.apply(parse_moves(peer_moves(answer))).is_solved(), \
+                (name, facelets, answer)
     figures["cubes_s"] = hard
 
     budget_states = states[:args.budget_states]
@@ -218,6 +231,8 @@ def main(argv=None):
             label = f"{name} ({clock})"
             print(f"{label:20s} {len(per_state[name][0]):6d} {r['median_ms']:7.1f}ms {r['mean_ms']:7.1f}ms "
                   f"{r['p95_ms']:7.1f}ms {r['p99_ms']:7.1f}ms {r['max_ms']:7.0f}ms {r['mean_length']:9.2f}")
+    for name, count in unsolved.items():
+        print(f"{name}: {count} states unsolved within 60 s (counted at 60 s)")
     for facelets, by_solver in figures["cubes_s"].items():
         print(f"{facelets}: " + ", ".join(f"{name} {t['wall_s']:.2f} s ({t['cpu_s']:.2f} s CPU)"
                                           for name, t in by_solver.items()))
