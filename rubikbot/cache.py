@@ -19,11 +19,12 @@ import warnings
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Iterator, Mapping
+from typing import Callable, Iterator, Mapping, TypeVar
 
 import numpy as np
 
 Arrays = dict[str, np.ndarray]
+T = TypeVar("T")
 
 
 class CacheWarning(UserWarning):
@@ -118,8 +119,19 @@ def _map(fd: int, start: int, size: int) -> np.ndarray:
     return np.frombuffer(mapped, dtype=np.uint8, count=size, offset=start)
 
 
-def load(name: str, version: str) -> Arrays | None:
-    """The cached arrays, or None if absent; a corrupt entry warns, is removed, and gives None."""
+def _discard(path: Path, problem: object) -> None:
+    warnings.warn(f"cache entry {path} is corrupt ({problem}); rebuilding it", CacheWarning, stacklevel=3)
+    try:
+        path.unlink()
+    except OSError:
+        pass
+
+
+def load(name: str, version: str, prepare: Callable[[Arrays], T] | None = None) -> T | Arrays | None:
+    """The cached arrays, or None if absent; a corrupt entry warns, is removed, and gives None.
+    With `prepare`, the result is `prepare(arrays)`, computed while the data is hashed (hashlib
+    releases the GIL), so that checking the entry adds little to a load; it is thrown away if the
+    hash does not match."""
     import json
 
     path = entry_path(name, version)
@@ -138,16 +150,20 @@ def load(name: str, version: str) -> Arrays | None:
         for e in header["arrays"]:
             chunk = data[e["offset"]:e["offset"] + e["nbytes"]]
             arrays[e["name"]] = chunk.view(np.dtype(e["dtype"])).reshape(e["shape"])
-        if header["checksum"] != _checksum(arrays):
-            raise ValueError("checksum mismatch")
-        return arrays
-    except Exception as exc:  # truncated file, bad header, bad checksum, ...
-        warnings.warn(f"cache entry {path} is corrupt ({exc}); rebuilding it", CacheWarning, stacklevel=2)
-        try:
-            path.unlink()
-        except OSError:
-            pass
+        expected = header["checksum"]
+    except Exception as exc:  # truncated file, bad header, ...
+        _discard(path, exc)
         return None
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        digest = pool.submit(_checksum, arrays)
+        try:
+            result = arrays if prepare is None else prepare(arrays)
+        finally:
+            matches = digest.result() == expected
+    if not matches:
+        _discard(path, "checksum mismatch")
+        return None
+    return result
 
 
 def _remove_stale(name: str, keep: Path, versions: int = 1) -> None:
@@ -229,29 +245,29 @@ def build_lock(name: str, what: str, notify: Callable[[str], None] | None = None
 
 def load_or_build(name: str, version: str, build: Callable[[], Mapping[str, np.ndarray]],
                   versions: int = 1, notify: Callable[[str], None] | None = None,
-                  what: str | None = None) -> Arrays:
-    """Cached arrays if valid, else build them, try to cache them, and return them. `versions`: how
-    many versions of this table may stay on disk (see `save`); a load marks its entry as used.
-    One process builds at a time (`build_lock`); `notify(message)`, if given, hears once that a
-    build starts and where, and that this process waits for another one's build; `what` names the
-    tables in those messages."""
-    arrays = load(name, version)
-    if arrays is None:
+                  what: str | None = None, prepare: Callable[[Arrays], T] | None = None) -> T | Arrays:
+    """Cached arrays if valid, else build them, try to cache them, and return them (or
+    `prepare(arrays)`, see `load`). `versions`: how many versions of this table may stay on disk
+    (see `save`); a load marks its entry as used. One process builds at a time (`build_lock`);
+    `notify(message)`, if given, hears once that a build starts and where, and that this process
+    waits for another one's build; `what` names the tables in those messages."""
+    result = load(name, version, prepare)
+    if result is None:
         what = what or f"the {name} tables"
         with build_lock(name, what, notify):
-            arrays = load(name, version)  # built by the process this one waited for?
-            if arrays is None:
+            result = load(name, version, prepare)  # built by the process this one waited for?
+            if result is None:
                 if notify is not None:
                     notify(f"building {what} into {entry_path(name, version)}; later runs load it")
                 built = {key: np.asarray(value) for key, value in build().items()}
                 save(name, version, built, versions=versions)
-                return built
+                return built if prepare is None else prepare(built)
     if versions > 1:
         try:
             os.utime(entry_path(name, version))
         except OSError:
             pass
-    return arrays
+    return result
 
 
 def entries() -> list[Path]:

@@ -615,3 +615,22 @@ def test_a_killed_table_build_leaves_no_process_behind(tmp_path, signum):
             proc.kill()
             proc.wait()
     assert not list((tmp_path / "cache").glob("*.tables"))  # nothing half-written was left as an entry
+
+
+def test_prepare_runs_while_the_entry_is_checked(cache_dir):
+    """`prepare` turns the arrays into what the caller uses while the hash runs; a damaged entry
+    throws its result away, and an error in `prepare` itself is the caller's, not a corrupt entry."""
+    arrays = sample_arrays()
+    path = cache.save("demo", "v1", arrays)
+    assert cache.load("demo", "v1", prepare=lambda a: sorted(a)) == sorted(arrays)
+    assert cache.load_or_build("demo", "v1", Builder(arrays), prepare=len) == len(arrays)
+    with pytest.raises(ZeroDivisionError):
+        cache.load("demo", "v1", prepare=lambda a: 1 / 0)
+    assert path.exists()
+    data = bytearray(path.read_bytes())
+    data[-10] ^= 1
+    path.write_bytes(bytes(data))
+    builder = Builder(arrays)
+    with pytest.warns(CacheWarning, match="checksum"):
+        assert cache.load_or_build("demo", "v1", builder, prepare=len) == len(arrays)
+    assert builder.calls == 1

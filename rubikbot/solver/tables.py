@@ -529,15 +529,21 @@ def load_arrays(progress: Progress | None = None,
                 notify: Callable[[str], None] | None = None) -> dict[str, np.ndarray]:
     """The cached arrays, built (and cached) first if needed. `notify(message)` hears once that a
     build starts, and where (default: a line on stderr; a build is long, and must not be silent)."""
+    return _load_or_build(progress, notify, None)
+
+
+def _load_or_build(progress, notify, prepare):
     return cache.load_or_build(TABLE_NAME, version(), lambda: build(progress),
-                               notify=notify or cache.notice_on_stderr, what=BUILD_DESCRIPTION)
+                               notify=notify or cache.notice_on_stderr, what=BUILD_DESCRIPTION,
+                               prepare=prepare)
 
 
 def load(progress: Progress | None = None, notify: Callable[[str], None] | None = None) -> Tables:
-    """The tables for the search, loaded once per process (`notify` as for `load_arrays`)."""
+    """The tables for the search, loaded once per process (`notify` as for `load_arrays`); the
+    search's form is made while the cache entry is being checked."""
     global _loaded
     if _loaded is None:
-        _loaded = Tables.from_arrays(load_arrays(progress, notify))
+        _loaded = _load_or_build(progress, notify, Tables.from_arrays)
     return _loaded
 
 
