@@ -523,7 +523,10 @@ from rubikbot import cache
 def build():
     with open(os.path.join(sys.argv[1], "builds"), "a") as fh:
         fh.write("x")
-    time.sleep(float(sys.argv[2]))
+    release = os.path.join(sys.argv[1], "release")
+    deadline = time.monotonic() + 60
+    while not os.path.exists(release) and time.monotonic() < deadline:
+        time.sleep(0.02)
     return {"big": np.arange(1 << 16, dtype=np.int64)}
 
 arrays = cache.load_or_build("locked", "v1", build)
@@ -535,20 +538,30 @@ print("ok")
 def test_two_processes_build_an_entry_once(cache_dir, tmp_path):
     """Two first runs at once: the second waits for the first (saying so once) and then loads."""
     env = dict(os.environ, RUBIKBOT_CACHE_DIR=str(cache_dir))
-    first = subprocess.Popen([sys.executable, "-c", _LOCKED_BUILD, str(tmp_path), "3"], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while not (tmp_path / "builds").exists():  # the first one is building
-        assert time.monotonic() < deadline and first.poll() is None
-        time.sleep(0.02)
-    second = subprocess.run([sys.executable, "-c", _LOCKED_BUILD, str(tmp_path), "0"], env=env,
-                            capture_output=True, text=True, timeout=120)
-    out, err = first.communicate(timeout=120)
+    command = [sys.executable, "-c", _LOCKED_BUILD, str(tmp_path)]
+    first = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    second = None
+    try:
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "builds").exists():  # the first one is building (until released)
+            assert time.monotonic() < deadline and first.poll() is None, first.communicate()
+            time.sleep(0.02)
+        second = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True)
+        said = second.stderr.readline()   # the second one says it waits, then waits
+        (tmp_path / "release").touch()
+        out, err = first.communicate(timeout=120)
+        out2, err2 = second.communicate(timeout=120)
+    finally:
+        (tmp_path / "release").touch()
+        for proc in (first, second):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+                proc.wait()
     assert (first.returncode, out.strip()) == (0, "ok"), err
-    assert (second.returncode, second.stdout.strip()) == (0, "ok"), second.stderr
+    assert (second.returncode, out2.strip()) == (0, "ok"), err2
     assert (tmp_path / "builds").read_text() == "x"           # built once
-    lines = second.stderr.strip().splitlines()
-    assert len(lines) == 1 and "waiting" in lines[0] and "locked" in lines[0], second.stderr
+    assert "waiting" in said and "locked" in said and err2 == "", (said, err2)   # said once
     assert err == ""
 
 
