@@ -109,9 +109,11 @@ def grasps(robot: str | None, as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print the plan document as JSON.")
 @click.option("--output", "-o", metavar="FILE", default=None,
               help="Also save the plan document (YAML for .yaml/.yml, JSON otherwise).")
+@click.option("--html", "html_file", metavar="FILE", default=None,
+              help="Also write a web page that replays the plan in 3D (see `rubikbot view`).")
 def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str | None, pretouch: bool,
          max_length: int, timeout: float, joint: bool, time_budget: float, compare: bool, as_json: bool,
-         output: str | None) -> None:
+         output: str | None, html_file: str | None) -> None:
     """Plan the face turns and the gripper motions that solve CUBE.
 
     CUBE is a scramble ("R U R' U'") or 54 facelets in URFDLB order. The task plan comes from the
@@ -135,6 +137,12 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
         problem = output_problem(output)
         if problem:
             die(f"--output: {problem}")
+    if html_file is not None:
+        if compare:
+            die("--html replays one plan and --compare makes three: use --planner NAME --html FILE")
+        problem = output_problem(html_file)
+        if problem:
+            die(f"--html: {problem}")
     try:
         start = Cube.parse(cube)
     except (InvalidCubeError, InvalidMoveError) as exc:
@@ -166,6 +174,13 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
             result.save(output)
         except OSError as exc:
             die(f"cannot write {output}: {exc.strerror or exc}")
+    if html_file is not None:
+        from rubikbot.view import write_plan_page
+
+        try:
+            write_plan_page(result, model.profile, html_file, start)
+        except OSError as exc:
+            die(f"cannot write {html_file}: {exc.strerror or exc}")
     if as_json:
         doc = result.to_dict()
         if planner_name == "joint":
