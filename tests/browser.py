@@ -92,9 +92,10 @@ class Chromium:
             self.events.append(message)
         return message
 
-    def wait_for(self, method: str) -> dict[str, Any]:
+    def wait_for(self, method: str, since: int = 0) -> dict[str, Any]:
+        """The first event `method` at or after index `since` of `events`, waiting for it."""
         deadline = time.monotonic() + self.timeout
-        seen = len(self.events)
+        seen = since
         while True:
             for event in self.events[seen:]:
                 if event["method"] == method:
@@ -112,8 +113,9 @@ class Chromium:
             self.send(f"{domain}.enable")
         self.send("Emulation.setDeviceMetricsOverride",
                   {"width": self.width, "height": self.height, "deviceScaleFactor": 1, "mobile": False})
+        mark = len(self.events)
         self.send("Page.navigate", {"url": url})
-        self.wait_for("Page.loadEventFired")
+        self.wait_for("Page.loadEventFired", since=mark)
 
     def evaluate(self, expression: str) -> Any:
         """The value of a script expression (a promise is awaited)."""

@@ -36,8 +36,8 @@ JAW_CLOSED = 1.52       # ... closed on the cube
 SPAN_LATERAL = {"L": -1.0, "C": 0.0, "R": 1.0, "LC": -0.5, "CR": 0.5}
 _HOME_FRAME = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], dtype=float).T  # h = +x, p = +z, t = -y
 HOME: dict[str, tuple[tuple[float, float, float], np.ndarray]] = {
-    "left": ((-5.5, 5.5, -2.5), _HOME_FRAME),
-    "right": ((-5.5, -5.5, -2.5), _HOME_FRAME),
+    "left": ((-3.5, 5.5, 0.0), _HOME_FRAME),
+    "right": ((-3.5, -5.5, 0.0), _HOME_FRAME),
 }
 """Each arm's home pose (position, frame): beside the cube on its own side, nearer the robot."""
 

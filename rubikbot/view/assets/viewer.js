@@ -262,17 +262,25 @@ function stepBy(delta) {
 $("play").addEventListener("click", () => setPlaying(!playing));
 $("back").addEventListener("click", () => stepBy(-1));
 $("fwd").addEventListener("click", () => stepBy(1));
+function showGrippers(on) {
+  $("show-grippers").checked = on;
+  for (const g of Object.values(grippers)) g.root.visible = on;
+  draw();
+}
+$("show-grippers").addEventListener("change", (e) => showGrippers(e.target.checked));
 $("scrub").addEventListener("input", (e) => { setPlaying(false); seek((e.target.value / 1000) * total); });
 document.addEventListener("keydown", (e) => {
   if (e.target.tagName === "SELECT") return;
   if (e.key === " ") { e.preventDefault(); setPlaying(!playing); }
   if (e.key === "ArrowLeft") stepBy(-1);
   if (e.key === "ArrowRight") stepBy(1);
+  if (e.key === "g") showGrippers(!$("show-grippers").checked);
 });
 
-// #t=SECONDS, #t=end or #step=N (1-based) open the page at that moment.
+// #t=SECONDS, #t=end or #step=N (1-based) open the page at that moment; #grippers=0 hides them.
 function fromHash() {
   const params = new URLSearchParams(location.hash.slice(1));
+  showGrippers(params.get("grippers") !== "0");
   if (params.get("t") === "end") seek(total);
   else if (params.has("t")) seek(Number(params.get("t")));
   else if (params.has("step")) seek(steps[THREE.MathUtils.clamp(Number(params.get("step")) - 1, 0, steps.length - 1)]?.t0 ?? 0);
