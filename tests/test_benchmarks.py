@@ -20,6 +20,7 @@ DOCUMENTED = {
     "joint_bounds.py": ["--joint"],
     "pretouch_calibration.py": ["--planners", "--workers"],
     "pybullet_backend.py": ["--trials", "--turns", "--workers", "{solve,inspect,errors}"],
+    "view_page.py": ["--states"],
 }
 
 

@@ -15,7 +15,7 @@ _SCRIPT_END = re.compile(r"</script|<!--", re.IGNORECASE)
 
 CAMERA: dict[str, Any] = {
     "fov": 30.0,
-    "target": [-1.5, -1.0, -1.0],
+    "target": [-0.5, -1.5, -1.2],
     "orbit": {"azimuth": 212.0, "elevation": 28.0, "distance": 24.0},
 }
 """The default view: from in front of the robot's right shoulder and above, so U, F (toward the robot)

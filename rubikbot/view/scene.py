@@ -31,13 +31,22 @@ from rubikbot.motion.plan import GRIPPERS, Action, Plan
 from rubikbot.motion.profile import Profile
 
 STANDOFF = 2.0          # pre-grasp: this far back along -h from the contact pose (pitches)
-JAW_OPEN = 2.2          # pad inner face from the centre line, open (the cube's face is at 1.5)
+JAW_OPEN = 2.0          # pad inner face from the centre line, open (the cube's face is at 1.5)
 JAW_CLOSED = 1.52       # ... closed on the cube
 SPAN_LATERAL = {"L": -1.0, "C": 0.0, "R": 1.0, "LC": -0.5, "CR": 0.5}
-_HOME_FRAME = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], dtype=float).T  # h = +x, p = +z, t = -y
+
+
+def _aimed_at_cube(position: tuple[float, float, float]) -> tuple[tuple[float, float, float], np.ndarray]:
+    """A pose at `position` pointing at the cube's core, jaws opening up and down."""
+    h = -np.array(position, dtype=float) / np.linalg.norm(position)
+    p = np.array([0.0, 0.0, 1.0]) - h[2] * h
+    p /= np.linalg.norm(p)
+    return position, np.column_stack([h, p, np.cross(h, p)])
+
+
 HOME: dict[str, tuple[tuple[float, float, float], np.ndarray]] = {
-    "left": ((-3.5, 5.5, 0.0), _HOME_FRAME),
-    "right": ((-3.5, -5.5, 0.0), _HOME_FRAME),
+    "left": _aimed_at_cube((-2.0, 6.5, -1.0)),
+    "right": _aimed_at_cube((-2.0, -6.5, -1.0)),
 }
 """Each arm's home pose (position, frame): beside the cube on its own side, nearer the robot."""
 

@@ -67,7 +67,7 @@ function makeGripper(accent) {
   const pad = new THREE.MeshLambertMaterial({ color: 0x8a1c1c });
   const band = new THREE.MeshLambertMaterial({ color: accent });
   const root = new THREE.Group();
-  const palm = new THREE.Mesh(new THREE.BoxGeometry(0.45, 5.2, 1.1), metal);
+  const palm = new THREE.Mesh(new THREE.BoxGeometry(0.4, 4.8, 1.0), metal);
   palm.position.x = -1.65;
   root.add(palm);
   const wrist = new THREE.Mesh(new THREE.CylinderGeometry(0.5, 0.5, 0.9, 24), band);
@@ -187,6 +187,9 @@ $("totals").innerHTML = rows.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr
 $("legend").innerHTML = Object.keys(KIND).filter((k) => k in s.by_kind)
   .map((k) => `<span style="--c:${KIND[k]}">${k}</span>`).join("");
 
+for (const [name, colour] of Object.entries(ARM)) {
+  document.querySelector(`#lane-${name}`).parentElement.querySelector(".who").style.setProperty("--c", colour);
+}
 const blocks = steps.map((step) => {
   const block = document.createElement("div");
   block.style.left = `${(100 * step.t0) / total}%`;
