@@ -438,3 +438,18 @@ def test_page_controls(browser, model, fsm_plan, tmp_path):
     text = browser.evaluate("document.getElementById('action').textContent")
     assert text.startswith(("left ", "right "))
     assert glitches(browser.errors()) == []
+
+
+def test_page_of_an_empty_plan(browser, model, tmp_path):
+    """A solved cube's plan has no step: the page still draws, at its end, without an error."""
+    plan = make_plan(model, "")
+    assert plan.actions == ()
+    path = tmp_path / "empty.html"
+    path.write_text(plan_page(plan, model.profile))
+    rect = open_page(browser, path, "#grippers=0")
+    assert browser.evaluate("document.getElementById('step-no').textContent") == "end / 0"
+    checked, wrong = read_stickers(browser.screenshot(), rect,
+                                   expected_colours(Cube.solved().facelets, model.profile.start.orientation))
+    assert checked == 27 and not wrong, wrong
+    browser.evaluate("document.getElementById('play').click(); document.getElementById('fwd').click()")
+    assert glitches(browser.errors()) == []

@@ -228,7 +228,10 @@ function showStep(i) {
   if (i < steps.length) {
     blocks[i].classList.add("now");
     $("step-no").textContent = `${i + 1} / ${steps.length}`;
-    $("action").textContent = steps[i].text;
+    const { text, grasp } = steps[i];  // the grasp id is kept on one line
+    const [before, after] = grasp && text.includes(grasp) ? text.split(grasp) : [text, null];
+    const id = Object.assign(document.createElement("span"), { className: "id", textContent: grasp });
+    $("action").replaceChildren(before, ...(after === null ? [] : [id, after]));
   } else {
     $("step-no").textContent = `end / ${steps.length}`;
     $("action").textContent = data.turns.length ? "done: the cube is solved" : "done";
