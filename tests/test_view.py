@@ -453,3 +453,97 @@ def test_page_of_an_empty_plan(browser, model, tmp_path):
     assert checked == 27 and not wrong, wrong
     browser.evaluate("document.getElementById('play').click(); document.getElementById('fwd').click()")
     assert glitches(browser.errors()) == []
+
+
+# -- the robot's arms ------------------------------------------------------------------------------
+
+PANDA = "franka_panda/panda.urdf"
+
+
+def pybullet_links(path: str, values: dict[str, float]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every link's world pose by pybullet's forward kinematics (fixed base at the origin)."""
+    import pybullet as p
+
+    from rubikbot.backends.pybullet.geometry import matrix_from_quat
+    from rubikbot.backends.pybullet.world import quiet_stdout
+
+    with quiet_stdout((1, 2)):
+        cid = p.connect(p.DIRECT)
+        body = p.loadURDF(path, useFixedBase=True, physicsClientId=cid)
+    try:
+        out = {}
+        for i in range(p.getNumJoints(body, physicsClientId=cid)):
+            info = p.getJointInfo(body, i, physicsClientId=cid)
+            p.resetJointState(body, i, values.get(info[1].decode(), 0.0), physicsClientId=cid)
+        for i in range(p.getNumJoints(body, physicsClientId=cid)):
+            state = p.getLinkState(body, i, computeForwardKinematics=True, physicsClientId=cid)
+            out[p.getJointInfo(body, i, physicsClientId=cid)[12].decode()] = (np.array(state[4]),
+                                                                               matrix_from_quat(state[5]))
+        return out
+    finally:
+        p.disconnect(cid)
+
+
+@pytest.mark.parametrize("model_file", [PANDA, "kuka_iiwa/model.urdf"])
+def test_forward_kinematics_matches_pybullet(model_file):
+    import pybullet_data
+
+    from rubikbot.view.robot import forward_kinematics, read_urdf
+
+    path = str(Path(pybullet_data.getDataPath()) / model_file)
+    urdf = read_urdf(path)
+    moving = [j for j in urdf.joints if j.kind in ("revolute", "continuous", "prismatic")]
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        values = {j.name: float(rng.uniform(-2, 2) if j.kind != "prismatic" else rng.uniform(0, 0.04))
+                  for j in moving}
+        ours = forward_kinematics(urdf, values)
+        for link, (position, rotation) in pybullet_links(path, values).items():
+            assert np.allclose(ours[link][0], position, atol=1e-6), link
+            assert np.allclose(ours[link][1], rotation, atol=1e-6), link
+
+
+def test_packed_meshes_keep_their_triangles():
+    import base64
+
+    import pybullet_data
+
+    from rubikbot.view.robot import pack_mesh, read_mesh
+
+    triangles = read_mesh(Path(pybullet_data.getDataPath()) / "franka_panda/meshes/visual/link1.obj")
+    packed = pack_mesh(triangles)
+    vertices = np.frombuffer(base64.b64decode(packed["vertices"]), "<u2").reshape(-1, 3)
+    index = np.frombuffer(base64.b64decode(packed["indices"]), "<u4" if packed["wide"] else "<u2")
+    back = (np.array(packed["min"]) + vertices / 65535 * np.array(packed["span"]))[index].reshape(-1, 3, 3)
+    assert back.shape == triangles.shape
+    assert np.abs(back - triangles).max() <= max(packed["span"]) / 65535
+
+
+def test_page_moves_the_arm_along_its_trajectory(browser, model, fsm_plan, tmp_path):
+    """The page's forward kinematics of a URDF arm (a Panda from pybullet_data) at plan time t is
+    pybullet's at the trajectory's configuration interpolated at t, in the scene's units."""
+    import pybullet_data
+
+    from rubikbot.view.page import render_page
+    from rubikbot.view.robot import read_urdf, robot_data
+
+    path = str(Path(pybullet_data.getDataPath()) / PANDA)
+    urdf = read_urdf(path)
+    joints = [f"panda_joint{k}" for k in range(1, 8)]
+    q0, q1 = [0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8], [0.9, 0.3, -0.5, -1.2, 0.6, 2.2, -0.4]
+    tracks = {"left": {"joints": joints, "start": q0,
+                       "segments": [{"t0": 1.0, "times": [0.0, 2.0, 4.0], "positions": [q0, q1, q0]}]}}
+    arms = {"left": {"fingers": ["panda_finger_joint1", "panda_finger_joint2"], "open": 0.04, "closed": 0.01}}
+    scale, offset = 20.0, np.array([-10.0, 2.0, -8.0])
+    robot = robot_data(urdf, {}, arms, tracks, (np.eye(3), offset, scale))
+    page = tmp_path / "robot.html"
+    page.write_text(render_page(build_scene(fsm_plan, model.profile, start_cube(fsm_plan)), robot))
+    open_page(browser, page)
+    for t, q in [(0.5, q0), (2.0, np.add(q0, q1) / 2), (3.0, q1), (4.0, np.add(q0, q1) / 2), (9.0, q0)]:
+        browser.evaluate(f"window.rubikbotView.seek({t})")
+        expected = pybullet_links(path, dict(zip(joints, map(float, q))))
+        for link in ("panda_link4", "panda_hand"):
+            got = browser.evaluate(f"window.rubikbotView.linkPosition('{link}')")
+            assert np.allclose(got, offset + scale * expected[link][0], atol=1e-3), (t, link)
+    assert browser.evaluate("document.getElementById('view').options.length") == 2
+    assert glitches(browser.errors()) == []

@@ -26,9 +26,11 @@ def start_cube(plan: Plan) -> Cube:
 def plan_page(plan: Plan, profile: Profile, start: Cube | None = None) -> str:
     """The replay page of a plan (validate it first: the replay assumes every step is possible)."""
     from rubikbot.view.page import render_page
+    from rubikbot.view.robot import plan_robot
     from rubikbot.view.scene import build_scene
 
-    return render_page(build_scene(plan, profile, start_cube(plan) if start is None else start))
+    scene = build_scene(plan, profile, start_cube(plan) if start is None else start)
+    return render_page(scene, plan_robot(plan, profile, [s.start_s for s in scene.steps]))
 
 
 def write_plan_page(plan: Plan, profile: Profile, path: str | Path, start: Cube | None = None) -> Path:

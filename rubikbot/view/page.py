@@ -22,6 +22,15 @@ CAMERA: dict[str, Any] = {
 and R of the start orientation face the camera; azimuth is measured from +x toward +y, in degrees."""
 
 
+ROBOT_CAMERA: dict[str, Any] = {
+    "fov": 30.0,
+    "target": [-16.0, 0.0, -4.0],
+    "orbit": {"azimuth": -38.0, "elevation": 22.0, "distance": 140.0},
+}
+"""The default view when the robot is drawn: from in front of it and to its right, so the robot, both
+arms and the cube show (`CAMERA` stays a choice of the page's "view" menu)."""
+
+
 def _asset(name: str) -> str:
     return resources.files("rubikbot.view").joinpath("assets", name).read_text(encoding="utf-8")
 
@@ -39,10 +48,12 @@ def page_title(scene: Scene) -> str:
     return f"rubikbot plan: {what} ({plan.planner} planner, robot {plan.robot})"
 
 
-def render_page(scene: Scene) -> str:
-    """The HTML text of the replay page of `scene`."""
+def render_page(scene: Scene, robot: dict[str, Any] | None = None) -> str:
+    """The HTML text of the replay page of `scene`, with the robot's arms when `robot` is given
+    (`rubikbot.view.robot.plan_robot`)."""
     data = scene.to_data()
-    data["camera"] = CAMERA
+    data["cameras"] = {"cube": CAMERA} if robot is None else {"robot": ROBOT_CAMERA, "cube": CAMERA}
+    data["robot"] = robot
     parts = {
         "@@TITLE@@": html.escape(page_title(scene)),
         "@@CSS@@": _asset("viewer.css"),

@@ -145,6 +145,7 @@ class Scene:
                        {"axis": list(s.spin.axis), "angle": s.spin.angle, "cubies": list(s.spin.cubies)}}
                       for s in self.steps],
             "grippers": {g: [p.to_list() for p in poses] for g, poses in self.grippers.items()},
+            "jaw": {"open": JAW_OPEN, "closed": JAW_CLOSED},
         }
 
 

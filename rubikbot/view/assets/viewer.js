@@ -19,7 +19,9 @@ const renderer = new THREE.WebGLRenderer({ canvas, antialias: true });
 renderer.setPixelRatio(window.devicePixelRatio || 1);
 renderer.setClearColor(0xe6e9ee);
 const scene = new THREE.Scene();
-const camera = new THREE.PerspectiveCamera(data.camera.fov, 1, 0.1, 500);
+const cameras = data.cameras;  // named default views; the first is the page's
+let preset = Object.keys(cameras)[0];
+const camera = new THREE.PerspectiveCamera(cameras[preset].fov, 1, 0.1, 2000);
 camera.up.set(0, 0, 1);
 scene.add(new THREE.AmbientLight(0xffffff, 1.6));
 const sun = new THREE.DirectionalLight(0xffffff, 1.4);
@@ -93,6 +95,82 @@ function makeGripper(accent) {
 }
 const grippers = { left: makeGripper(ARM.left), right: makeGripper(ARM.right) };
 
+// The robot from its URDF (when the plan carries joint trajectories): one group per link and per
+// joint; the plan's trajectories set the arm joints, the gripper state the finger joints.
+function decodeMesh(m) {
+  const bytes = (b64) => Uint8Array.from(atob(b64), (c) => c.charCodeAt(0)).buffer;
+  const q = new Uint16Array(bytes(m.vertices)), positions = new Float32Array(q.length);
+  for (let i = 0; i < q.length; i++) positions[i] = m.min[i % 3] + (q[i] / 65535) * m.span[i % 3];
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute("position", new THREE.BufferAttribute(positions, 3));
+  geometry.setIndex(new THREE.BufferAttribute(m.wide ? new Uint32Array(bytes(m.indices)) : new Uint16Array(bytes(m.indices)), 1));
+  geometry.computeVertexNormals();
+  return geometry;
+}
+function makeRobot(robot) {
+  const root = new THREE.Group(), links = {}, joints = {};
+  const link = (name) => (links[name] ??= new THREE.Group());
+  root.add(link(robot.root));
+  for (const j of robot.joints) {
+    const frame = new THREE.Group(), motion = new THREE.Group();
+    frame.position.set(...j.position);
+    frame.quaternion.set(...j.rotation);
+    link(j.parent).add(frame);
+    frame.add(motion);
+    motion.add(link(j.child));
+    joints[j.name] = { kind: j.kind, axis: new THREE.Vector3(...j.axis), motion };
+  }
+  const geometries = robot.meshes.map(decodeMesh);
+  const shapes = { box: (s) => new THREE.BoxGeometry(...s), sphere: (s) => new THREE.SphereGeometry(s[0], 16, 12),
+                   cylinder: (s) => new THREE.CylinderGeometry(s[0], s[0], s[2], 20).rotateX(Math.PI / 2) };
+  for (const v of robot.visuals) {
+    const geometry = v.shape === "mesh" ? geometries[v.mesh] : shapes[v.shape](v.size);
+    const mesh = new THREE.Mesh(geometry, new THREE.MeshLambertMaterial({ color: new THREE.Color(...v.colour) }));
+    mesh.position.set(...v.position);
+    mesh.quaternion.set(...v.rotation);
+    if (v.shape === "mesh") mesh.scale.set(...v.size);
+    link(v.link).add(mesh);
+  }
+  const set = (name, q) => {
+    const j = joints[name];
+    if (!j) return;
+    if (j.kind === "prismatic") j.motion.position.copy(j.axis).multiplyScalar(q);
+    else if (j.kind === "revolute" || j.kind === "continuous") j.motion.quaternion.setFromAxisAngle(j.axis, q);
+  };
+  for (const [name, q] of Object.entries(robot.fixed)) set(name, q);
+  root.quaternion.set(...robot.to_scene.rotation);
+  root.position.set(...robot.to_scene.position);
+  root.scale.setScalar(robot.to_scene.scale);
+  scene.add(root);
+  return { root, links, set };
+}
+const robot = data.robot ? makeRobot(data.robot) : null;
+if (robot) {
+  for (const g of Object.values(grippers)) g.root.visible = false;
+  floor.scale.setScalar(5);  // the floor the robot stands on
+  floor.position.z = data.robot.to_scene.position[2];
+}
+
+function armAt(name, t) {  // the arm's joint values at plan time t (linear between trajectory samples)
+  const track = data.robot.tracks[name];
+  let k = track.segments.length - 1;
+  while (k >= 0 && track.segments[k].t0 > t) k--;
+  if (k < 0) return track.start;
+  const s = track.segments[k], u = t - s.t0, n = s.times.length - 1;
+  if (u >= s.times[n]) return s.positions[n];
+  let i = 0;
+  while (s.times[i + 1] < u) i++;
+  const f = (u - s.times[i]) / (s.times[i + 1] - s.times[i]);
+  return s.positions[i].map((a, c) => a + (s.positions[i + 1][c] - a) * f);
+}
+function poseRobot(t, jaws) {
+  for (const [name, arm] of Object.entries(data.robot.arms)) {
+    armAt(name, t).forEach((q, c) => robot.set(data.robot.tracks[name].joints[c], q));
+    const f = (jaws[name] - data.jaw.open) / (data.jaw.closed - data.jaw.open);
+    for (const finger of arm.fingers) robot.set(finger, arm.open + (arm.closed - arm.open) * f);
+  }
+}
+
 // ---- poses at a time ---------------------------------------------------------------------------
 function stepAt(t) {  // index of the step running at t (steps.length once the plan is over)
   if (t >= total) return steps.length;
@@ -129,14 +207,16 @@ function poseGripper(name, i, f) {
   }
   g.root.position.copy(pos);
   g.root.quaternion.copy(quat);
-  g.setJaw(step && step.gripper === name ? a[7] + (b[7] - a[7]) * f : a[7]);
+  const jaw = step && step.gripper === name ? a[7] + (b[7] - a[7]) * f : a[7];
+  g.setJaw(jaw);
+  return jaw;
 }
 
 // ---- camera: orbit about the cube --------------------------------------------------------------
-const view = { ...data.camera.orbit };
+const view = { ...cameras[preset].orbit };
 function placeCamera() {
   const az = THREE.MathUtils.degToRad(view.azimuth), el = THREE.MathUtils.degToRad(view.elevation);
-  const target = new THREE.Vector3(...data.camera.target);
+  const target = new THREE.Vector3(...cameras[preset].target);
   camera.position.set(Math.cos(el) * Math.cos(az), Math.cos(el) * Math.sin(az), Math.sin(el))
     .multiplyScalar(view.distance).add(target);
   camera.lookAt(target);
@@ -153,10 +233,19 @@ canvas.addEventListener("pointermove", (e) => {
 });
 canvas.addEventListener("wheel", (e) => {
   e.preventDefault();
-  view.distance = THREE.MathUtils.clamp(view.distance * Math.exp(e.deltaY * 0.001), 6, 80);
+  view.distance = THREE.MathUtils.clamp(view.distance * Math.exp(e.deltaY * 0.001), 6, 300);
   draw();
 }, { passive: false });
-canvas.addEventListener("dblclick", () => { Object.assign(view, data.camera.orbit); draw(); });
+function usePreset(name) {
+  preset = name in cameras ? name : preset;
+  $("view").value = preset;
+  Object.assign(view, cameras[preset].orbit);
+  draw();
+}
+canvas.addEventListener("dblclick", () => usePreset(preset));
+for (const name of Object.keys(cameras)) $("view").append(new Option(name, name));
+$("view").addEventListener("change", (e) => usePreset(e.target.value));
+$("view-label").hidden = Object.keys(cameras).length < 2;
 
 function resize() {
   const w = canvas.clientWidth, h = canvas.clientHeight;
@@ -211,7 +300,9 @@ function draw() {
   const i = stepAt(time);
   const f = i < steps.length ? ease((time - steps[i].t0) / Math.max(steps[i].t1 - steps[i].t0, 1e-9)) : 0;
   poseCubies(i, f);
-  for (const name of Object.keys(grippers)) poseGripper(name, i, f);
+  const jaws = {};
+  for (const name of Object.keys(grippers)) jaws[name] = poseGripper(name, i, f);
+  if (robot) poseRobot(time, jaws);
   placeCamera();
   renderer.render(scene, camera);
   $("scrub").value = total ? (1000 * time) / total : 0;
@@ -270,7 +361,8 @@ $("back").addEventListener("click", () => stepBy(-1));
 $("fwd").addEventListener("click", () => stepBy(1));
 function showGrippers(on) {
   $("show-grippers").checked = on;
-  for (const g of Object.values(grippers)) g.root.visible = on;
+  if (robot) robot.root.visible = on;
+  else for (const g of Object.values(grippers)) g.root.visible = on;
   draw();
 }
 $("show-grippers").addEventListener("change", (e) => showGrippers(e.target.checked));
@@ -287,6 +379,7 @@ document.addEventListener("keydown", (e) => {
 function fromHash() {
   const params = new URLSearchParams(location.hash.slice(1));
   showGrippers(params.get("grippers") !== "0");
+  if (params.has("view")) usePreset(params.get("view"));
   if (params.get("t") === "end") seek(total);
   else if (params.has("t")) seek(Number(params.get("t")));
   else if (params.has("step")) seek(steps[THREE.MathUtils.clamp(Number(params.get("step")) - 1, 0, steps.length - 1)]?.t0 ?? 0);
@@ -295,5 +388,9 @@ function fromHash() {
 window.addEventListener("hashchange", fromHash);
 resize();
 fromHash();
-window.rubikbotView = { seek, get time() { return time; }, total, steps: steps.length };
+window.rubikbotView = {
+  seek, get time() { return time; }, total, steps: steps.length,
+  // where a robot link is in the scene now (for tests and the console)
+  linkPosition: (name) => robot ? (scene.updateMatrixWorld(), robot.links[name].getWorldPosition(new THREE.Vector3()).toArray()) : null,
+};
 document.body.dataset.ready = "1";
