@@ -356,6 +356,8 @@ function stepBy(delta) {
   setPlaying(false);
   seek(target <= 0 ? 0 : target >= steps.length ? total : steps[target].t0);
 }
+// a clicked button gives the focus back, so that space always means play / pause
+for (const b of document.querySelectorAll("button")) b.addEventListener("click", () => b.blur());
 $("play").addEventListener("click", () => setPlaying(!playing));
 $("back").addEventListener("click", () => stepBy(-1));
 $("fwd").addEventListener("click", () => stepBy(1));
