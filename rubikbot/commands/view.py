@@ -22,9 +22,10 @@ from rubikbot.console import die
 def view(plan_file: str, output: str | None, robot: str | None, serve: bool, port: int, as_json: bool) -> None:
     """Write one self-contained HTML page that replays PLAN (a plan document from `rubikbot plan -o`).
 
-    The page shows the cube's 26 cubies and both grippers step by step, with play / pause / step /
-    scrub, a speed control, a two-row timeline of what each arm does (coloured by kind), the current
-    action and the plan's totals. It needs no network and no other file: open it in any browser.
+    The page shows the cube's 26 cubies and both grippers (or the robot's arms, when the plan carries
+    joint trajectories) step by step, with play / pause / step / scrub, a speed control, a two-row
+    timeline of what each arm does (coloured by kind), the current action and the plan's totals. It
+    needs no network and no other file: open it in any browser.
     """
     import time
 
