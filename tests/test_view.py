@@ -519,31 +519,39 @@ def test_packed_meshes_keep_their_triangles():
     assert np.abs(back - triangles).max() <= max(packed["span"]) / 65535
 
 
-def test_page_moves_the_arm_along_its_trajectory(browser, model, fsm_plan, tmp_path):
-    """The page's forward kinematics of a URDF arm (a Panda from pybullet_data) at plan time t is
-    pybullet's at the trajectory's configuration interpolated at t, in the scene's units."""
+def test_page_moves_the_arms_along_their_trajectories(browser, model, fsm_plan, tmp_path):
+    """The page's forward kinematics of URDF arms (two Pandas from pybullet_data, one turned and moved,
+    as in a profile whose arms have URDFs of their own) at plan time t is pybullet's at the trajectory's
+    configuration interpolated at t, placed in the scene; an arm holds its pose between trajectories."""
     import pybullet_data
 
+    from rubikbot.backends.pybullet.geometry import axis_angle
     from rubikbot.view.page import render_page
-    from rubikbot.view.robot import read_urdf, robot_data
+    from rubikbot.view.robot import Body, read_urdf, robot_data
 
     path = str(Path(pybullet_data.getDataPath()) / PANDA)
     urdf = read_urdf(path)
     joints = [f"panda_joint{k}" for k in range(1, 8)]
     q0, q1 = [0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8], [0.9, 0.3, -0.5, -1.2, 0.6, 2.2, -0.4]
     tracks = {"left": {"joints": joints, "start": q0,
-                       "segments": [{"t0": 1.0, "times": [0.0, 2.0, 4.0], "positions": [q0, q1, q0]}]}}
-    arms = {"left": {"fingers": ["panda_finger_joint1", "panda_finger_joint2"], "open": 0.04, "closed": 0.01}}
-    scale, offset = 20.0, np.array([-10.0, 2.0, -8.0])
-    robot = robot_data(urdf, {}, arms, tracks, (np.eye(3), offset, scale))
+                       "segments": [{"t0": 1.0, "times": [0.0, 2.0, 4.0], "positions": [q0, q1, q0]}]},
+              "right": {"joints": joints, "start": q1, "segments": []}}
+    fingers = {"fingers": ["panda_finger_joint1", "panda_finger_joint2"], "open": 0.04, "closed": 0.01}
+    arms = {"left": {"body": 0, **fingers}, "right": {"body": 1, **fingers}}
+    scale = 20.0
+    placements = [(np.eye(3), np.array([-10.0, 2.0, -8.0])),
+                  (axis_angle(np.array([0.0, 0.0, 1.0]), math.pi / 2), np.array([5.0, -9.0, -8.0]))]
+    robot = robot_data([Body(urdf, {}, r, t, scale) for r, t in placements], arms, tracks)
     page = tmp_path / "robot.html"
     page.write_text(render_page(build_scene(fsm_plan, model.profile, start_cube(fsm_plan)), robot))
     open_page(browser, page)
     for t, q in [(0.5, q0), (2.0, np.add(q0, q1) / 2), (3.0, q1), (4.0, np.add(q0, q1) / 2), (9.0, q0)]:
         browser.evaluate(f"window.rubikbotView.seek({t})")
-        expected = pybullet_links(path, dict(zip(joints, map(float, q))))
-        for link in ("panda_link4", "panda_hand"):
-            got = browser.evaluate(f"window.rubikbotView.linkPosition('{link}')")
-            assert np.allclose(got, offset + scale * expected[link][0], atol=1e-3), (t, link)
+        for body, config in ((0, q), (1, q1)):
+            expected = pybullet_links(path, dict(zip(joints, map(float, config))))
+            rotation, translation = placements[body]
+            for link in ("panda_link4", "panda_hand"):
+                got = browser.evaluate(f"window.rubikbotView.linkPosition('{link}', {body})")
+                assert np.allclose(got, translation + scale * rotation @ expected[link][0], atol=1e-3), (t, body, link)
     assert browser.evaluate("document.getElementById('view').options.length") == 2
     assert glitches(browser.errors()) == []

@@ -241,39 +241,53 @@ def pack_mesh(triangles: np.ndarray) -> dict[str, Any]:
             "wide": index.dtype.itemsize == 4}
 
 
-def robot_data(urdf: Urdf, fixed: Mapping[str, float], arms: Mapping[str, Mapping[str, Any]],
-               tracks: Mapping[str, Mapping[str, Any]], to_scene: tuple[np.ndarray, np.ndarray, float],
+@dataclass(frozen=True)
+class Body:
+    """One URDF body of the robot in the scene: its tree, the joints held fixed, and the transform from
+    its URDF frame into the scene (rotation, translation, scale: scene = s R p + t)."""
+
+    urdf: Urdf
+    fixed: Mapping[str, float]
+    rotation: np.ndarray
+    translation: np.ndarray
+    scale: float
+
+
+def robot_data(bodies: list[Body], arms: Mapping[str, Mapping[str, Any]], tracks: Mapping[str, Mapping[str, Any]],
                min_size_m: float = 0.011) -> dict[str, Any]:
-    """The page's `robot` document: the tree, the visuals (meshes packed once each; boxes smaller than
-    `min_size_m`, a URDF's markers for sensor frames, left out), each arm's joints, gripper joints and
-    their open / closed values, the arm trajectories (`tracks`), and the transform from the URDF's
-    frame into the scene (rotation, translation, scale)."""
+    """The page's `robot` document: per body its tree, visuals and placement (meshes packed once for
+    all bodies; boxes smaller than `min_size_m`, a URDF's markers for sensor frames, left out), each
+    arm's body, gripper joints and their open / closed values, and the arm trajectories (`tracks`)."""
     meshes: dict[Path, int] = {}
-    packed = []
-    visuals = []
-    for v in urdf.visuals:
-        if v.shape == "box" and max(v.size) < min_size_m:
-            continue
-        muted = [round(0.4 * c + 0.6 * 0.72, 3) for c in v.colour]  # the URDF's colours, toned down
-        entry: dict[str, Any] = {"link": v.link, "position": list(v.position), "rotation": list(v.rotation),
-                                 "shape": v.shape, "size": list(v.size), "colour": muted}
-        if v.shape == "mesh":
-            assert v.mesh is not None
-            if v.mesh not in meshes:
-                packed.append(pack_mesh(read_mesh(v.mesh)))
-                meshes[v.mesh] = len(packed) - 1
-            entry["mesh"] = meshes[v.mesh]
-        visuals.append(entry)
-    rotation, translation, scale = to_scene
-    return {
-        "root": urdf.root,
-        "joints": [{"name": j.name, "kind": j.kind, "parent": j.parent, "child": j.child, "position": list(j.position),
-                    "rotation": list(j.rotation), "axis": list(j.axis)} for j in urdf.joints],
-        "visuals": visuals, "meshes": packed, "fixed": dict(fixed), "arms": {k: dict(v) for k, v in arms.items()},
-        "tracks": {k: dict(v) for k, v in tracks.items()},
-        "to_scene": {"rotation": list(quat_from_matrix(rotation)), "position": [float(v) for v in translation],
-                     "scale": float(scale)},
-    }
+    packed: list[dict[str, Any]] = []
+    out = []
+    for body in bodies:
+        visuals = []
+        for v in body.urdf.visuals:
+            if v.shape == "box" and max(v.size) < min_size_m:
+                continue
+            muted = [round(0.4 * c + 0.6 * 0.72, 3) for c in v.colour]  # the URDF's colours, toned down
+            entry: dict[str, Any] = {"link": v.link, "position": list(v.position), "rotation": list(v.rotation),
+                                     "shape": v.shape, "size": list(v.size), "colour": muted}
+            if v.shape == "mesh":
+                assert v.mesh is not None
+                if v.mesh not in meshes:
+                    packed.append(pack_mesh(read_mesh(v.mesh)))
+                    meshes[v.mesh] = len(packed) - 1
+                entry["mesh"] = meshes[v.mesh]
+            visuals.append(entry)
+        u = body.urdf
+        out.append({
+            "root": u.root,
+            "joints": [{"name": j.name, "kind": j.kind, "parent": j.parent, "child": j.child,
+                        "position": list(j.position), "rotation": list(j.rotation), "axis": list(j.axis)}
+                       for j in u.joints],
+            "visuals": visuals, "fixed": dict(body.fixed),
+            "to_scene": {"rotation": list(quat_from_matrix(body.rotation)),
+                         "position": [float(v) for v in body.translation], "scale": float(body.scale)},
+        })
+    return {"bodies": out, "meshes": packed, "arms": {k: dict(v) for k, v in arms.items()},
+            "tracks": {k: dict(v) for k, v in tracks.items()}}
 
 
 def arm_tracks(plan, step_starts: list[float], homes: Mapping[str, tuple[float, ...]],
@@ -297,23 +311,31 @@ def arm_tracks(plan, step_starts: list[float], homes: Mapping[str, tuple[float, 
     return tracks
 
 
-def plan_robot(plan, profile, step_starts: list[float], pitch_m: float | None = None) -> dict[str, Any] | None:
+def plan_robot(plan, profile, step_starts: list[float]) -> dict[str, Any] | None:
     """The page's `robot` document for a plan whose actions carry joint trajectories and whose profile
-    has a kinematic model in one URDF; None otherwise (the page then draws grippers alone)."""
+    has a kinematic model (one URDF for the robot, or one per arm); None otherwise (the page then
+    draws the grippers alone)."""
     kinematics = getattr(profile, "kinematics", None)
-    if kinematics is None or kinematics.urdf is None or not any(a.trajectory for a in plan.actions):
+    if kinematics is None or not any(getattr(a, "trajectory", None) for a in plan.actions):
         return None
-    if any(arm.urdf is not None for arm in kinematics.arms):
-        return None  # arms in URDFs of their own: not drawn (docs/view.md)
-    urdf = read_urdf(kinematics.urdf)
-    pitch = pitch_m or kinematics.cube_edge_m / 3
-    base_rotation = matrix_from_quat(kinematics.base.quaternion)
+    pitch = kinematics.cube_edge_m / 3
     cube = np.array(kinematics.cube.position, dtype=float)
-    if plan.cube_pose is not None:  # given in the URDF's base frame
-        cube = np.array(kinematics.base.position) + base_rotation @ np.array(plan.cube_pose.position)
-    to_scene = (base_rotation, (np.array(kinematics.base.position) - cube) / pitch, 1.0 / pitch)
-    arms = {arm.name: {"fingers": list(arm.gripper.joints), "open": arm.gripper.open, "closed": arm.gripper.closed}
-            for arm in kinematics.arms}
+    main_rotation = matrix_from_quat(kinematics.base.quaternion)
+    if plan.cube_pose is not None:  # given in the main URDF's base frame
+        cube = np.array(kinematics.base.position) + main_rotation @ np.array(plan.cube_pose.position)
+
+    def body(path, pose) -> Body:
+        rotation = matrix_from_quat(pose.quaternion) if pose is not None else np.eye(3)
+        position = np.array(pose.position if pose is not None else (0.0, 0.0, 0.0), dtype=float)
+        return Body(read_urdf(path), kinematics.fixed_joints, rotation, (position - cube) / pitch, 1.0 / pitch)
+
+    bodies = [body(kinematics.urdf, kinematics.base)] if kinematics.urdf is not None else []
+    arms = {}
+    for arm in kinematics.arms:
+        if arm.urdf is not None:
+            bodies.append(body(arm.urdf, arm.base))
+        arms[arm.name] = {"body": len(bodies) - 1 if arm.urdf is not None else 0,
+                          "fingers": list(arm.gripper.joints), "open": arm.gripper.open, "closed": arm.gripper.closed}
     tracks = arm_tracks(plan, step_starts, {arm.name: arm.home for arm in kinematics.arms},
                         {arm.name: tuple(arm.joints) for arm in kinematics.arms})
-    return robot_data(urdf, kinematics.fixed_joints, arms, tracks, to_scene)
+    return robot_data(bodies, arms, tracks)

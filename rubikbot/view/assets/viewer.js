@@ -107,11 +107,11 @@ function decodeMesh(m) {
   geometry.computeVertexNormals();
   return geometry;
 }
-function makeRobot(robot) {
+function makeBody(body, geometries) {
   const root = new THREE.Group(), links = {}, joints = {};
   const link = (name) => (links[name] ??= new THREE.Group());
-  root.add(link(robot.root));
-  for (const j of robot.joints) {
+  root.add(link(body.root));
+  for (const j of body.joints) {
     const frame = new THREE.Group(), motion = new THREE.Group();
     frame.position.set(...j.position);
     frame.quaternion.set(...j.rotation);
@@ -120,10 +120,9 @@ function makeRobot(robot) {
     motion.add(link(j.child));
     joints[j.name] = { kind: j.kind, axis: new THREE.Vector3(...j.axis), motion };
   }
-  const geometries = robot.meshes.map(decodeMesh);
   const shapes = { box: (s) => new THREE.BoxGeometry(...s), sphere: (s) => new THREE.SphereGeometry(s[0], 16, 12),
                    cylinder: (s) => new THREE.CylinderGeometry(s[0], s[0], s[2], 20).rotateX(Math.PI / 2) };
-  for (const v of robot.visuals) {
+  for (const v of body.visuals) {
     const geometry = v.shape === "mesh" ? geometries[v.mesh] : shapes[v.shape](v.size);
     const mesh = new THREE.Mesh(geometry, new THREE.MeshLambertMaterial({ color: new THREE.Color(...v.colour) }));
     mesh.position.set(...v.position);
@@ -137,18 +136,19 @@ function makeRobot(robot) {
     if (j.kind === "prismatic") j.motion.position.copy(j.axis).multiplyScalar(q);
     else if (j.kind === "revolute" || j.kind === "continuous") j.motion.quaternion.setFromAxisAngle(j.axis, q);
   };
-  for (const [name, q] of Object.entries(robot.fixed)) set(name, q);
-  root.quaternion.set(...robot.to_scene.rotation);
-  root.position.set(...robot.to_scene.position);
-  root.scale.setScalar(robot.to_scene.scale);
+  for (const [name, q] of Object.entries(body.fixed)) set(name, q);
+  root.quaternion.set(...body.to_scene.rotation);
+  root.position.set(...body.to_scene.position);
+  root.scale.setScalar(body.to_scene.scale);
   scene.add(root);
   return { root, links, set };
 }
-const robot = data.robot ? makeRobot(data.robot) : null;
-if (robot) {
+const geometries = data.robot ? data.robot.meshes.map(decodeMesh) : [];  // shared by the bodies
+const bodies = data.robot ? data.robot.bodies.map((body) => makeBody(body, geometries)) : [];
+if (bodies.length) {
   for (const g of Object.values(grippers)) g.root.visible = false;
   floor.scale.setScalar(5);  // the floor the robot stands on
-  floor.position.z = data.robot.to_scene.position[2];
+  floor.position.z = data.robot.bodies[0].to_scene.position[2];
 }
 
 function armAt(name, t) {  // the arm's joint values at plan time t (linear between trajectory samples)
@@ -165,9 +165,10 @@ function armAt(name, t) {  // the arm's joint values at plan time t (linear betw
 }
 function poseRobot(t, jaws) {
   for (const [name, arm] of Object.entries(data.robot.arms)) {
-    armAt(name, t).forEach((q, c) => robot.set(data.robot.tracks[name].joints[c], q));
+    const body = bodies[arm.body];
+    armAt(name, t).forEach((q, c) => body.set(data.robot.tracks[name].joints[c], q));
     const f = (jaws[name] - data.jaw.open) / (data.jaw.closed - data.jaw.open);
-    for (const finger of arm.fingers) robot.set(finger, arm.open + (arm.closed - arm.open) * f);
+    for (const finger of arm.fingers) body.set(finger, arm.open + (arm.closed - arm.open) * f);
   }
 }
 
@@ -302,7 +303,7 @@ function draw() {
   poseCubies(i, f);
   const jaws = {};
   for (const name of Object.keys(grippers)) jaws[name] = poseGripper(name, i, f);
-  if (robot) poseRobot(time, jaws);
+  if (bodies.length) poseRobot(time, jaws);
   placeCamera();
   renderer.render(scene, camera);
   $("scrub").value = total ? (1000 * time) / total : 0;
@@ -363,7 +364,7 @@ $("back").addEventListener("click", () => stepBy(-1));
 $("fwd").addEventListener("click", () => stepBy(1));
 function showGrippers(on) {
   $("show-grippers").checked = on;
-  if (robot) robot.root.visible = on;
+  if (bodies.length) for (const b of bodies) b.root.visible = on;
   else for (const g of Object.values(grippers)) g.root.visible = on;
   draw();
 }
@@ -393,6 +394,7 @@ fromHash();
 window.rubikbotView = {
   seek, get time() { return time; }, total, steps: steps.length,
   // where a robot link is in the scene now (for tests and the console)
-  linkPosition: (name) => robot ? (scene.updateMatrixWorld(), robot.links[name].getWorldPosition(new THREE.Vector3()).toArray()) : null,
+  linkPosition: (name, body = 0) => bodies.length
+    ? (scene.updateMatrixWorld(), bodies[body].links[name].getWorldPosition(new THREE.Vector3()).toArray()) : null,
 };
 document.body.dataset.ready = "1";
