@@ -24,8 +24,8 @@ and R of the start orientation face the camera; azimuth is measured from +x towa
 
 ROBOT_CAMERA: dict[str, Any] = {
     "fov": 30.0,
-    "target": [-16.0, 0.0, -4.0],
-    "orbit": {"azimuth": -38.0, "elevation": 22.0, "distance": 140.0},
+    "target": [-18.0, 0.0, 2.0],
+    "orbit": {"azimuth": -38.0, "elevation": 22.0, "distance": 150.0},
 }
 """The default view when the robot is drawn: from in front of it and to its right, so the robot, both
 arms and the cube show (`CAMERA` stays a choice of the page's "view" menu)."""
