@@ -39,6 +39,10 @@ pretouch: a fingertip pre-touch scan at the pre-grasp pose (no arm motion)."""
 ARM_MOVES: frozenset[str] = frozenset(KINDS) - {"pretouch"}
 """Kinds that count as primitive arm moves."""
 
+ARM_TRAJECTORY_KINDS: frozenset[str] = frozenset(
+    {"transit", "reposition", "approach", "retreat", "turn", "reorient"})
+"""Kinds whose action moves the arm's joints (and so may carry a `Trajectory`)."""
+
 ANGLE_TURNS: dict[int, int] = {90: 1, -90: 3, 180: 2, -180: 2}
 
 
@@ -48,6 +52,98 @@ class PlanFormatError(ValueError):
 
 def turns_of_angle(angle: int) -> int:
     return ANGLE_TURNS[angle]
+
+
+def _finite_numbers(values: Any, what: str, length: int | None = None) -> tuple[float, ...]:
+    """A tuple of finite floats from a list (PlanFormatError naming `what` otherwise)."""
+    if not isinstance(values, (list, tuple)) or (length is not None and len(values) != length):
+        size = f"{length} " if length is not None else ""
+        raise PlanFormatError(f"{what} must be a list of {size}numbers, got {values!r}")
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise PlanFormatError(f"{what} must hold finite numbers, got {v!r}")
+        out.append(float(v))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A time-parameterised joint trajectory of one arm (what a robot driver executes).
+
+    `positions[i]` is the configuration (radians or metres, in the order of `joints`) at `times[i]`
+    seconds after the action starts; `times` starts at 0 and increases strictly. Between two samples
+    the motion is linear in joint space.
+    """
+
+    arm: str
+    joints: tuple[str, ...]
+    times: tuple[float, ...]
+    positions: tuple[tuple[float, ...], ...]
+
+    def __post_init__(self) -> None:
+        if self.arm not in GRIPPERS:
+            raise PlanFormatError(f"trajectory arm must be left or right, got {self.arm!r}")
+        if (not isinstance(self.joints, (tuple, list)) or not self.joints
+                or any(not isinstance(j, str) or not j for j in self.joints)):
+            raise PlanFormatError(f"trajectory joints must be a non-empty list of joint names, got {self.joints!r}")
+        object.__setattr__(self, "joints", tuple(self.joints))
+        times = _finite_numbers(self.times, "trajectory times")
+        if len(times) < 2 or times[0] != 0.0 or any(b <= a for a, b in zip(times, times[1:])):
+            raise PlanFormatError("trajectory times must start at 0 and increase strictly (at least 2 samples)")
+        if not isinstance(self.positions, (list, tuple)) or len(self.positions) != len(times):
+            raise PlanFormatError(f"trajectory positions must have one row per time ({len(times)})")
+        rows = tuple(_finite_numbers(row, "trajectory positions row", len(self.joints)) for row in self.positions)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "positions", rows)
+
+    @property
+    def duration_s(self) -> float:
+        return self.times[-1]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"arm": self.arm, "joints": list(self.joints), "times": list(self.times),
+                "positions": [list(row) for row in self.positions]}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "Trajectory":
+        if not isinstance(data, Mapping):
+            raise PlanFormatError(f"a trajectory must be a mapping, got {type(data).__name__}")
+        keys = ("arm", "joints", "times", "positions")
+        extra = sorted(set(map(str, data)) - set(keys))
+        if extra:
+            raise PlanFormatError(f"unknown trajectory field {extra[0]!r}")
+        missing = [k for k in keys if k not in data]
+        if missing:
+            raise PlanFormatError(f"a trajectory is missing {missing[0]!r}")
+        return cls(arm=data["arm"], joints=data["joints"], times=data["times"], positions=data["positions"])
+
+
+@dataclass(frozen=True)
+class CubePose:
+    """Where the cube's centre is in the robot's URDF base frame: position in metres and orientation
+    as a unit quaternion (x, y, z, w)."""
+
+    position: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float]
+
+    def __post_init__(self) -> None:
+        position = _finite_numbers(self.position, "cube_pose position", 3)
+        quaternion = _finite_numbers(self.quaternion, "cube_pose quaternion", 4)
+        norm = math.sqrt(sum(q * q for q in quaternion))
+        if abs(norm - 1.0) > 1e-6:
+            raise PlanFormatError(f"cube_pose quaternion must have unit length, got {list(quaternion)}")
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "quaternion", quaternion)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"position": list(self.position), "quaternion": list(self.quaternion)}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "CubePose":
+        if not isinstance(data, Mapping) or set(map(str, data)) != {"position", "quaternion"}:
+            raise PlanFormatError("cube_pose must be a mapping with exactly 'position' and 'quaternion'")
+        return cls(position=data["position"], quaternion=data["quaternion"])
 
 
 @dataclass(frozen=True)
@@ -61,6 +157,9 @@ class Action:
     angle: int | None = None
     duration_s: float = 0.0
     orientation: str | None = None
+    trajectory: Trajectory | None = None
+    """The arm's joint trajectory (plans made with a validated table; None for gripper actions and
+    the rules table). Its arm is the action's gripper and it lasts `duration_s`."""
 
     def __post_init__(self) -> None:
         if self.gripper not in GRIPPERS:
@@ -103,6 +202,16 @@ class Action:
         if (isinstance(self.duration_s, bool) or not isinstance(self.duration_s, (int, float))
                 or not math.isfinite(self.duration_s) or self.duration_s < 0):
             raise PlanFormatError(f"duration_s must be a non-negative number, got {self.duration_s!r}")
+        if self.trajectory is not None:
+            if not isinstance(self.trajectory, Trajectory):
+                raise PlanFormatError(f"action trajectory must be a Trajectory, got {type(self.trajectory).__name__}")
+            if self.kind not in ARM_TRAJECTORY_KINDS:
+                raise PlanFormatError(f"a {self.kind} does not move the arm and carries no trajectory")
+            if self.trajectory.arm != self.gripper:
+                raise PlanFormatError(f"the trajectory of a {self.gripper} action moves the {self.trajectory.arm} arm")
+            if abs(self.trajectory.duration_s - self.duration_s) > 1e-6 * max(1.0, self.duration_s):
+                raise PlanFormatError(f"the trajectory lasts {self.trajectory.duration_s:.6f} s but the action "
+                                      f"{self.duration_s:.6f} s")
 
     @property
     def move(self) -> Move | None:
@@ -112,14 +221,17 @@ class Action:
         return Move(self.face, ANGLE_TURNS[self.angle])  # type: ignore[arg-type,index]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"gripper": self.gripper, "kind": self.kind, "grasp": self.grasp, "face": self.face,
-                "angle": self.angle, "duration_s": self.duration_s, "orientation": self.orientation}
+        out = {"gripper": self.gripper, "kind": self.kind, "grasp": self.grasp, "face": self.face,
+               "angle": self.angle, "duration_s": self.duration_s, "orientation": self.orientation}
+        if self.trajectory is not None:
+            out["trajectory"] = self.trajectory.to_dict()
+        return out
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Action":
         if not isinstance(data, Mapping):
             raise PlanFormatError(f"an action must be a mapping, got {type(data).__name__}")
-        known = {"gripper", "kind", "grasp", "face", "angle", "duration_s", "orientation"}
+        known = {"gripper", "kind", "grasp", "face", "angle", "duration_s", "orientation", "trajectory"}
         extra = sorted(set(data) - known)
         if extra:
             raise PlanFormatError(f"unknown action field {extra[0]!r}")
@@ -129,9 +241,12 @@ class Action:
         angle = data.get("angle")
         if angle is not None and (isinstance(angle, bool) or not isinstance(angle, int)):
             raise PlanFormatError(f"action angle must be an integer number of degrees, got {angle!r}")
+        trajectory = data.get("trajectory")
+        if trajectory is not None:
+            trajectory = Trajectory.from_dict(trajectory)
         return cls(gripper=data["gripper"], kind=data["kind"], grasp=data.get("grasp"),
                    face=data.get("face"), angle=angle, duration_s=data["duration_s"],
-                   orientation=data.get("orientation"))
+                   orientation=data.get("orientation"), trajectory=trajectory)
 
     def __str__(self) -> str:
         bits = [self.gripper, self.kind]
@@ -201,6 +316,8 @@ class Plan:
     actions: tuple[Action, ...]
     scramble: str | None = None
     facelets: str | None = None
+    cube_pose: CubePose | None = None
+    """The cube's pose in the URDF base frame (plans of a profile with a `kinematics` section)."""
     _summary: Summary | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -219,9 +336,13 @@ class Plan:
     # -- documents ---------------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
-        return {"planner": self.planner, "robot": self.robot, "scramble": self.scramble,
-                "facelets": self.facelets, "turns": list(self.turns),
-                "actions": [a.to_dict() for a in self.actions], "summary": self.summary.to_dict()}
+        out = {"planner": self.planner, "robot": self.robot, "scramble": self.scramble,
+               "facelets": self.facelets, "turns": list(self.turns)}
+        if self.cube_pose is not None:
+            out["cube_pose"] = self.cube_pose.to_dict()
+        out["actions"] = [a.to_dict() for a in self.actions]
+        out["summary"] = self.summary.to_dict()
+        return out
 
     @classmethod
     def from_dict(cls, data: Any) -> "Plan":
@@ -242,9 +363,13 @@ class Plan:
                 actions.append(Action.from_dict(a))
             except PlanFormatError as exc:
                 raise PlanFormatError(f"action {i}: {exc}") from None
+        cube_pose = data.get("cube_pose")
+        if cube_pose is not None:
+            cube_pose = CubePose.from_dict(cube_pose)
         try:
             plan = cls(planner=str(data["planner"]), robot=str(data["robot"]), turns=tuple(data["turns"]),
-                       actions=tuple(actions), scramble=data.get("scramble"), facelets=data.get("facelets"))
+                       actions=tuple(actions), scramble=data.get("scramble"), facelets=data.get("facelets"),
+                       cube_pose=cube_pose)
         except ValueError as exc:  # InvalidMoveError is a ValueError too
             raise PlanFormatError(str(exc)) from None
         stored = data.get("summary")

@@ -9,6 +9,7 @@ sensing package (`rubikbot.sensing`) validates them itself.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 from types import MappingProxyType
@@ -22,7 +23,7 @@ ARMS: tuple[str, str] = ("left", "right")
 PROFILES_DIR = Path(__file__).parent / "profiles"
 DEFAULT_PROFILE = PROFILES_DIR / "pr2.yaml"
 SECTIONS: tuple[str, ...] = ("name", "description", "arms", "rules", "start", "durations", "fsm",
-                             "error_model", "pretouch")
+                             "error_model", "pretouch", "kinematics")
 """The top-level keys of a profile; any other key is refused (it would be a misspelling)."""
 
 
@@ -82,6 +83,90 @@ class FsmArm:
 
 
 @dataclass(frozen=True)
+class Pose:
+    """A rigid pose: position in metres and a unit quaternion (x, y, z, w)."""
+
+    position: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Gripper:
+    """The jaw joints of a gripper and their positions when open and when closed on the cube."""
+
+    joints: tuple[str, ...]
+    open: float
+    closed: float
+
+
+@dataclass(frozen=True)
+class KinematicArm:
+    """One arm of the kinematic model (see docs/kinematics.md)."""
+
+    name: str
+    joints: tuple[str, ...]
+    """The arm's joints from shoulder to wrist, the ones IK and the planner move."""
+    tool_link: str
+    approach_axis: int
+    """Direction index (`orientation.DIRECTIONS`) of the tool link's axis along which the gripper points."""
+    pinch_axis: int
+    """Direction index of the tool link's axis along which the jaws close."""
+    tool_offset: tuple[float, float, float]
+    """From the tool link's origin to the point midway between the pad centres, in the tool frame (m)."""
+    home: tuple[float, ...]
+    """The arm's configuration at home (same order as `joints`)."""
+    gripper: Gripper
+    contact_links: tuple[str, ...]
+    """Links that may touch the cube while the gripper is closed on it (the pads)."""
+    urdf: Path | None = None
+    """A separate robot body for this arm (e.g. one of two Panda arms); None: the arm is in the main URDF."""
+    base: Pose | None = None
+    """Where that separate body stands in the world frame."""
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """The robot's kinematic model: the `kinematics` section of a profile (docs/kinematics.md)."""
+
+    urdf: Path | None
+    """The main robot body (None when every arm brings its own URDF)."""
+    base: Pose
+    """The main body's pose in the world frame (+x forward, +y left, +z up)."""
+    fixed_joints: Mapping[str, float]
+    """Joints held at a fixed position (e.g. the PR2's torso height)."""
+    cube: Pose
+    """The cube's working pose (centre) in the world frame; its faces are aligned with the world axes."""
+    cube_edge_m: float
+    arms: tuple[KinematicArm, KinematicArm]
+    speed_scale: float
+    """Fraction (0, 1] of the URDF's joint velocity limits that trajectories use."""
+    acceleration_rad_s2: float
+    """Joint acceleration used for the trapezoidal velocity profile (URDFs carry none)."""
+    pregrasp_m: float
+    """Distance of the pre-grasp pose from the contact pose, back along the heading."""
+    clearance_m: float
+    """Minimum distance between bodies that counts as free (a safety margin)."""
+
+    def arm(self, name: str) -> KinematicArm:
+        return self.arms[ARMS.index(name)]
+
+    def definition(self) -> str:
+        """Canonical text of everything that shapes the validated table (with the URDF files' hash
+        added by the cache key)."""
+        def plain(v: Any) -> Any:
+            if isinstance(v, Path):
+                return str(v)
+            if isinstance(v, Mapping):
+                return {str(k): plain(x) for k, x in sorted(v.items())}
+            if isinstance(v, tuple):
+                return [plain(x) for x in v]
+            if hasattr(v, "__dataclass_fields__"):
+                return {f.name: plain(getattr(v, f.name)) for f in fields(v)}
+            return v
+        return json.dumps(plain(self), sort_keys=True)
+
+
+@dataclass(frozen=True)
 class Profile:
     name: str
     description: str
@@ -93,6 +178,8 @@ class Profile:
     fsm: Mapping[str, FsmArm]
     error_model: Mapping[str, Any]
     pretouch: Mapping[str, Any]
+    kinematics: Kinematics | None = None
+    """The robot's kinematic model, when the profile has one (then the table can be validated)."""
 
     def arm(self, name: str) -> Arm:
         return self.arms[ARMS.index(name)]
@@ -285,7 +372,163 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
             raise r.fail(key, f"a mapping, got {type(value).__name__}")
         sections[key] = _plain(value)
 
+    kinematics = None
+    if data.get("kinematics") is not None:
+        kinematics = _kinematics(r, r.section(data, "kinematics"))
     return Profile(name=name.strip(), description=description.strip(), source=source, arms=tuple(arms),
                    rules=rules, start=Start(orientation, start_grasps), durations=durations,
                    fsm=MappingProxyType(fsm), error_model=sections["error_model"],
-                   pretouch=sections["pretouch"])
+                   pretouch=sections["pretouch"], kinematics=kinematics)
+
+
+# -- the kinematics section ---------------------------------------------------------------------------
+
+KINEMATICS_KEYS = ("urdf", "base", "fixed_joints", "cube", "speed_scale", "acceleration_rad_s2",
+                   "pregrasp_m", "clearance_m", "arms")
+KINEMATIC_ARM_KEYS = ("urdf", "base", "joints", "tool_link", "tool_axes", "tool_offset_m", "home", "gripper",
+                      "contact_links")
+URDF_PREFIXES = ("rubikbot:", "pybullet_data:")
+"""`rubikbot:PATH` is a file shipped inside the package, `pybullet_data:PATH` one of pybullet's data
+files; any other path is relative to the profile's folder."""
+
+
+def resolve_urdf(spec: str, profile_source: str) -> Path:
+    """The file a profile's `urdf` value names (see `URDF_PREFIXES`)."""
+    if spec.startswith("rubikbot:"):
+        return Path(__file__).resolve().parent.parent / spec[len("rubikbot:"):]
+    if spec.startswith("pybullet_data:"):
+        import pybullet_data
+
+        return Path(pybullet_data.getDataPath()) / spec[len("pybullet_data:"):]
+    path = Path(spec).expanduser()
+    if not path.is_absolute():
+        path = Path(profile_source).resolve().parent / path
+    return path
+
+
+def _finite(r: _Reader, value: Any, key: str, what: str = "a finite number") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise r.fail(key, f"{what}, got {value!r}")
+    return float(value)
+
+
+def _vector(r: _Reader, value: Any, key: str, n: int) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != n:
+        raise r.fail(key, f"a list of {n} finite numbers, got {value!r}")
+    return tuple(_finite(r, v, key, f"a list of {n} finite numbers") for v in value)
+
+
+def _pose(r: _Reader, value: Any, key: str) -> Pose:
+    if not isinstance(value, Mapping):
+        raise r.fail(key, f"a mapping with position and quaternion, got {value!r}")
+    r.known(value, f"{key}.", ("position", "quaternion"))
+    position = _vector(r, value.get("position"), f"{key}.position", 3)
+    quaternion = _vector(r, value.get("quaternion", [0, 0, 0, 1]), f"{key}.quaternion", 4)
+    norm = math.sqrt(sum(q * q for q in quaternion))
+    if norm < 1e-9:
+        raise r.fail(f"{key}.quaternion", "a non-zero quaternion (x, y, z, w)")
+    return Pose(position, tuple(q / norm for q in quaternion))  # type: ignore[arg-type]
+
+
+def _name(r: _Reader, value: Any, key: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise r.fail(key, f"a joint or link name, got {value!r}")
+    return value.strip()
+
+
+def _names(r: _Reader, value: Any, key: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value:
+        raise r.fail(key, f"a non-empty list of names, got {value!r}")
+    names = tuple(_name(r, v, key) for v in value)
+    if len(set(names)) != len(names):
+        raise r.fail(key, f"distinct names, got {list(names)}")
+    return names
+
+
+def _urdf(r: _Reader, value: Any, key: str) -> Path:
+    if not isinstance(value, str) or not value.strip():
+        raise r.fail(key, f"a URDF file (a path, or {' / '.join(p + 'PATH' for p in URDF_PREFIXES)}), got {value!r}")
+    path = resolve_urdf(value.strip(), r.source)
+    if not path.is_file():
+        raise r.fail(key, f"an existing URDF file, but {path} does not exist")
+    return path
+
+
+def _kinematics(r: _Reader, kd: Mapping) -> Kinematics:
+    r.known(kd, "kinematics.", KINEMATICS_KEYS)
+    k = "kinematics."
+    urdf = _urdf(r, kd["urdf"], f"{k}urdf") if kd.get("urdf") is not None else None
+    base = _pose(r, kd.get("base", {"position": [0, 0, 0]}), f"{k}base")
+    fixed = kd.get("fixed_joints") or {}
+    if not isinstance(fixed, Mapping):
+        raise r.fail(f"{k}fixed_joints", f"a mapping of joint name to position, got {fixed!r}")
+    fixed_joints = {_name(r, j, f"{k}fixed_joints"): _finite(r, v, f"{k}fixed_joints.{j}") for j, v in fixed.items()}
+    cd = kd.get("cube")
+    if not isinstance(cd, Mapping):
+        raise r.fail(f"{k}cube", f"a mapping with position and edge_m, got {cd!r}")
+    r.known(cd, f"{k}cube.", ("position", "quaternion", "edge_m"))
+    cube = _pose(r, {key: v for key, v in cd.items() if key != "edge_m"}, f"{k}cube")
+    if max(abs(q) for q in cube.quaternion[:3]) > 1e-6:
+        raise r.fail(f"{k}cube.quaternion", "the identity [0, 0, 0, 1]: the cube's faces are aligned with the "
+                     "world axes (turn the robot's base instead)")
+    edge = _finite(r, cd.get("edge_m"), f"{k}cube.edge_m", "a positive cube edge in metres")
+    if not 0.01 <= edge <= 0.2:
+        raise r.fail(f"{k}cube.edge_m", f"a cube edge between 0.01 and 0.2 m, got {edge!r}")
+
+    def positive(key: str, upper: float | None = None) -> float:
+        value = _finite(r, kd.get(key), f"{k}{key}", "a positive finite number")
+        if value <= 0 or (upper is not None and value > upper):
+            bound = f" at most {upper}" if upper is not None else ""
+            raise r.fail(f"{k}{key}", f"a positive number{bound}, got {kd.get(key)!r}")
+        return value
+
+    speed_scale = positive("speed_scale", 1.0)
+    acceleration = positive("acceleration_rad_s2")
+    pregrasp = positive("pregrasp_m", 0.5)
+    clearance = _finite(r, kd.get("clearance_m", 0.0), f"{k}clearance_m")
+    if not 0.0 <= clearance <= 0.05:
+        raise r.fail(f"{k}clearance_m", f"a distance between 0 and 0.05 m, got {clearance!r}")
+
+    ad = r.section(kd, "arms", k)
+    if sorted(map(str, ad)) != sorted(ARMS):
+        raise r.fail(f"{k}arms", f"exactly the arms left and right, got {sorted(map(str, ad))}")
+    arms = []
+    for arm_name in ARMS:
+        a = f"{k}arms.{arm_name}."
+        am = r.section(ad, arm_name, f"{k}arms.")
+        r.known(am, a, KINEMATIC_ARM_KEYS)
+        arm_urdf = _urdf(r, am["urdf"], f"{a}urdf") if am.get("urdf") is not None else None
+        if arm_urdf is None and urdf is None:
+            raise r.fail(f"{a}urdf", "a URDF for this arm (the section has no kinematics.urdf)")
+        arm_base = _pose(r, am["base"], f"{a}base") if am.get("base") is not None else None
+        if arm_base is not None and arm_urdf is None:
+            raise r.fail(f"{a}base", "no base: an arm of the main URDF stands on kinematics.base")
+        joints = _names(r, am.get("joints"), f"{a}joints")
+        home = _vector(r, am.get("home"), f"{a}home", len(joints))
+        axes = am.get("tool_axes") or {}
+        if not isinstance(axes, Mapping):
+            raise r.fail(f"{a}tool_axes", f"a mapping with approach and pinch, got {axes!r}")
+        r.known(axes, f"{a}tool_axes.", ("approach", "pinch"))
+        try:
+            approach = parse_direction(str(axes.get("approach", "+x")))
+            pinch = parse_direction(str(axes.get("pinch", "+y")))
+        except ValueError as exc:
+            raise ProfileError(f"{r.source}: {a}tool_axes: {exc}") from None
+        if approach // 2 == pinch // 2:
+            raise r.fail(f"{a}tool_axes", "approach and pinch axes that are perpendicular")
+        gd = am.get("gripper")
+        if not isinstance(gd, Mapping):
+            raise r.fail(f"{a}gripper", f"a mapping with joints, open and closed, got {gd!r}")
+        r.known(gd, f"{a}gripper.", ("joints", "open", "closed"))
+        gripper = Gripper(_names(r, gd.get("joints"), f"{a}gripper.joints"),
+                          _finite(r, gd.get("open"), f"{a}gripper.open"),
+                          _finite(r, gd.get("closed"), f"{a}gripper.closed"))
+        arms.append(KinematicArm(
+            name=arm_name, joints=joints, tool_link=_name(r, am.get("tool_link"), f"{a}tool_link"),
+            approach_axis=approach, pinch_axis=pinch,
+            tool_offset=_vector(r, am.get("tool_offset_m", [0, 0, 0]), f"{a}tool_offset_m", 3),  # type: ignore[arg-type]
+            home=home, gripper=gripper, contact_links=_names(r, am.get("contact_links"), f"{a}contact_links"),
+            urdf=arm_urdf, base=arm_base))
+    return Kinematics(urdf=urdf, base=base, fixed_joints=MappingProxyType(fixed_joints), cube=cube,
+                      cube_edge_m=edge, arms=tuple(arms), speed_scale=speed_scale,  # type: ignore[arg-type]
+                      acceleration_rad_s2=acceleration, pregrasp_m=pregrasp, clearance_m=clearance)

@@ -97,3 +97,48 @@ pretouch:
   capture_mm: 15.0             # an estimate beyond this is not trusted
   min_returns: 6
   edge_margin_mm: 2.0
+
+# The PR2's kinematic model (rubikbot.kinematics; docs/kinematics.md). The URDF and meshes ship in
+# rubikbot/robots/pr2/ (BSD, from example-robot-data; see its PROVENANCE.md). World frame = the URDF's
+# base_footprint frame. Lengths in metres, angles in radians.
+kinematics:
+  urdf: "rubikbot:robots/pr2/urdf/pr2.urdf"
+  base: {position: [0.0, 0.0, 0.0], quaternion: [0.0, 0.0, 0.0, 1.0]}
+  fixed_joints:
+    torso_lift_joint: 0.20     # torso height (0 .. 0.31): shoulders at z = 0.99
+  cube:
+    position: [0.62, 0.0, 0.85]   # in front of the chest, below the shoulders
+    edge_m: 0.057
+  speed_scale: 0.35            # fraction of the URDF's velocity limits (set once; docs/kinematics.md)
+  acceleration_rad_s2: 2.0     # trapezoidal profile acceleration per joint
+  pregrasp_m: 0.08             # pre-grasp pose: this far back from contact along the heading
+  clearance_m: 0.002           # a gap this small already counts as a collision
+  arms:
+    left:
+      joints: [l_shoulder_pan_joint, l_shoulder_lift_joint, l_upper_arm_roll_joint, l_elbow_flex_joint,
+               l_forearm_roll_joint, l_wrist_flex_joint, l_wrist_roll_joint]
+      tool_link: l_gripper_tool_frame
+      tool_axes: {approach: "+x", pinch: "+y"}
+      tool_offset_m: [-0.012, 0.0, 0.0]
+      home: [1.2, 0.0, 0.0, -1.6, 0.0, -0.5, 0.0]
+      gripper:
+        joints: [l_gripper_l_finger_joint, l_gripper_r_finger_joint, l_gripper_l_finger_tip_joint,
+                 l_gripper_r_finger_tip_joint]
+        open: 0.548
+        closed: 0.33
+      contact_links: [l_gripper_l_finger_tip_link, l_gripper_r_finger_tip_link, l_gripper_l_finger_link,
+                      l_gripper_r_finger_link]
+    right:
+      joints: [r_shoulder_pan_joint, r_shoulder_lift_joint, r_upper_arm_roll_joint, r_elbow_flex_joint,
+               r_forearm_roll_joint, r_wrist_flex_joint, r_wrist_roll_joint]
+      tool_link: r_gripper_tool_frame
+      tool_axes: {approach: "+x", pinch: "+y"}
+      tool_offset_m: [-0.012, 0.0, 0.0]
+      home: [-1.2, 0.0, 0.0, -1.6, 0.0, -0.5, 0.0]
+      gripper:
+        joints: [r_gripper_l_finger_joint, r_gripper_r_finger_joint, r_gripper_l_finger_tip_joint,
+                 r_gripper_r_finger_tip_joint]
+        open: 0.548
+        closed: 0.33
+      contact_links: [r_gripper_l_finger_tip_link, r_gripper_r_finger_tip_link, r_gripper_l_finger_link,
+                      r_gripper_r_finger_link]
