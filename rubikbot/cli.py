@@ -18,6 +18,7 @@ COMMANDS: dict[str, str] = {
     "plan": "rubikbot.commands.plan:plan",
     "simulate": "rubikbot.commands.simulate:simulate",
     "inspect": "rubikbot.commands.inspect:inspect",
+    "robot": "rubikbot.commands.robot:robot",
 }
 
 SHORT_HELP: dict[str, str] = {
@@ -28,6 +29,7 @@ SHORT_HELP: dict[str, str] = {
     "plan": "Plan face turns and gripper motions for a cube.",
     "simulate": "Execute plans on a backend and report timing statistics.",
     "inspect": "Read a cube's facelets from six face images.",
+    "robot": "Show the robot's kinematic model (URDF, arms, cube pose).",
 }
 
 

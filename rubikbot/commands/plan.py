@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from rubikbot.commands.robot import TABLE_HELP
 from rubikbot.console import die
 
 ROBOT_HELP = "Robot profile YAML (default: the bundled PR2 profile)."
@@ -24,13 +25,18 @@ def _profile(robot: str | None):
     return profile
 
 
-def _model(robot: str | None):
+def _model(robot: str | None, table: str | None = "rules"):
     """The robot model with its transition table compiled: a profile the compiler refuses (a start
-    that cannot hold the cube) is bad input too."""
+    that cannot hold the cube) is bad input too. `table`: rules, validated, or None for the
+    profile's default (validated when it has a kinematics section)."""
+    from rubikbot.commands.robot import table_kind, validated_model
     from rubikbot.motion.model import RobotModel
     from rubikbot.motion.profile import ProfileError
 
-    model = RobotModel(_profile(robot))
+    profile = _profile(robot)
+    if table_kind(profile, table) == "validated":
+        return validated_model(profile)
+    model = RobotModel(profile)
     try:
         model.table
     except ProfileError as exc:
@@ -107,11 +113,12 @@ def grasps(robot: str | None, as_json: bool) -> None:
 @click.option("--compare", is_flag=True,
               help="Plan with fsm, sequential-optimal and joint and print them side by side.")
 @click.option("--json", "as_json", is_flag=True, help="Print the plan document as JSON.")
+@click.option("--table", "table", type=click.Choice(["rules", "validated"]), default=None, help=TABLE_HELP)
 @click.option("--output", "-o", metavar="FILE", default=None,
               help="Also save the plan document (YAML for .yaml/.yml, JSON otherwise).")
 def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str | None, pretouch: bool,
          max_length: int, timeout: float, joint: bool, time_budget: float, compare: bool, as_json: bool,
-         output: str | None) -> None:
+         table: str | None, output: str | None) -> None:
     """Plan the face turns and the gripper motions that solve CUBE.
 
     CUBE is a scramble ("R U R' U'") or 54 facelets in URFDLB order. The task plan comes from the
@@ -146,19 +153,20 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
         planner_name = "joint"
     planner_name = planner_name or "fsm"
     if compare:
-        _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json)
+        _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json, table)
         return
     try:
         planner_fn = planners.get(planner_name)
     except planners.UnknownPlannerError as exc:
         die(str(exc))
-    model = _model(robot)
+    model = _model(robot, table)
     turns = _task_turns(start, turns_text, max_length, timeout)
     extra = {"time_budget": time_budget} if planner_name == "joint" else {}
     try:
         with progress(f"planning {planner_name}", None):
             result = planner_fn(model, start, turns, pretouch=pretouch, scramble=scramble, **extra)
         validate(result, model, start)
+        result = _with_trajectories(result, model)
     except (planners.PlannerError, ValidationError) as exc:
         die(f"planner {planner_name}: {exc}", EXIT_FAILED)
     if output is not None:
@@ -175,6 +183,15 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
         print_json(doc)
         return
     _print_plan(stdout_console(), result)
+
+
+def _with_trajectories(result, model):
+    """A plan on the validated table carries every arm action's trajectory and the cube pose."""
+    if model.table_kind != "validated":
+        return result
+    from rubikbot.kinematics.table import attach_trajectories
+
+    return attach_trajectories(result, model.table)
 
 
 def _task_turns(start, turns_text: str | None, max_length: int, timeout: float):
@@ -200,7 +217,8 @@ def _task_turns(start, turns_text: str | None, max_length: int, timeout: float):
         die(str(exc), EXIT_FAILED)
 
 
-def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json) -> None:
+def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json,
+             table=None) -> None:
     """fsm, sequential-optimal and joint on the same cube, side by side (all validated)."""
     import time
 
@@ -208,7 +226,7 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
     from rubikbot.motion import planners
     from rubikbot.motion.validate import ValidationError, validate
 
-    model = _model(robot)
+    model = _model(robot, table)
     turns = _task_turns(start, turns_text, max_length, timeout)
     rows = []
     for name in ("fsm", "sequential-optimal", "joint"):

@@ -31,6 +31,9 @@ from rubikbot.console import die
 @click.option("--protocol", metavar="M-N", default=None,
               help="Rubiks-M-N benchmark (Yang et al.): M trials (at most 100,000) of one fixed sequence of "
                    "N random turns (at most 10,000).")
+@click.option("--table", "table", type=click.Choice(["rules", "validated"]), default=None,
+              help="Transition table: 'rules' or 'validated' (the default for a profile with a kinematics "
+                   "section; docs/kinematics.md).")
 @click.option("--gui", is_flag=True, help="pybullet: show the simulation in a window (needs a display).")
 @click.option("--record", "record_dir", metavar="DIR", default=None,
               help="pybullet: save a PNG frame per action and a contact sheet in DIR "
@@ -38,7 +41,7 @@ from rubikbot.console import die
 def simulate(cube: str | None, backend_name: str, planner_name: str | None, robot: str | None,
              trials: int | None, seed: int, no_pretouch: bool, no_errors: bool, workers: int,
              as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None,
-             gui: bool, record_dir: str | None) -> None:
+             table: str | None, gui: bool, record_dir: str | None) -> None:
     """Execute CUBE's plan (scramble or facelets) many times and report success and timing.
 
     Each trial samples the robot profile's error model (arm actuation error, slip of the cube in the
@@ -142,7 +145,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         except PlotPathError as exc:
             die(f"--plot: {exc}")
 
-    model = _model(robot)
+    model = _model(robot, table)
     _check_sensing(model, no_errors)
 
     # -- the plan ------------------------------------------------------------------------------------
@@ -292,11 +295,14 @@ def _cube_of_plan(plan):
     return cube_of_plan(plan)
 
 
-def _model(robot: str | None):
+def _model(robot: str | None, table: str | None = None):
+    from rubikbot.commands.robot import table_kind, validated_model
     from rubikbot.motion.model import load_model
-    from rubikbot.motion.profile import ProfileError
+    from rubikbot.motion.profile import ProfileError, load_profile
 
     try:
+        if table_kind(load_profile(robot), table) == "validated":
+            return validated_model(load_profile(robot))
         model = load_model(robot)
         model.table  # compiled now: a profile the compiler refuses is bad input, not a planner failure
     except ProfileError as exc:

@@ -130,6 +130,9 @@ class Kinematics:
 
     urdf: Path | None
     """The main robot body (None when every arm brings its own URDF)."""
+    srdf: Path | None
+    """An SRDF whose `disable_collisions` pairs are never checked (None: only adjacent links and
+    pairs touching at home are skipped)."""
     base: Pose
     """The main body's pose in the world frame (+x forward, +y left, +z up)."""
     fixed_joints: Mapping[str, float]
@@ -383,7 +386,7 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
 
 # -- the kinematics section ---------------------------------------------------------------------------
 
-KINEMATICS_KEYS = ("urdf", "base", "fixed_joints", "cube", "speed_scale", "acceleration_rad_s2",
+KINEMATICS_KEYS = ("urdf", "srdf", "base", "fixed_joints", "cube", "speed_scale", "acceleration_rad_s2",
                    "pregrasp_m", "clearance_m", "arms")
 KINEMATIC_ARM_KEYS = ("urdf", "base", "joints", "tool_link", "tool_axes", "tool_offset_m", "home", "gripper",
                       "contact_links")
@@ -458,6 +461,9 @@ def _kinematics(r: _Reader, kd: Mapping) -> Kinematics:
     r.known(kd, "kinematics.", KINEMATICS_KEYS)
     k = "kinematics."
     urdf = _urdf(r, kd["urdf"], f"{k}urdf") if kd.get("urdf") is not None else None
+    srdf = None
+    if kd.get("srdf") is not None:
+        srdf = _urdf(r, kd["srdf"], f"{k}srdf")
     base = _pose(r, kd.get("base", {"position": [0, 0, 0]}), f"{k}base")
     fixed = kd.get("fixed_joints") or {}
     if not isinstance(fixed, Mapping):
@@ -529,6 +535,6 @@ def _kinematics(r: _Reader, kd: Mapping) -> Kinematics:
             tool_offset=_vector(r, am.get("tool_offset_m", [0, 0, 0]), f"{a}tool_offset_m", 3),  # type: ignore[arg-type]
             home=home, gripper=gripper, contact_links=_names(r, am.get("contact_links"), f"{a}contact_links"),
             urdf=arm_urdf, base=arm_base))
-    return Kinematics(urdf=urdf, base=base, fixed_joints=MappingProxyType(fixed_joints), cube=cube,
+    return Kinematics(urdf=urdf, srdf=srdf, base=base, fixed_joints=MappingProxyType(fixed_joints), cube=cube,
                       cube_edge_m=edge, arms=tuple(arms), speed_scale=speed_scale,  # type: ignore[arg-type]
                       acceleration_rad_s2=acceleration, pregrasp_m=pregrasp, clearance_m=clearance)

@@ -103,16 +103,17 @@ pretouch:
 # base_footprint frame. Lengths in metres, angles in radians.
 kinematics:
   urdf: "rubikbot:robots/pr2/urdf/pr2.urdf"
+  srdf: "rubikbot:robots/pr2/srdf/pr2.srdf"   # its disable_collisions pairs are never checked
   base: {position: [0.0, 0.0, 0.0], quaternion: [0.0, 0.0, 0.0, 1.0]}
   fixed_joints:
     torso_lift_joint: 0.20     # torso height (0 .. 0.31): shoulders at z = 0.99
   cube:
-    position: [0.62, 0.0, 0.85]   # in front of the chest, below the shoulders
+    position: [0.42, 0.0, 0.75]   # in front of the chest, 0.24 m below the shoulders (docs/kinematics.md)
     edge_m: 0.057
   speed_scale: 0.35            # fraction of the URDF's velocity limits (set once; docs/kinematics.md)
   acceleration_rad_s2: 2.0     # trapezoidal profile acceleration per joint
   pregrasp_m: 0.08             # pre-grasp pose: this far back from contact along the heading
-  clearance_m: 0.002           # a gap this small already counts as a collision
+  clearance_m: 0.004           # a gap smaller than this already counts as a collision
   arms:
     left:
       joints: [l_shoulder_pan_joint, l_shoulder_lift_joint, l_upper_arm_roll_joint, l_elbow_flex_joint,

@@ -1,0 +1,164 @@
+"""Inverse kinematics of one arm: pybullet's `calculateInverseKinematics` restricted to the arm's
+joints, then a damped-least-squares refinement on the arm's Jacobian within the joint limits.
+
+Why this solver (docs/kinematics.md has the measurements): it is generic (any URDF, any arm: the
+Panda profile uses it unchanged), pybullet is already a base dependency, and with the refinement
+every kept pose meets FK(IK(pose)) within 0.1 mm and 0.05 degrees, far inside the 1 mm / 0.5 degree
+target. An analytic IKFast exists only for the PR2 (`pr2-ikfast` builds from source with g++ in ~40 s
+and knows nothing about our joint limits or other robots), and pinocchio (`pin`) is a heavy wheel
+that would still need our collision model.
+
+Restriction to the arm: pybullet solves for every movable joint on the chain from the base to the
+tool link; the joints that are not the arm's (e.g. the PR2's torso lift) get a damping so large that
+they do not move, and the refinement uses only the arm's Jacobian columns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from rubikbot.kinematics.poses import ToolPose
+from rubikbot.kinematics.robot import ArmHandle, LoadedRobot, _pybullet, set_configuration
+
+POSITION_TOLERANCE_M = 1e-4
+ANGLE_TOLERANCE_RAD = math.radians(0.05)
+
+
+@dataclass(frozen=True)
+class PoseError:
+    position_m: float
+    angle_rad: float
+
+    def within(self, position_m: float = POSITION_TOLERANCE_M, angle_rad: float = ANGLE_TOLERANCE_RAD) -> bool:
+        return self.position_m <= position_m and self.angle_rad <= angle_rad
+
+
+def quaternion_angle(a: Sequence[float], b: Sequence[float]) -> float:
+    """The angle (radians) of the rotation between two unit quaternions."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    # the vector part of conj(a) * b: 2 asin |v| is precise for small angles (acos of the dot is not)
+    v = np.array([aw * bx - ax * bw - ay * bz + az * by,
+                  aw * by + ax * bz - ay * bw - az * bx,
+                  aw * bz - ax * by + ay * bx - az * bw])
+    w = aw * bw + ax * bx + ay * by + az * bz
+    return 2.0 * math.atan2(float(np.linalg.norm(v)), abs(w))
+
+
+def _rotation(q: Sequence[float]) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _rotation_vector(r: np.ndarray) -> np.ndarray:
+    """The axis-angle vector of a rotation matrix (the orientation error for the refinement)."""
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(r) - 1) / 2)))
+    if angle < 1e-9:
+        return np.zeros(3)
+    if math.pi - angle < 1e-6:  # half a turn: axis from the diagonal
+        axis = np.sqrt(np.maximum((np.diag(r) + 1) / 2, 0))
+        i = int(np.argmax(axis))
+        for j in range(3):
+            if j != i and r[i, j] < 0:
+                axis[j] = -axis[j]
+        return axis / np.linalg.norm(axis) * angle
+    v = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    return v / (2 * math.sin(angle)) * angle
+
+
+class ArmIK:
+    """IK and FK of one arm of a loaded robot (the robot's joints are used as scratch space)."""
+
+    def __init__(self, robot: LoadedRobot, arm: str) -> None:
+        self.pb = _pybullet()
+        self.c = robot.client
+        self.arm: ArmHandle = robot.arm(arm)
+        pb, body = self.pb, self.arm.body
+        self.dofs = [j for j in range(pb.getNumJoints(body, physicsClientId=self.c))
+                     if pb.getJointInfo(body, j, physicsClientId=self.c)[2] != pb.JOINT_FIXED]
+        self.column = {j: i for i, j in enumerate(self.dofs)}
+        self.arm_columns = [self.column[j] for j in self.arm.joints]
+        self.lower = np.array(self.arm.lower)
+        self.upper = np.array(self.arm.upper)
+        state = pb.getLinkState(body, self.arm.tool_link, computeForwardKinematics=True, physicsClientId=self.c)
+        # calculateJacobian wants the point in the link's centre-of-mass frame
+        inverse = pb.invertTransform(state[0], state[1])
+        self.local_tool = pb.multiplyTransforms(inverse[0], inverse[1], state[4], state[5])[0]
+        # calculateJacobian answers in the body's base frame; the refinement works in the world frame
+        self.base_rotation = _rotation(pb.getBasePositionAndOrientation(body, physicsClientId=self.c)[1])
+
+    def _all_positions(self) -> list[float]:
+        pb = self.pb
+        return [pb.getJointState(self.arm.body, j, physicsClientId=self.c)[0] for j in self.dofs]
+
+    def forward(self, q: Sequence[float]) -> ToolPose:
+        set_configuration(self.pb, self.arm, q, self.c)
+        s = self.pb.getLinkState(self.arm.body, self.arm.tool_link, computeForwardKinematics=True,
+                                 physicsClientId=self.c)
+        return ToolPose(tuple(s[4]), tuple(s[5]))  # type: ignore[arg-type]
+
+    def error(self, q: Sequence[float], target: ToolPose) -> PoseError:
+        pose = self.forward(q)
+        return PoseError(float(np.linalg.norm(np.subtract(pose.position, target.position))),
+                         quaternion_angle(pose.quaternion, target.quaternion))
+
+    def within_limits(self, q: Sequence[float]) -> bool:
+        q = np.asarray(q)
+        return bool(np.all(q >= self.lower - 1e-9) and np.all(q <= self.upper + 1e-9))
+
+    def _pybullet_ik(self, target: ToolPose, seed: np.ndarray) -> np.ndarray:
+        """pybullet's damped IK from `seed`; joints other than the arm's are damped still. Its own
+        null-space limit handling is not used (it fails to converge on the PR2 chain); limits are
+        enforced by the refinement."""
+        pb = self.pb
+        set_configuration(pb, self.arm, seed, self.c)
+        damping = [10.0] * len(self.dofs)
+        for col in self.arm_columns:
+            damping[col] = 1e-3
+        solution = pb.calculateInverseKinematics(
+            self.arm.body, self.arm.tool_link, target.position, target.quaternion, jointDamping=damping,
+            currentPositions=self._all_positions(), maxNumIterations=200, residualThreshold=1e-8,
+            physicsClientId=self.c)
+        q = np.array([solution[col] for col in self.arm_columns])
+        for k, continuous in enumerate(self.arm.continuous):
+            if continuous:  # the same angle, nearest the seed
+                q[k] = seed[k] + (q[k] - seed[k] + math.pi) % (2 * math.pi) - math.pi
+        return np.clip(q, self.lower, self.upper)
+
+    def _refine(self, q: np.ndarray, target: ToolPose, iterations: int = 60) -> np.ndarray:
+        """Damped least squares on the arm's columns of the Jacobian, clamped to the limits."""
+        pb = self.pb
+        goal_p = np.array(target.position)
+        goal_r = _rotation(target.quaternion)
+        zeros = [0.0] * len(self.dofs)
+        for _ in range(iterations):
+            pose = self.forward(q)
+            dp = goal_p - np.array(pose.position)
+            dr = _rotation_vector(goal_r @ _rotation(pose.quaternion).T)
+            if np.linalg.norm(dp) < POSITION_TOLERANCE_M / 10 and np.linalg.norm(dr) < ANGLE_TOLERANCE_RAD / 10:
+                break
+            jt, jr = pb.calculateJacobian(self.arm.body, self.arm.tool_link, self.local_tool, self._all_positions(),
+                                          zeros, zeros, physicsClientId=self.c)
+            jac = np.vstack([self.base_rotation @ np.array(jt)[:, self.arm_columns],
+                             self.base_rotation @ np.array(jr)[:, self.arm_columns]])
+            err = np.concatenate([dp, dr])
+            lam = 1e-3
+            step = jac.T @ np.linalg.solve(jac @ jac.T + lam * np.eye(6), err)
+            q = np.clip(q + step, self.lower, self.upper)
+        return q
+
+    def solve(self, target: ToolPose, seeds: Sequence[Sequence[float]]) -> np.ndarray | None:
+        """A configuration within limits that puts the tool at `target`, trying the seeds in order
+        (the first that converges wins); None if none does."""
+        for seed in seeds:
+            s = np.clip(np.asarray(seed, dtype=float), self.lower, self.upper)
+            q = self._refine(self._pybullet_ik(target, s), target)
+            if self.within_limits(q) and self.error(q, target).within():
+                return q
+        return None
