@@ -15,9 +15,23 @@ TABLE_HELP = ("Transition table: 'rules' (compiled from the profile's rules) or 
 
 
 def table_kind(profile, choice: str | None) -> str:
-    """The table to use: the user's choice, else validated when the profile has kinematics."""
+    """The table to use: the user's choice, else validated when the profile has kinematics (unless
+    it is not cached and the motion planner is not installed: then the rules, with a warning)."""
     if choice is None:
-        return "validated" if profile.kinematics is not None else "rules"
+        if profile.kinematics is None:
+            return "rules"
+        from rubikbot.kinematics.planning import MissingExtra, ompl_modules
+        from rubikbot.kinematics.table import load_cached
+
+        try:
+            ompl_modules()
+        except MissingExtra as exc:
+            if load_cached(profile) is None:
+                from rubikbot.console import warn
+
+                warn(f"{exc}; using the rules table (--table rules)")
+                return "rules"
+        return "validated"
     if choice == "validated" and profile.kinematics is None:
         die(f"{profile.source}: --table validated needs a kinematics section in the robot profile")
     return choice

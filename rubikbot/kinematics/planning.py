@@ -15,7 +15,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-CHECK_STEP_RAD = 0.02
+CHECK_STEP_RAD = 0.03
 """Largest joint change between two collision checks along a path."""
 PLAN_TIMEOUT_S = 2.0
 SAMPLE_PERIOD_S = 0.1
@@ -115,6 +115,9 @@ class Timing:
 
     times: np.ndarray
     positions: np.ndarray
+    progress: np.ndarray
+    """Per sample, how far along the path it is (0 at the start, 1 at the end, by segment count):
+    what an unwinding of the last joint is spread over (see `time_parameterise`)."""
 
     @property
     def duration(self) -> float:
@@ -122,16 +125,22 @@ class Timing:
 
 
 def time_parameterise(path: Sequence[Sequence[float]], velocity: Sequence[float], speed_scale: float,
-                      acceleration: float, period: float = SAMPLE_PERIOD_S) -> Timing:
+                      acceleration: float, period: float = SAMPLE_PERIOD_S, last_joint_reserve: float = 0.0) -> Timing:
     """Samples (times, positions) of the path traversed with a trapezoidal profile.
 
     The path parameter tau is the time each segment needs at full (scaled) speed; it moves at most at
     rate 1 and accelerates at most so that no joint exceeds `acceleration`. Samples: every corner and
     enough points between that no two are more than `period` apart.
+
+    `last_joint_reserve` (radians): time is reserved for the last joint to turn that much more,
+    spread evenly over the segments, in either direction (a wrist that carries a half-turn offset
+    unwinds it during a free-space move without changing the move's duration).
     """
     pts = np.asarray(path, dtype=float)
     vmax = np.asarray(velocity, dtype=float) * speed_scale
-    seg = np.array([float(np.max(np.abs(b - a) / vmax)) for a, b in zip(pts, pts[1:])])
+    extra = np.zeros(pts.shape[1])
+    extra[-1] = abs(last_joint_reserve) / max(1, len(pts) - 1)
+    seg = np.array([float(np.max((np.abs(b - a) + extra) / vmax)) for a, b in zip(pts, pts[1:])])
     seg = np.maximum(seg, 1e-6)
     tau_at = np.concatenate([[0.0], np.cumsum(seg)])
     total = float(tau_at[-1])
@@ -169,10 +178,12 @@ def time_parameterise(path: Sequence[Sequence[float]], velocity: Sequence[float]
         n = max(1, int(math.ceil((b - a) / period)))
         times.extend(a + (b - a) * i / n for i in range(n))
     times.append(duration)
-    positions = []
+    positions, progress = [], []
     for t in times:
         x = min(total, max(0.0, tau(t)))
         k = min(len(seg) - 1, int(np.searchsorted(tau_at, x, side="right") - 1))
-        f = (x - tau_at[k]) / seg[k]
-        positions.append(pts[k] + (pts[k + 1] - pts[k]) * min(1.0, max(0.0, f)))
-    return Timing(np.array(times), np.array(positions))
+        f = min(1.0, max(0.0, (x - tau_at[k]) / seg[k]))
+        positions.append(pts[k] + (pts[k + 1] - pts[k]) * f)
+        progress.append((k + f) / len(seg))
+    progress[-1] = 1.0
+    return Timing(np.array(times), np.array(positions), np.array(progress))

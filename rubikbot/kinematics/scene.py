@@ -25,6 +25,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Sequence
 
+import numpy as np
+
 from rubikbot.kinematics.robot import LoadedRobot, _pybullet, set_configuration, set_gripper
 
 STATIC, MOVING, CUBE, COPY = 1, 2, 4, 8
@@ -92,15 +94,28 @@ class CollisionScene:
         self.contact_proxies = [proxy for link, proxy in self.moving if link in self.arm.contact_links]
         # the other arm, once per given pose
         self.copy_of: dict[int, int] = {}
+        self._copy_links: dict[int, list[int]] = {}
         for index, (q, grip) in enumerate(other_poses):
             set_configuration(pb, self.other, q, self.c)
             set_gripper(pb, self.other, grip, self.c)
             for link in self.other.links:
-                proxy = self._proxy(self.other.body, link, COPY, MOVING)
+                proxy = self._proxy(self.other.body, link, 0, 0)
                 if proxy is not None:
                     self.copy_of[proxy] = index
+                    self._copy_links.setdefault(index, []).append(proxy)
                     self._names.setdefault(self._link_name(self.other.body, link), []).append(proxy)
         set_configuration(pb, self.other, self.other.home, self.c)
+        self.n_copies = len(other_poses)
+        width = max((len(v) for v in self._copy_links.values()), default=0)
+        self._copy_proxy = np.full((self.n_copies, width), -1, dtype=np.int64)
+        self._copy_box = np.zeros((self.n_copies, width, 6))
+        self._copy_box[:, :, :3], self._copy_box[:, :, 3:] = np.inf, -np.inf   # empty boxes never overlap
+        for index, proxies in self._copy_links.items():
+            for j, proxy in enumerate(proxies):
+                lo, hi = pb.getAABB(proxy, physicsClientId=self.c)
+                self._copy_proxy[index, j] = proxy
+                self._copy_box[index, j] = (*lo, *hi)
+        self._ignored: set[tuple[int, int]] = set()
         self._ignore_self_pairs()
         if robot.kinematics.srdf is not None:
             self._ignore_srdf_pairs(robot.kinematics.srdf)
@@ -202,6 +217,7 @@ class CollisionScene:
                 if x in moving:
                     for other in ([moving[y]] if y in moving else self._names.get(y, [])):
                         self.pb.setCollisionFilterPair(moving[x], other, -1, -1, 0, physicsClientId=self.c)
+                        self._ignored.add((moving[x], other))
 
     # -- queries ------------------------------------------------------------------------------------
 
@@ -225,25 +241,51 @@ class CollisionScene:
                                            physicsClientId=c)
 
     def check(self, q: Sequence[float], gripper: float, contact: bool = False,
-              cube_orientation=(0.0, 0.0, 0.0, 1.0)) -> Contacts:
-        """What the arm at `q` (jaws at `gripper`) touches; `contact`: closed on the cube."""
+              cube_orientation=(0.0, 0.0, 0.0, 1.0), copies: set[int] | frozenset[int] | None = frozenset()
+              ) -> Contacts:
+        """What the arm at `q` (jaws at `gripper`) touches; `contact`: closed on the cube. Only the
+        other-arm poses in `copies` are tested (None: all of them).
+
+        The body and the cube: one `performCollisionDetection`. The other arm's poses: a numpy
+        overlap test of axis-aligned boxes first, then pybullet's exact closest points for the
+        overlapping link pairs only, stopping at a pose's first hit."""
         pb, c = self.pb, self.c
         self.set_contact_allowed(contact)
         self.place(q, gripper, cube_orientation)
         pb.performCollisionDetection(physicsClientId=c)
         body = cube = False
-        copies: set[int] = set()
         for point in pb.getContactPoints(physicsClientId=c):
             if point[8] >= self.clearance:
                 continue
-            a, b = point[1], point[2]
-            if a in self.copy_of or b in self.copy_of:
-                copies.add(self.copy_of.get(a, self.copy_of.get(b)))  # type: ignore[arg-type]
-            elif a == self.cube or b == self.cube:
+            if point[1] == self.cube or point[2] == self.cube:
                 cube = True
             else:
                 body = True
-        return Contacts(body, cube, frozenset(copies))
+        hit: set[int] = set()
+        wanted = range(self.n_copies) if copies is None else sorted(copies)
+        if wanted and self.n_copies:
+            hit = self._copy_hits(np.fromiter(wanted, dtype=np.int64))
+        return Contacts(body, cube, frozenset(hit))
+
+    def _copy_hits(self, wanted: np.ndarray) -> set[int]:
+        pb, c = self.pb, self.c
+        moving = [proxy for _, proxy in self.moving]
+        boxes = np.array([sum(pb.getAABB(proxy, physicsClientId=c), ()) for proxy in moving])
+        m = self.clearance
+        cb = self._copy_box[wanted]                                    # (k, l, 6)
+        overlap = ((boxes[:, None, None, :3] - m <= cb[None, :, :, 3:]) &
+                   (cb[None, :, :, :3] <= boxes[:, None, None, 3:] + m)).all(axis=-1)   # (moving, k, l)
+        hit: set[int] = set()
+        for mi, ki, li in np.argwhere(overlap):
+            index = int(wanted[ki])
+            if index in hit:
+                continue
+            a, b = moving[mi], int(self._copy_proxy[index, li])
+            if (a, b) in self._ignored:
+                continue
+            if pb.getClosestPoints(a, b, m, physicsClientId=c):
+                hit.add(index)
+        return hit
 
     def tool_pose(self, q: Sequence[float]):
         """(position, quaternion) of the tool link at `q` (forward kinematics)."""

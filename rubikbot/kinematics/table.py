@@ -36,15 +36,19 @@ class ValidatedTable(TransitionTable):
         assert kin is not None
         self.joint_names = {a.name: a.joints for a in kin.arms}
         self._status_q = arrays["status_q"]
+        self._t_progress = arrays["traj_progress"]
+        self.joint_limits = arrays["joint_limits"]
+        self.continuous_roll = [bool(v) for v in arrays["continuous_roll"]]
 
     def configuration(self, arm: str, gripper_status: int) -> np.ndarray | None:
         """The arm's joint configuration the table stores for a gripper status (None: not valid)."""
         q = self._status_q[ARMS.index(arm), gripper_status, :len(self.joint_names[arm])]
         return None if np.isnan(q).any() else np.array(q)
 
-    def trajectory(self, e: int, roll_offset: float = 0.0) -> Trajectory | None:
+    def trajectory(self, e: int, roll_offset: float = 0.0, unwind: bool = False) -> Trajectory | None:
         """The trajectory of configuration edge e (None for open, close, pre-touch); `roll_offset` is
-        added to the arm's last joint (see `attach_trajectories`)."""
+        added to the arm's last joint, constantly, or fading to 0 along the move with `unwind` (see
+        `attach_trajectories`)."""
         code = self.trajectory_code[e]
         if code < 0:
             return None
@@ -54,10 +58,16 @@ class ValidatedTable(TransitionTable):
         names = self.joint_names[arm]
         times = np.asarray(self._t_times[a:b], dtype=float)
         pos = np.array(self._t_pos[a:b, :len(names)], dtype=float)
+        progress = np.asarray(self._t_progress[a:b], dtype=float)
         if backwards:
             times = times[-1] - times[::-1]
             pos = pos[::-1]
-        pos[:, -1] += roll_offset
+            progress = 1.0 - progress[::-1]
+        pos[:, -1] += roll_offset * ((1.0 - progress) if unwind else 1.0)
+        k = ARMS.index(arm)
+        lower, upper = self.joint_limits[k, 0, :len(names)], self.joint_limits[k, 1, :len(names)]
+        if (pos < lower - 1e-6).any() or (pos > upper + 1e-6).any():
+            raise ValueError(f"the {arm} arm's trajectory would leave its joint limits")
         return Trajectory(arm=arm, joints=names, times=tuple(times.tolist()),
                           positions=tuple(tuple(row) for row in pos.tolist()))
 
@@ -114,7 +124,8 @@ def attach_trajectories(plan: Plan, table: ValidatedTable) -> Plan:
     leave it half a turn (or a whole turn) away from the configuration the table stores for the new
     grasp. The parallel jaws are symmetric under a half turn, so the same grasp is held; the
     following trajectories of that arm are shifted by that roll so each starts exactly where the
-    previous one ended.
+    previous one ended. A continuous wrist keeps the offset; a limited one unwinds it during the next
+    transit or reposition (the validation reserved the time for it and checked the limits).
     """
     from dataclasses import replace
 
@@ -129,7 +140,12 @@ def attach_trajectories(plan: Plan, table: ValidatedTable) -> Plan:
         if e is None:
             raise ValueError(f"step {i}: {action} is not in the validated table")
         if action.kind in ARM_TRAJECTORY_KINDS:
-            traj = table.trajectory(e, offset[action.gripper])
+            # a wrist that is not continuous unwinds a half-turn offset during a free-space move
+            unwind = (not table.continuous_roll[ARMS.index(action.gripper)]
+                      and action.kind in ("transit", "reposition"))
+            traj = table.trajectory(e, offset[action.gripper], unwind)
+            if unwind:
+                offset[action.gripper] = 0.0
             if traj is None:  # pragma: no cover - every arm move of a validated table has one
                 raise ValueError(f"step {i}: no trajectory for {action}")
             prev = last_end[action.gripper]

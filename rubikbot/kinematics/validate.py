@@ -12,7 +12,9 @@ once per *move*, and edges are derived from those results:
 3. Moves, per arm: transit (home <-> pre-grasp), reposition (pre-grasp <-> pre-grasp of the same
    heading), approach / retreat (the Cartesian approach line), turn and reorient (wrist roll
    sweeps). A free-space move whose straight joint path collides with the body or the cube is
-   planned by RRT-Connect; every path is then swept against the other arm's poses.
+   planned by RRT-Connect; every path is then swept against the other arm's poses. Repositions are
+   planned between grasp points of one heading, roll and depth (`same_family`); the rule
+   compiler's other repositions are reported as not planned (the arm goes through home instead).
 4. Edges: a candidate edge is kept when both its configurations are valid and its move is free with
    the other arm where it stands; otherwise it is removed for no IK, collision or no path. Arm-move
    durations come from the time-parameterised trajectories; open, close and pre-touch keep the
@@ -85,6 +87,7 @@ class ItemResult:
     path: np.ndarray | None = None    # the joint path (moves)
     times: np.ndarray | None = None
     positions: np.ndarray | None = None
+    progress: np.ndarray | None = None
     planned: bool = False             # found by RRT-Connect (the straight path collided)
 
 
@@ -104,7 +107,6 @@ class Worker:
         self.solutions = dict(solutions or {})
         self._scenes: dict[str, Any] = {}
         self._copies: dict[str, list[int]] = {}
-        self._enabled: dict[str, dict[int, bool]] = {}
 
     # IK ------------------------------------------------------------------------------------------
 
@@ -118,16 +120,26 @@ class Worker:
         seeds = [np.array(handle.home)] + [rng.uniform(handle.lower, handle.upper) for _ in range(12)]
         offsets = approach_offsets(self.kin, self.profile.pretouch)
         contact: dict[int, np.ndarray | None] = {}
-        for g in GRASPS:
-            if g.index in contact:
-                continue
-            q = ik.solve(tool_pose(self.kin, spec, g), seeds)
-            contact[g.index] = q
-            if q is not None and g.span == "C":
-                # the other roll of this heading and depth: the same arm, the wrist rolled a quarter turn
-                other = Grasp.make(g.heading, 1 - g.roll, g.depth, "C")
-                if other.index not in contact:
-                    contact[other.index] = self._rolled(arm, q, g, other)
+        # per heading: the two-layer centre grasp first, the others seeded from it, so that grasps of
+        # one heading share an IK branch (short repositions between them)
+        order = [(2, "C"), (1, "C")] + [(d, sp) for d in (2, 1) for sp in ("LC", "CR", "L", "R")]
+        for heading in range(6):
+            base: np.ndarray | None = None
+            for roll in (0, 1):
+                for depth, span in order:
+                    g = Grasp.make(heading, roll, depth, span)
+                    if g.index not in contact:
+                        first = [base] if base is not None else []
+                        contact[g.index] = ik.solve(tool_pose(self.kin, spec, g), first + seeds)
+                    q = contact[g.index]
+                    if q is not None and base is None:
+                        base = q
+                    if q is not None and span == "C":
+                        # the other roll of this heading and depth: the same arm, the wrist rolled a
+                        # quarter turn (so a turn or reorientation is a pure wrist roll)
+                        other = Grasp.make(heading, 1 - roll, depth, "C")
+                        if other.index not in contact:
+                            contact[other.index] = self._rolled(arm, q, g, other)
         approach: list[np.ndarray | None] = []
         for g in GRASPS:
             q = contact[g.index]
@@ -190,35 +202,22 @@ class Worker:
         self.scene(arm)
         return self._copies[arm]
 
-    def _enable_copies(self, sc, wanted: set[int] | None) -> None:
-        """Let the moving arm collide only with the copies whose status is in `wanted` (None: all).
-        Only the copies whose state changes are touched (a mask change re-inserts a body into the
-        broadphase, which is slow)."""
-        from rubikbot.kinematics.scene import COPY, MOVING
-
-        statuses = self._copies[sc.arm.name]
-        enabled = self._enabled.setdefault(sc.arm.name, {})
-        for proxy, index in sc.copy_of.items():
-            on = wanted is None or statuses[index] in wanted
-            if enabled.get(proxy, True) != on:
-                sc.pb.setCollisionFilterGroupMask(proxy, -1, COPY if on else 0, MOVING if on else 0,
-                                                  physicsClientId=sc.c)
-                enabled[proxy] = on
-
     def _sweep(self, sc, points: Iterable[np.ndarray], gripper: float, contact: bool,
-               cube_orientations: Sequence | None = None) -> tuple[bool, set[int]]:
-        """(collides with the body or the cube, statuses of the other arm hit) along `points`."""
+               cube_orientations: Sequence | None = None, wanted: set[int] | None = None) -> tuple[bool, set[int]]:
+        """(collides with the body or the cube, statuses of the other arm hit) along `points`;
+        `wanted`: the other arm's statuses worth testing (None: all). A pose once hit is not tested
+        again."""
         statuses = self._copies[sc.arm.name]
-        static = False
+        todo = {k for k, st in enumerate(statuses) if wanted is None or st in wanted}
         hit: set[int] = set()
         for i, q in enumerate(points):
             orient = cube_orientations[i] if cube_orientations is not None else (0.0, 0.0, 0.0, 1.0)
-            c = sc.check(q, gripper, contact, orient)
-            static = static or c.static
-            hit.update(statuses[k] for k in c.copies)
-            if static:
-                break
-        return static, hit
+            c = sc.check(q, gripper, contact, orient, copies=todo)
+            if c.static:
+                return True, {statuses[k] for k in hit}
+            hit |= c.copies
+            todo -= c.copies
+        return False, {statuses[k] for k in hit}
 
     # items ---------------------------------------------------------------------------------------
 
@@ -242,7 +241,6 @@ class Worker:
             q, grip, contact = self.pose_config(item.arm, item.key[0])
             if q is None:
                 return ItemResult(item, "no_ik")
-            self._enable_copies(sc, None)
             static, hit = self._sweep(sc, [q], grip, contact)
             return ItemResult(item, "collision" if static else "kept", frozenset(hit))
         # moves: copies hit at an end pose are irrelevant (that configuration is invalid anyway)
@@ -257,7 +255,6 @@ class Worker:
             if a is None or b is None:
                 return ItemResult(item, "no_ik")
             path = [a, b]
-            self._enable_copies(sc, set())
             free = lambda q: not sc.check(q, gripper).static  # noqa: E731
             if not all(free(q) for q in densify(path)):
                 from rubikbot.kinematics.planning import rrt_connect
@@ -292,19 +289,43 @@ class Worker:
                 orientations = [quaternion_of(rotation_about(h, (p[-1] - q[-1]))) for p in dense]
                 wanted &= {AWAY}
         dense = densify(path)
-        self._enable_copies(sc, wanted)
-        static, hit = self._sweep(sc, dense, gripper, contact, orientations)
+        static, hit = self._sweep(sc, dense, gripper, contact, orientations, wanted)
         if static:
             return ItemResult(item, "collision")
-        timing = self.timing(item.arm, path)
+        if self._limited_roll(item.arm) and not self._variant_within_limits(item, path):
+            return ItemResult(item, "no_ik")
+        reserve = 0.0
+        if self._limited_roll(item.arm) and item.kind in ("transit", "reposition") and any(
+                st != AWAY and GRASPS[(st - 1) // 3].span == "C" for st in self._end_statuses(item)):
+            reserve = math.pi  # a wrist half a turn off after a turn unwinds during this move
+        timing = self.timing(item.arm, path, reserve)
         blocked = frozenset(hit | ends)
-        return ItemResult(item, "kept", blocked, np.array(path), timing.times, timing.positions, planned)
+        return ItemResult(item, "kept", blocked, np.array(path), timing.times, timing.positions, timing.progress,
+                          planned)
 
-    def timing(self, arm: str, path):
+    def timing(self, arm: str, path, reserve: float = 0.0):
         from rubikbot.kinematics.planning import time_parameterise
 
         handle = self.robot.arm(arm)
-        return time_parameterise(path, handle.velocity, self.kin.speed_scale, self.kin.acceleration_rad_s2)
+        return time_parameterise(path, handle.velocity, self.kin.speed_scale, self.kin.acceleration_rad_s2,
+                                 last_joint_reserve=reserve)
+
+    def _limited_roll(self, arm: str) -> bool:
+        return not self.robot.arm(arm).continuous[-1]
+
+    def _variant_within_limits(self, item: Item, path) -> bool:
+        """For a wrist that is not continuous: a contact-phase move of a span-C grasp (approach,
+        turn, reorient) must also fit its limits from the half-turn variant a turn can leave it in."""
+        if item.kind not in ("approach", "turn", "reorient") or GRASPS[item.key[0]].span != "C":
+            return True
+        handle = self.robot.arm(item.arm)
+        lo, hi = handle.lower[-1], handle.upper[-1]
+        roll = np.array([p[-1] for p in path])
+        contact = roll[-1] if item.kind == "approach" else roll[0]
+        for shift in (math.pi, -math.pi):
+            if lo <= contact + shift <= hi and not ((roll + shift >= lo).all() and (roll + shift <= hi).all()):
+                return False
+        return True
 
     def _roll_ends_at(self, arm: str, q: np.ndarray, grasp: Grasp) -> bool:
         from rubikbot.kinematics.poses import tool_pose
@@ -447,6 +468,12 @@ class ValidationRun:
     report: dict[str, Any]
 
 
+def same_family(a: Grasp, b: Grasp) -> bool:
+    """Repositions planned: between grasp points of one heading, roll and depth (sliding along the
+    face, as the paper's regrasps do). Any other change of grasp goes through home (two transits)."""
+    return a.heading == b.heading and a.roll == b.roll and a.depth == b.depth
+
+
 def move_items(profile: Profile, arm: str, sol: ArmSolution, pose: Mapping[int, ItemResult]) -> list[Item]:
     """The moves of `arm` worth validating: both end poses valid."""
     from rubikbot.motion import rules
@@ -461,7 +488,7 @@ def move_items(profile: Profile, arm: str, sol: ArmSolution, pose: Mapping[int, 
             out.append(Item(arm, "approach", (g,)))
     for i, g in enumerate(pre):
         for h in pre[i + 1:]:
-            if GRASPS[g].heading == GRASPS[h].heading:
+            if same_family(GRASPS[g], GRASPS[h]):
                 out.append(Item(arm, "reposition", (g, h)))
     rl = profile.rules
     for g in GRASPS:
@@ -523,7 +550,9 @@ def run_validation(profile: Profile, workers: int = 1, progress: Callable[[str, 
     move_results = {(r.item.arm, r.item.kind, r.item.key): r for batch in results for r in batch}
     t_moves = time.perf_counter() - started - t_ik - t_pose
 
-    arrays, report = assemble(profile, solutions, pose, move_results)
+    from rubikbot.kinematics.robot import load_robot
+
+    arrays, report = assemble(profile, solutions, pose, move_results, load_robot(profile.kinematics).arms)
     report["seconds"] = {"ik": round(t_ik, 1), "poses": round(t_pose, 1), "moves": round(t_moves, 1),
                          "total": round(time.perf_counter() - started, 1)}
     report["workers"] = workers
@@ -560,7 +589,7 @@ def _move_of(kind: str, src: int, dst: int, grasp: int, angle: int) -> tuple[str
 
 
 def assemble(profile: Profile, solutions: Mapping[str, ArmSolution], pose: Mapping[str, Mapping[int, ItemResult]],
-             moves: Mapping[tuple, ItemResult]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+             moves: Mapping[tuple, ItemResult], limits) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """The validated table (the compiler's array layout plus trajectories) and the report."""
     from rubikbot.motion.compiler import compile_table
     from rubikbot.motion.plan import KINDS
@@ -648,9 +677,10 @@ def assemble(profile: Profile, solutions: Mapping[str, ArmSolution], pose: Mappi
                               f"pose for the kinematic model ({config_ok[start_cfg]})")
     joints = max(len(a.joints) for a in profile.kinematics.arms)  # type: ignore[union-attr]
     t_off = [0]
-    times, positions, tarm = [], [], []
+    times, positions, tarm, progress = [], [], [], []
     for r in trajectories:
         times.extend(r.times.tolist())  # type: ignore[union-attr]
+        progress.extend(r.progress.tolist())  # type: ignore[union-attr]
         pos = np.zeros((len(r.times), joints))  # type: ignore[arg-type]
         pos[:, :r.positions.shape[1]] = r.positions  # type: ignore[union-attr]
         positions.append(pos)
@@ -672,6 +702,11 @@ def assemble(profile: Profile, solutions: Mapping[str, ArmSolution], pose: Mappi
         "traj_times": np.array(times, dtype=np.float64),
         "traj_positions": (np.vstack(positions) if positions else np.zeros((0, joints))).astype(np.float64),
         "traj_arm": np.array(tarm, dtype=np.int8),
+        "traj_progress": np.array(progress, dtype=np.float64),
+        "joint_limits": np.array([[list(a.lower) + [np.nan] * (joints - len(a.lower)),
+                                   list(a.upper) + [np.nan] * (joints - len(a.upper))]
+                                  for a in limits], dtype=np.float64),
+        "continuous_roll": np.array([a.continuous[-1] for a in limits], dtype=np.int8),
     }
     status_q = np.full((2, 1 + 3 * N_GRASPS, joints), np.nan)
     for k, arm in enumerate(ARMS):
