@@ -66,7 +66,7 @@ def test_loader_opens_the_pr2_in_direct_mode(pr2):
      "kinematics.arms.left.tool_axes: expected approach and pinch axes that are perpendicular"),
     ("      home: [1.2, 0.0, 0.0, -1.6, 0.0, -0.5, 0.0]", "      home: [1.2, 0.0]",
      "kinematics.arms.left.home: expected a list of 7"),
-    ("  pregrasp_m: 0.08", "  pregrasp_m: 0.08\n  spead_scale: 1", "kinematics.spead_scale: unknown key"),
+    ("  pregrasp_m: 0.05", "  pregrasp_m: 0.05\n  spead_scale: 1", "kinematics.spead_scale: unknown key"),
 ])
 def test_bad_kinematics_section_is_one_line(tmp_path, old, new, message):
     assert old in PR2_TEXT, old
@@ -89,7 +89,7 @@ def _write(tmp_path, old, new):
     ("[l_shoulder_pan_joint,", "[l_shoulder_pan,", "joint 'l_shoulder_pan' is not in the URDF"),
     ("      home: [1.2, 0.0, 0.0, -1.6, 0.0, -0.5, 0.0]", "      home: [1.2, 3.0, 0.0, -1.6, 0.0, -0.5, 0.0]",
      "home position 3 of joint 'l_shoulder_lift_joint' is outside its limits"),
-    ("      home: [1.2, 0.0, 0.0, -1.6, 0.0, -0.5, 0.0]", "      home: [0.1, 0.5, 0.0, -1.2, 0.0, -0.5, 0.0]",
+    ("      home: [1.2, 0.0, 0.0, -1.6, 0.0, -0.5, 0.0]", "      home: [0.0, 1.39, 0.0, 0.0, 0.0, 0.0, 0.0]",
      "kinematics.arms.left.home: the home configuration collides with"),
     ("    position: [0.42, 0.0, 0.75]", "    position: [2.5, 0.0, 0.75]", "no arm reaches the cube at (2.5, 0, 0.75)"),
     ("    torso_lift_joint: 0.20", "    torso_lift_joint: 0.9", "fixed joint 'torso_lift_joint' at 0.9 is outside"),
@@ -184,9 +184,10 @@ def test_ik_round_trip_within_1mm_and_half_a_degree(pr2):
     assert solved >= 6
 
 
-def test_left_arm_reaching_across_to_point_plus_y_collides(pr2):
-    """The reach list says the left arm never points +y; IK finds such poses, but every one of them
-    puts the arm across the chest into the robot's own body or the cube: removed for collision."""
+def test_left_arm_reaching_across_to_point_plus_y_collides_with_the_right_arm_holding_there(pr2):
+    """The reach list says the left arm never points +y. IK finds such poses (the arm reaches across
+    the chest: the validation names them as IK-only grasps), but with the right arm holding the cube
+    from that side, as the right arm does for the left's turns, they collide with it."""
     from rubikbot.kinematics.ik import ArmIK
     from rubikbot.kinematics.poses import tool_pose
     from rubikbot.kinematics.robot import load_robot
@@ -194,20 +195,22 @@ def test_left_arm_reaching_across_to_point_plus_y_collides(pr2):
 
     profile, robot = pr2
     kin = profile.kinematics
-    ik = ArmIK(robot, "left")
-    handle = robot.arm("left")
-    other = robot.arm("right")
-    scene = CollisionScene(load_robot(kin), "left", [(other.home, other.gripper_open)])
+    handle, right = robot.arm("left"), robot.arm("right")
     rng = np.random.default_rng(5)
+    holder = ArmIK(robot, "right").solve(tool_pose(kin, kin.arm("right"), Grasp.parse("+y/r1/d2/C")), [right.home])
+    assert holder is not None
+    scene = CollisionScene(load_robot(kin), "left", [(right.home, right.gripper_open), (holder, right.gripper_closed)])
+    ik = ArmIK(robot, "left")
     seeds = [np.array(handle.home)] + [rng.uniform(handle.lower, handle.upper) for _ in range(8)]
     found = 0
     for g in GRASPS:
-        if g.heading != 2 or g.depth != 2:
+        if g.heading != 2 or g.depth != 1:
             continue
         q = ik.solve(tool_pose(kin, kin.arm("left"), g), seeds)
         if q is not None:
             found += 1
-            assert scene.check(q, handle.gripper_closed, contact=True).static, g.id
+            hit = scene.check(q, handle.gripper_closed, contact=True, copies=None)
+            assert hit.static or 1 in hit.copies, g.id
     assert found > 0
 
 

@@ -9,29 +9,15 @@ import click
 
 from rubikbot.console import EXIT_FAILED, die
 
-TABLE_HELP = ("Transition table: 'rules' (compiled from the profile's rules) or 'validated' (checked by "
-              "IK, collisions and the arm motion planner; the default for a profile with a kinematics "
-              "section).")
+TABLE_HELP = ("Transition table: 'rules' (compiled from the profile's rules; the default) or 'validated' "
+              "(checked by IK, collisions and the arm motion planner; needs a kinematics section).")
 
 
 def table_kind(profile, choice: str | None) -> str:
-    """The table to use: the user's choice, else validated when the profile has kinematics (unless
-    it is not cached and the motion planner is not installed: then the rules, with a warning)."""
+    """The table to use: the user's choice, else the rules (the validated table is opt-in until the
+    shipped PR2 model can turn every face: docs/kinematics.md, "Status")."""
     if choice is None:
-        if profile.kinematics is None:
-            return "rules"
-        from rubikbot.kinematics.planning import MissingExtra, ompl_modules
-        from rubikbot.kinematics.table import load_cached
-
-        try:
-            ompl_modules()
-        except MissingExtra as exc:
-            if load_cached(profile) is None:
-                from rubikbot.console import warn
-
-                warn(f"{exc}; using the rules table (--table rules)")
-                return "rules"
-        return "validated"
+        return "rules"
     if choice == "validated" and profile.kinematics is None:
         die(f"{profile.source}: --table validated needs a kinematics section in the robot profile")
     return choice

@@ -32,8 +32,8 @@ from rubikbot.console import die
               help="Rubiks-M-N benchmark (Yang et al.): M trials (at most 100,000) of one fixed sequence of "
                    "N random turns (at most 10,000).")
 @click.option("--table", "table", type=click.Choice(["rules", "validated"]), default=None,
-              help="Transition table: 'rules' or 'validated' (the default for a profile with a kinematics "
-                   "section; docs/kinematics.md).")
+              help="Transition table: 'rules' (the default) or 'validated' (needs a kinematics section; "
+                   "docs/kinematics.md).")
 @click.option("--gui", is_flag=True, help="pybullet: show the simulation in a window (needs a display).")
 @click.option("--record", "record_dir", metavar="DIR", default=None,
               help="pybullet: save a PNG frame per action and a contact sheet in DIR "

@@ -11,9 +11,9 @@
   arm hits. Copies never collide with each other, the cube or the body (they are validated on
   their own), only with the moving arm.
 
-Pairs never checked: links of one arm that are adjacent in the kinematic tree, and link pairs that
-already touch at the home configuration (overlapping meshes of neighbouring parts, e.g. a shoulder and
-the torso). While the gripper is closed on the cube, its contact links may touch the cube.
+Pairs never checked: links of one arm that are adjacent in the kinematic tree, and the SRDF's
+`disable_collisions` pairs; without an SRDF, pairs of the arm's own links that already touch at a
+neutral pose (the middle of every joint range: overlapping meshes of neighbouring parts). While the gripper is closed on the cube, its contact links may touch the cube.
 
 `check(q, gripper, contact, cube_orientation)` returns a `Contacts` value: whether the arm collides
 with the static world (its own body, the other arm's fixed links, the cube), and which other-pose
@@ -70,6 +70,7 @@ class CollisionScene:
         other_links = set(self.other.links) if self.other.body == self.arm.body else set()
         # the robot's static links: every link of every body neither arm moves
         self.static_proxies: list[int] = []
+        self._static_at: dict[tuple[int, int], int] = {}
         self._names: dict[str, list[int]] = {}   # link name -> proxies of the static body and copies
         for body in robot.bodies:
             skip = set()
@@ -83,6 +84,7 @@ class CollisionScene:
                 proxy = self._proxy(body, link, STATIC, MOVING)
                 if proxy is not None:
                     self.static_proxies.append(proxy)
+                    self._static_at[(body, link)] = proxy
                     self._names.setdefault(self._link_name(body, link), []).append(proxy)
         # the moving arm
         self.moving: list[tuple[int, int]] = []   # (link, proxy)
@@ -183,17 +185,24 @@ class CollisionScene:
             # skip through links without shapes: their nearest shaped ancestor is the neighbour
             while up not in proxies and up != -1 and up in parent:
                 up = parent[up]
-            if up in proxies:
-                pb.setCollisionFilterPair(proxy, proxies[up], -1, -1, 0, physicsClientId=c)
-        self.place(self.arm.home, self.arm.gripper_open)
+            while up not in proxies and (self.arm.body, up) not in self._static_at and up != -1:
+                up = pb.getJointInfo(self.arm.body, up, physicsClientId=c)[16]
+            neighbour = proxies.get(up, self._static_at.get((self.arm.body, up)))
+            if neighbour is not None:
+                pb.setCollisionFilterPair(proxy, neighbour, -1, -1, 0, physicsClientId=c)
+        if self.robot.kinematics.srdf is not None:
+            return  # the SRDF lists the pairs to skip
+        # without an SRDF: pairs touching at a neutral pose (the middle of every joint range; not the
+        # profile's home, whose collisions must be found) are overlapping meshes of neighbouring parts
+        neutral = [(lo + hi) / 2 for lo, hi in zip(self.arm.lower, self.arm.upper)]
+        self.place(neutral, self.arm.gripper_open)
         pb.performCollisionDetection(physicsClientId=c)
         for point in pb.getContactPoints(physicsClientId=c):
             a, b, dist = point[1], point[2], point[8]
-            if dist >= self.clearance:
+            if dist >= self.clearance or self.cube in (a, b):
                 continue
-            if a == self.cube or b == self.cube or a in self.copy_of or b in self.copy_of:
-                continue
-            pb.setCollisionFilterPair(a, b, -1, -1, 0, physicsClientId=c)
+            if a in self._proxy_link and b in self._proxy_link:
+                pb.setCollisionFilterPair(a, b, -1, -1, 0, physicsClientId=c)
 
     def _link_name(self, body: int, link: int) -> str:
         if link == -1:

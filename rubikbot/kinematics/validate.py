@@ -40,7 +40,7 @@ import numpy as np
 from rubikbot.motion.grasps import GRASPS, N_GRASPS, Grasp
 from rubikbot.motion.profile import ARMS, Arm, Profile, load_profile
 
-VALIDATOR_VERSION = 1
+VALIDATOR_VERSION = 2
 REASONS = ("kept", "no_ik", "collision", "no_path")
 AWAY = 0
 PRE, AT, CLOSED = 1, 2, 3
@@ -110,7 +110,7 @@ class Worker:
 
     # IK ------------------------------------------------------------------------------------------
 
-    def solve_arm(self, arm: str) -> ArmSolution:
+    def solve_arm(self, arm: str, headings: Sequence[int] = range(6)) -> ArmSolution:
         from rubikbot.kinematics.poses import approach_offsets, tool_pose
 
         ik = self.ik[arm]
@@ -124,6 +124,10 @@ class Worker:
         # one heading share an IK branch (short repositions between them)
         order = [(2, "C"), (1, "C")] + [(d, sp) for d in (2, 1) for sp in ("LC", "CR", "L", "R")]
         for heading in range(6):
+            if heading not in headings:
+                contact.update({Grasp.make(heading, r, d, sp).index: None for r in (0, 1) for d in (1, 2)
+                                for sp in ("L", "C", "R", "LC", "CR")})
+                continue
             base: np.ndarray | None = None
             for roll in (0, 1):
                 for depth, span in order:
@@ -364,9 +368,9 @@ def _init_worker(profile_source: str, solutions: Mapping[str, ArmSolution] | Non
     _WORKER = Worker(profile_source, solutions)
 
 
-def _solve_arm(arm: str) -> ArmSolution:
+def _solve_arm(task: tuple[str, tuple[int, ...]]) -> ArmSolution:
     assert _WORKER is not None
-    return _WORKER.solve_arm(arm)
+    return _WORKER.solve_arm(*task)
 
 
 def _run_items(batch: tuple[list[Item], Mapping[int, frozenset[int]] | None]) -> list[ItemResult]:
@@ -424,36 +428,31 @@ def candidate_profile(profile: Profile) -> Profile:
 
 def _map(profile: Profile, workers: int, solutions, fn: Callable, tasks: list, advance: Callable[[int], None],
          weight: Callable[[Any], int]) -> list:
-    """Run fn over tasks in a pool of `workers` processes; results in task order. Ctrl-C terminates
-    the pool at once (nothing is cached until the whole table is built)."""
+    """Run fn over tasks in `workers` fresh processes (spawned: no state inherited from the caller);
+    results in task order. A worker that dies raises at once (no hang); Ctrl-C cancels what has not
+    started (nothing is cached until the whole table is built)."""
     import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
 
-    ctx = multiprocessing.get_context("fork" if os.name == "posix" else "spawn")
-    pool = ctx.Pool(processes=max(1, min(workers, len(tasks) or 1)), initializer=_init_worker,
-                    initargs=(profile.source, solutions))
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=max(1, min(workers, len(tasks) or 1)), mp_context=ctx,
+                               initializer=_init_worker, initargs=(profile.source, solutions))
     try:
+        futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
         out: list = [None] * len(tasks)
-        for index, result in pool.imap_unordered(_indexed(fn), list(enumerate(tasks))):
-            out[index] = result
-            advance(weight(tasks[index]))
-        pool.close()
-        pool.join()
+        for future in as_completed(futures):
+            i = futures[future]
+            out[i] = future.result()
+            advance(weight(tasks[i]))
+        pool.shutdown()
         return out
+    except BrokenProcessPool:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise ValidationError("a validation worker process died (out of memory?)") from None
     except BaseException:
-        pool.terminate()
-        pool.join()
+        pool.shutdown(wait=False, cancel_futures=True)
         raise
-
-
-class _indexed:
-    """Picklable wrapper: (index, task) -> (index, fn(task))."""
-
-    def __init__(self, fn: Callable) -> None:
-        self.fn = fn
-
-    def __call__(self, pair):
-        index, task = pair
-        return index, self.fn(task)
 
 
 def _batches(items: list, size: int) -> list[list]:
@@ -503,9 +502,11 @@ def move_items(profile: Profile, arm: str, sol: ArmSolution, pose: Mapping[int, 
     return out
 
 
-def run_validation(profile: Profile, workers: int = 1, progress: Callable[[str, int | None], Callable] | None = None
-                   ) -> ValidationRun:
-    """Validate every candidate transition of `profile` (which must have a kinematics section)."""
+def run_validation(profile: Profile, workers: int = 1, progress: Callable[[str, int | None], Callable] | None = None,
+                   headings: Sequence[int] | None = None) -> ValidationRun:
+    """Validate every candidate transition of `profile` (which must have a kinematics section).
+    `headings`: validate only grasps with these headings (a smaller table, for tests); the others
+    count as no IK."""
     import time
 
     from rubikbot.motion.compiler import compile_table
@@ -519,7 +520,8 @@ def run_validation(profile: Profile, workers: int = 1, progress: Callable[[str, 
 
     # 1. IK per arm
     with bar("IK for every grasp", 2) as advance:
-        sols = _map(profile, workers, None, _solve_arm, list(ARMS), advance, lambda _: 1)
+        sols = _map(profile, workers, None, _solve_arm, [(a, tuple(headings or range(6))) for a in ARMS], advance,
+                    lambda _: 1)
     solutions = {s.arm: s for s in sols}
     t_ik = time.perf_counter() - started
 

@@ -448,12 +448,12 @@ def _names(r: _Reader, value: Any, key: str) -> tuple[str, ...]:
     return names
 
 
-def _urdf(r: _Reader, value: Any, key: str) -> Path:
+def _urdf(r: _Reader, value: Any, key: str, what: str = "URDF") -> Path:
     if not isinstance(value, str) or not value.strip():
-        raise r.fail(key, f"a URDF file (a path, or {' / '.join(p + 'PATH' for p in URDF_PREFIXES)}), got {value!r}")
+        raise r.fail(key, f"a {what} file (a path, or {' / '.join(p + 'PATH' for p in URDF_PREFIXES)}), got {value!r}")
     path = resolve_urdf(value.strip(), r.source)
     if not path.is_file():
-        raise r.fail(key, f"an existing URDF file, but {path} does not exist")
+        raise r.fail(key, f"an existing {what} file, but {path} does not exist")
     return path
 
 
@@ -463,7 +463,7 @@ def _kinematics(r: _Reader, kd: Mapping) -> Kinematics:
     urdf = _urdf(r, kd["urdf"], f"{k}urdf") if kd.get("urdf") is not None else None
     srdf = None
     if kd.get("srdf") is not None:
-        srdf = _urdf(r, kd["srdf"], f"{k}srdf")
+        srdf = _urdf(r, kd["srdf"], f"{k}srdf", "SRDF")
     base = _pose(r, kd.get("base", {"position": [0, 0, 0]}), f"{k}base")
     fixed = kd.get("fixed_joints") or {}
     if not isinstance(fixed, Mapping):

@@ -112,7 +112,7 @@ kinematics:
     edge_m: 0.057
   speed_scale: 0.35            # fraction of the URDF's velocity limits (set once; docs/kinematics.md)
   acceleration_rad_s2: 2.0     # trapezoidal profile acceleration per joint
-  pregrasp_m: 0.08             # pre-grasp pose: this far back from contact along the heading
+  pregrasp_m: 0.05             # pre-grasp pose: this far back from contact (the pre-touch scan starts at 48 mm)
   clearance_m: 0.004           # a gap smaller than this already counts as a collision
   arms:
     left:
