@@ -21,6 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
+from rubikbot.backends.pybullet.geometry import matrix_from_quat
 from rubikbot.kinematics.poses import ToolPose
 from rubikbot.kinematics.robot import ArmHandle, LoadedRobot, _pybullet, set_configuration
 
@@ -50,10 +51,7 @@ def quaternion_angle(a: Sequence[float], b: Sequence[float]) -> float:
 
 
 def _rotation(q: Sequence[float]) -> np.ndarray:
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return matrix_from_quat(q)
 
 
 def _rotation_vector(r: np.ndarray) -> np.ndarray:

@@ -19,12 +19,12 @@ Quaternions are (x, y, z, w).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
 
+from rubikbot.backends.pybullet.geometry import axis_angle, quat_from_matrix
 from rubikbot.motion.grasps import Grasp
 from rubikbot.motion.orientation import DIRECTIONS
 from rubikbot.motion.profile import KinematicArm, Kinematics
@@ -44,31 +44,12 @@ class ToolPose:
 
 def quaternion_of(matrix: np.ndarray) -> tuple[float, float, float, float]:
     """The unit quaternion (x, y, z, w) of a rotation matrix."""
-    m = matrix
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
-    q = np.array([x, y, z, w])
-    q /= np.linalg.norm(q)
-    return tuple(float(v) for v in q)  # type: ignore[return-value]
+    return quat_from_matrix(matrix)
 
 
 def rotation_about(axis: Sequence[float], angle: float) -> np.ndarray:
     """Rotation matrix of `angle` radians about a unit `axis` (right-hand rule)."""
-    x, y, z = axis
-    c, s = math.cos(angle), math.sin(angle)
-    k = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]], dtype=float)
-    return np.eye(3) + s * k + (1 - c) * (k @ k)
+    return axis_angle(np.asarray(axis, dtype=float), angle)
 
 
 def tool_rotation(arm: KinematicArm, heading: Sequence[float], pinch: Sequence[float]) -> np.ndarray:

@@ -688,16 +688,12 @@ def assemble(profile: Profile, solutions: Mapping[str, ArmSolution], pose: Mappi
         positions.append(pos)
         t_off.append(len(times))
         tarm.append(ARMS.index(r.item.arm))
+    from rubikbot.motion.compiler import EDGE_DTYPES
+
     arrays = {
         "configs": np.array([configs[i] for i in keep], dtype=np.int16).reshape(-1, 2),
         "offsets": np.array(new_offsets, dtype=np.int32),
-        "kind": np.array(cols["kind"], dtype=np.int8),
-        "gripper": np.array(cols["gripper"], dtype=np.int8),
-        "target": np.array(cols["target"], dtype=np.int32),
-        "duration": np.array(cols["duration"], dtype=np.float64),
-        "grasp": np.array(cols["grasp"], dtype=np.int16),
-        "direction": np.array(cols["direction"], dtype=np.int8),
-        "angle": np.array(cols["angle"], dtype=np.int16),
+        **{key: np.array(cols[key], dtype=dtype) for key, dtype in EDGE_DTYPES.items()},
         "trajectory": np.array(cols["trajectory"], dtype=np.int32),
         "start": np.array([o, new_index[start_cfg]], dtype=np.int32),
         "traj_offsets": np.array(t_off, dtype=np.int64),

@@ -201,6 +201,12 @@ def _build(profile: Profile) -> dict[str, np.ndarray]:
     }
 
 
+EDGE_DTYPES: dict[str, type] = {"kind": np.int8, "gripper": np.int8, "target": np.int32, "duration": np.float64,
+                                "grasp": np.int16, "direction": np.int8, "angle": np.int16}
+"""The edge columns of a table's arrays and their types (tables built elsewhere, e.g. the validated
+one of `rubikbot.kinematics`, use the same layout)."""
+
+
 def table_version(profile: Profile) -> str:
     return definition_hash(COMPILER_VERSION, profile.definition(), profile.start)
 
