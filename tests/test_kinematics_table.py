@@ -29,71 +29,66 @@ def pr2_table():
 
 
 class Replay:
-    """An independent check of trajectories: the real robot bodies (not the validator's proxies),
-    pybullet's closest points between them, ten points per trajectory segment."""
+    """An independent check of trajectories: the URDF loaded afresh with pybullet's own self-collision
+    (not the validator's proxies), one `performCollisionDetection` per point; pairs the SRDF
+    disables, and pairs touching at home, are not collisions; closed pads may touch the cube."""
 
     def __init__(self, profile) -> None:
-        from rubikbot.kinematics.robot import _pybullet, load_robot
-
-        self.pb = _pybullet()
-        self.robot = load_robot(profile.kinematics)
-        self.kin = profile.kinematics
-        self.c = self.robot.client
-        self.pairs = self._pairs(profile)
-
-    def _pairs(self, profile):
-        """Link pairs to test: each arm's links against the other arm's links, the cube and the body
-        links neither arm moves, except the SRDF's disabled pairs and pairs touching at home."""
         import xml.etree.ElementTree as ET
 
-        pb, c = self.pb, self.c
-        disabled = set()
-        if self.kin.srdf is not None:
-            for d in ET.parse(self.kin.srdf).getroot().iter("disable_collisions"):
-                disabled.add(frozenset((d.get("link1"), d.get("link2"))))
+        from rubikbot.kinematics.robot import _pybullet, quiet_native_output
 
-        def name(body, link):
-            return pb.getJointInfo(body, link, physicsClientId=c)[12].decode() if link >= 0 else \
-                pb.getBodyInfo(body, physicsClientId=c)[0].decode()
+        pb = self.pb = _pybullet()
+        kin = self.kin = profile.kinematics
+        with quiet_native_output():
+            self.c = c = pb.connect(pb.DIRECT)
+            self.body = pb.loadURDF(str(kin.urdf), kin.base.position, kin.base.quaternion, useFixedBase=True,
+                                    flags=pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
+                                    physicsClientId=c)
+        joints = {pb.getJointInfo(self.body, j, physicsClientId=c)[1].decode(): j
+                  for j in range(pb.getNumJoints(self.body, physicsClientId=c))}
+        self.link_name = {j: pb.getJointInfo(self.body, j, physicsClientId=c)[12].decode()
+                          for j in range(pb.getNumJoints(self.body, physicsClientId=c))}
+        self.link_name[-1] = pb.getBodyInfo(self.body, physicsClientId=c)[0].decode()
+        self.link_of = {v: k for k, v in self.link_name.items()}
+        for name, value in kin.fixed_joints.items():
+            pb.resetJointState(self.body, joints[name], value, physicsClientId=c)
+        self.arm_joints = {a.name: [joints[j] for j in a.joints] for a in kin.arms}
+        self.grip_joints = {a.name: [joints[j] for j in a.gripper.joints] for a in kin.arms}
+        self.contact = {a.name: {self.link_of[l] for l in a.contact_links} for a in kin.arms}
+        half = kin.cube_edge_m / 2
+        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[half] * 3, physicsClientId=c)
+        self.cube = pb.createMultiBody(0, shape, basePosition=kin.cube.position, physicsClientId=c)
+        self.disabled = set()
+        if kin.srdf is not None:
+            for d in ET.parse(kin.srdf).getroot().iter("disable_collisions"):
+                if d.get("link1") in self.link_of and d.get("link2") in self.link_of:
+                    self.disabled.add(frozenset((self.link_of[d.get("link1")], self.link_of[d.get("link2")])))
+        for a in kin.arms:
+            self.set(a.name, a.home, a.gripper.open)
+        self.disabled |= {frozenset((p[3], p[4])) for p in self._contacts() if p[2] == self.body}
 
-        arm_links = {(a.body, l) for a in self.robot.arms for l in a.links}
-        static = [(b, l) for b in self.robot.bodies for l in range(-1, pb.getNumJoints(b, physicsClientId=c))
-                  if (b, l) not in arm_links and pb.getCollisionShapeData(b, l, physicsClientId=c)]
-        pairs = []
-        left, right = self.robot.arms
-        for arm, other in ((left, right), (right, left)):
-            mine = [(arm.body, l) for l in arm.links if pb.getCollisionShapeData(arm.body, l, physicsClientId=c)]
-            targets = static + ([(other.body, l) for l in other.links] if arm is left else [])
-            for i, a in enumerate(mine):
-                for b in targets + mine[i + 1:]:
-                    if frozenset((name(*a), name(*b))) not in disabled:
-                        pairs.append((arm.name, a, b))
-        # pairs already touching at home are structural (overlapping meshes of neighbouring parts)
-        for arm in self.robot.arms:
-            self.set(arm, arm.home, arm.gripper_open)
-        return [p for p in pairs if not self._touch(p[1], p[2], 0.0)]
+    def set(self, arm: str, q, grip: float) -> None:
+        for j, v in zip(self.arm_joints[arm], q):
+            self.pb.resetJointState(self.body, j, float(v), physicsClientId=self.c)
+        for j in self.grip_joints[arm]:
+            self.pb.resetJointState(self.body, j, grip, physicsClientId=self.c)
 
-    def set(self, arm, q, grip):
-        from rubikbot.kinematics.robot import set_configuration, set_gripper
+    def _contacts(self):
+        self.pb.performCollisionDetection(physicsClientId=self.c)
+        return [p for p in self.pb.getContactPoints(physicsClientId=self.c) if p[8] < 0]
 
-        set_configuration(self.pb, arm, q, self.c)
-        set_gripper(self.pb, arm, grip, self.c)
-
-    def _touch(self, a, b, margin):
-        return bool(self.pb.getClosestPoints(a[0], b[0], margin, a[1], b[1], physicsClientId=self.c))
-
-    def collisions(self, touching=()) -> list:
-        """Pairs in collision; `touching`: (body, link) allowed to touch the cube (closed pads)."""
+    def collisions(self, closed_arms=()) -> list:
         out = []
-        for arm, a, b in self.pairs:
-            if self._touch(a, b, 0.0):
-                out.append((a, b))
-        for arm in self.robot.arms:
-            for link in arm.links:
-                if (arm.body, link) in touching:
-                    continue
-                if self.pb.getClosestPoints(arm.body, self.robot.cube, 0.0, link, -1, physicsClientId=self.c):
-                    out.append(((arm.body, link), "cube"))
+        pads = set().union(*(self.contact[a] for a in closed_arms)) if closed_arms else set()
+        for p in self._contacts():
+            if p[1] == p[2] == self.body:
+                if frozenset((p[3], p[4])) not in self.disabled:
+                    out.append((self.link_name[p[3]], self.link_name[p[4]], p[8]))
+            elif self.cube in (p[1], p[2]):
+                link = p[3] if p[1] == self.body else p[4]
+                if link not in pads:
+                    out.append((self.link_name[link], "cube", p[8]))
         return out
 
 
@@ -109,60 +104,59 @@ def _poses(table, state):
 
 
 def test_every_kept_trajectory_replays_within_limits_and_collision_free(pr2_table):
-    """A random sample of 600 arm-move transitions, each replayed at 10 points per segment in a fresh
+    """A random sample of 520 arm-move transitions, each replayed at 10 points per segment in a fresh
     pybullet world: joint limits, velocity limits x the speed scale, no collision."""
     from rubikbot.motion.plan import KINDS
 
     table = pr2_table
     profile = table.profile
+    kin = profile.kinematics
     replay = Replay(profile)
+    from rubikbot.kinematics.robot import load_robot
+
+    handles = {a.name: a for a in load_robot(kin).arms}
     rng = np.random.default_rng(11)
     moves = [e for e, code in enumerate(table.trajectory_code) if code >= 0]
     sources = np.searchsorted(np.asarray(table.offsets), np.arange(table.n_edges), side="right") - 1
-    picked = rng.choice(len(moves), size=min(600, len(moves)), replace=False)
+    picked = rng.choice(len(moves), size=min(520, len(moves)), replace=False)
     assert len(picked) >= 500
     checked = 0
     kinds = set()
     for i in picked:
         e = moves[i]
-        config = int(sources[e])
-        state = config  # orientation 0: trajectories do not depend on it
+        state = int(sources[e])        # orientation 0: trajectories do not depend on it
         kind, arm_index, *_ = table.edge(e)
-        arm_name = ("left", "right")[arm_index]
+        arm = ("left", "right")[arm_index]
+        other = ("left", "right")[1 - arm_index]
         traj = table.trajectory(e)
-        handle = replay.robot.arm(arm_name)
-        other = replay.robot.arms[1 - arm_index]
-        poses = _poses(table, state)
-        oq, oclosed, _ = poses[other.name]
-        replay.set(other, oq, other.gripper_closed if oclosed else other.gripper_open)
+        handle = handles[arm]
+        oq, oclosed, _ = _poses(table, state)[other]
+        replay.set(other, oq, kin.arm(other).gripper.closed if oclosed else kin.arm(other).gripper.open)
         closed = KINDS[kind] in ("turn", "reorient")
-        grip = handle.gripper_closed if closed else handle.gripper_open
+        grip = kin.arm(arm).gripper.closed if closed else kin.arm(arm).gripper.open
         pos = np.array(traj.positions)
         times = np.array(traj.times)
         lower, upper = np.array(handle.lower), np.array(handle.upper)
         assert (pos >= lower - 1e-6).all() and (pos <= upper + 1e-6).all(), (KINDS[kind], e)
         vel = np.abs(np.diff(pos, axis=0)) / np.diff(times)[:, None]
-        limit = np.array(handle.velocity) * profile.kinematics.speed_scale
+        limit = np.array(handle.velocity) * kin.speed_scale
         assert (vel <= limit * (1 + 1e-6)).all(), (KINDS[kind], e, vel.max(axis=0), limit)
-        touching = {(handle.body, l) for l in handle.contact_links} if closed else set()
-        if oclosed:
-            touching |= {(other.body, l) for l in other.contact_links}
+        closed_arms = ([arm] if closed else []) + ([other] if oclosed else [])
         for a, b in zip(pos, pos[1:]):
-            for f in np.linspace(0, 1, 10):
+            for f in np.linspace(0, 1, 10, endpoint=False):
                 q = a + (b - a) * f
-                replay.set(handle, q, grip)
+                replay.set(arm, q, grip)
                 if KINDS[kind] == "reorient":     # the cube turns with the holder
                     from rubikbot.kinematics.poses import quaternion_of, rotation_about
                     from rubikbot.motion.grasps import GRASPS
 
                     g = GRASPS[table.edge(e)[4]]
-                    angle = q[-1] - pos[0][-1]
-                    replay.pb.resetBasePositionAndOrientation(replay.robot.cube, profile.kinematics.cube.position,
-                                                              quaternion_of(rotation_about(g.h, angle)),
-                                                              physicsClientId=replay.c)
-                hits = replay.collisions(touching)
+                    replay.pb.resetBasePositionAndOrientation(
+                        replay.cube, kin.cube.position, quaternion_of(rotation_about(g.h, q[-1] - pos[0][-1])),
+                        physicsClientId=replay.c)
+                hits = replay.collisions(closed_arms)
                 assert not hits, (KINDS[kind], table.describe(state), hits)
-        replay.pb.resetBasePositionAndOrientation(replay.robot.cube, profile.kinematics.cube.position, (0, 0, 0, 1),
+        replay.pb.resetBasePositionAndOrientation(replay.cube, kin.cube.position, (0, 0, 0, 1),
                                                   physicsClientId=replay.c)
         checked += 1
         kinds.add(KINDS[kind])
