@@ -19,6 +19,7 @@ COMMANDS: dict[str, str] = {
     "simulate": "rubikbot.commands.simulate:simulate",
     "inspect": "rubikbot.commands.inspect:inspect",
     "view": "rubikbot.commands.view:view",
+    "robot": "rubikbot.commands.robot:robot",
 }
 
 SHORT_HELP: dict[str, str] = {
@@ -30,6 +31,7 @@ SHORT_HELP: dict[str, str] = {
     "simulate": "Execute plans on a backend and report timing statistics.",
     "inspect": "Read a cube's facelets from six face images.",
     "view": "Write a web page that replays a plan in 3D.",
+    "robot": "Show the robot's kinematic model (URDF, arms, cube pose).",
 }
 
 

@@ -172,7 +172,7 @@ def test_view_writes_the_page(plan_file, tmp_path):
 
 def test_plan_html_writes_the_same_page(plan_file, tmp_path):
     out = tmp_path / "p.html"
-    r = run("plan", SCRAMBLE, "--turns", format_moves(invert_moves(SCRAMBLE)), "--html", str(out))
+    r = run("plan", SCRAMBLE, "--turns", format_moves(invert_moves(SCRAMBLE)), "--table", "rules", "--html", str(out))
     assert r.returncode == 0, r.stderr
     r2 = run("view", str(plan_file), "-o", str(tmp_path / "v.html"))
     assert r2.returncode == 0

@@ -15,11 +15,15 @@ from rubikbot.console import die
               help="The HTML file to write (default: PLAN with the suffix .html).")
 @click.option("--robot", metavar="FILE", default=None,
               help="Robot profile YAML the plan was made for (default: the bundled PR2 profile).")
+@click.option("--table", "table", type=click.Choice(["rules", "validated"]), default=None,
+              help="Transition table to check the plan against: 'rules' or 'validated' (default: "
+                   "validated when the plan carries joint trajectories; docs/kinematics.md).")
 @click.option("--serve", is_flag=True, help="Serve the page on 127.0.0.1 until Ctrl-C instead of writing a file.")
 @click.option("--port", default=0, show_default=True, type=click.IntRange(0, 65535),
               help="Port for --serve (0: any free port).")
 @click.option("--json", "as_json", is_flag=True, help="Print what was written as one JSON document.")
-def view(plan_file: str, output: str | None, robot: str | None, serve: bool, port: int, as_json: bool) -> None:
+def view(plan_file: str, output: str | None, robot: str | None, table: str | None, serve: bool, port: int,
+         as_json: bool) -> None:
     """Write one self-contained HTML page that replays PLAN (a plan document from `rubikbot plan -o`).
 
     The page shows the cube's 26 cubies and both grippers (or the robot's arms, when the plan carries
@@ -43,7 +47,7 @@ def view(plan_file: str, output: str | None, robot: str | None, serve: bool, por
         if problem:
             die(f"--output: {problem}")
     t0 = time.perf_counter()
-    plan, model, start = load_checked_plan(plan_file, robot)
+    plan, model, start = load_checked_plan(plan_file, robot, table)
     from rubikbot.view import plan_page
 
     page = plan_page(plan, model.profile, start)
@@ -67,9 +71,10 @@ def view(plan_file: str, output: str | None, robot: str | None, serve: bool, por
     click.echo(f"wrote {target} ({size / 1e6:.2f} MB, {len(plan.actions)} steps): open it in a browser")
 
 
-def load_checked_plan(plan_file: str, robot: str | None):
-    """(plan, model, start cube) of a plan file that is a valid plan of the robot; one-line error
-    and exit 2 otherwise."""
+def load_checked_plan(plan_file: str, robot: str | None, table: str | None = None):
+    """(plan, model, start cube) of a plan file that is a valid plan of the robot on `table` (see
+    `rubikbot plan --table`); one-line error and exit 2 otherwise."""
+    from rubikbot.commands.robot import table_kind, validated_model
     from rubikbot.motion.model import load_model
     from rubikbot.motion.plan import Plan, PlanFormatError
     from rubikbot.motion.profile import ProfileError
@@ -82,6 +87,10 @@ def load_checked_plan(plan_file: str, robot: str | None):
         die(str(exc))
     try:
         model = load_model(robot)
+        if table is None:  # the table the plan came from: only the validated one gives trajectories
+            table = "validated" if any(a.trajectory is not None for a in plan.actions) else "rules"
+        if table_kind(model.profile, table) == "validated":
+            model = validated_model(model.profile)
         model.table
     except ProfileError as exc:
         die(str(exc))
