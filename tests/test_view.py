@@ -555,3 +555,48 @@ def test_page_moves_the_arms_along_their_trajectories(browser, model, fsm_plan, 
                 assert np.allclose(got, translation + scale * rotation @ expected[link][0], atol=1e-3), (t, body, link)
     assert browser.evaluate("document.getElementById('view').options.length") == 2
     assert glitches(browser.errors()) == []
+
+
+def test_pr2_page_places_the_robot_from_its_profile(browser, model, fsm_plan, tmp_path):
+    """The shipped PR2 (URDF, meshes, torso height, cube pose of the profile's kinematics section) on
+    a plan whose arm actions carry trajectories: the page draws the robot instead of the grippers, and
+    its tool frames are where pybullet puts them, in cubie pitches about the cube's centre."""
+    from dataclasses import replace
+
+    from rubikbot.motion.plan import ARM_TRAJECTORY_KINDS, Trajectory
+
+    kin = model.profile.kinematics
+    arms = {a.name: a for a in kin.arms}
+    bent = {}
+    actions = []
+    for a in fsm_plan.actions:
+        if a.kind in ARM_TRAJECTORY_KINDS:
+            home = list(arms[a.gripper].home)
+            bent[a.gripper] = q = [v + (0.4 if k in (0, 3) else 0.0) for k, v in enumerate(home)]
+            a = replace(a, trajectory=Trajectory(a.gripper, arms[a.gripper].joints,
+                                                 (0.0, a.duration_s / 2, a.duration_s), (home, q, home)))
+        actions.append(a)
+    plan = replace(fsm_plan, actions=tuple(actions))
+    path = tmp_path / "pr2.html"
+    path.write_text(plan_page(plan, model.profile))
+    rect = open_page(browser, path)
+    assert browser.evaluate("document.getElementById('view').value") == "robot"
+    first = next(i for i, a in enumerate(plan.actions) if a.trajectory is not None)
+    mover = plan.actions[first].gripper
+    t = sum(a.duration_s for a in plan.actions[:first]) + plan.actions[first].duration_s / 2
+    browser.evaluate(f"window.rubikbotView.seek({t})")
+    values = {**kin.fixed_joints, **dict(zip(arms[mover].joints, bent[mover]))}
+    other = "left" if mover == "right" else "right"
+    values.update(zip(arms[other].joints, arms[other].home))
+    expected = pybullet_links(str(kin.urdf), values)
+    pitch = kin.cube_edge_m / 3
+    for arm in arms.values():
+        got = browser.evaluate(f"window.rubikbotView.linkPosition('{arm.tool_link}')")
+        want = (expected[arm.tool_link][0] - np.array(kin.cube.position)) / pitch
+        assert np.allclose(got, want, atol=1e-3), (arm.name, got, want)
+    # the cube close-up, robot hidden: the stickers are the cube's, as without the robot
+    seek(browser, "t=0&view=cube&grippers=0", 0)
+    checked, wrong = read_stickers(browser.screenshot(), rect,
+                                   expected_colours(start_cube(plan).facelets, model.profile.start.orientation))
+    assert checked == 27 and not wrong, wrong
+    assert glitches(browser.errors()) == []
