@@ -3,7 +3,8 @@
 For N uniformly random states (default 20), each solved by the two-phase solver in at most 20 moves
 and planned by the FSM planner with pre-touch, build the scene and render the page, and print the
 median and maximum generation time (scene and page, without planning) and the page size, split into
-the inline three.js module and the rest (the plan's data, the viewer script and its style).
+the inline three.js module and the rest (the plan's data, the viewer script and its style), and what
+drawing the PR2 from its URDF adds to a page.
 
     python benchmarks/view_page.py [--states 20] [--planner fsm] [--json]
 """
@@ -16,6 +17,8 @@ import platform
 import statistics
 import sys
 import time
+
+import numpy as np
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,6 +53,14 @@ def main(argv: list[str] | None = None) -> int:
         sizes.append(len(page.encode("utf-8")))
         steps.append(len(plan.actions))
         turns.append(len(plan.turns))
+    # what drawing the robot adds: the PR2's tree and meshes from the profile's kinematics section
+    from rubikbot.view.robot import Body, read_urdf, robot_data
+
+    kin = model.profile.kinematics
+    t0 = time.perf_counter()
+    robot = robot_data([Body(read_urdf(kin.urdf), kin.fixed_joints, np.eye(3), np.zeros(3), 1.0)], {}, {})
+    robot_s = time.perf_counter() - t0
+    robot_bytes = len(json.dumps(robot, separators=(",", ":")))
     doc = {
         "machine": f"{platform.machine()}, Python {platform.python_version()}",
         "states": args.states, "planner": args.planner,
@@ -57,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         "generation_s_median": round(statistics.median(seconds), 4), "generation_s_max": round(max(seconds), 4),
         "page_bytes_median": int(statistics.median(sizes)), "page_bytes_max": max(sizes),
         "three_js_bytes": three, "plan_part_bytes_median": int(statistics.median(sizes)) - three,
+        "pr2_robot_bytes": robot_bytes, "pr2_robot_s": round(robot_s, 4),
     }
     if args.json:
         print(json.dumps(doc))
@@ -69,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  page size, median/max        {doc['page_bytes_median'] / 1e6:.3f} MB / {doc['page_bytes_max'] / 1e6:.3f} MB")
     print(f"    of which three.js          {three / 1e6:.3f} MB; the plan, viewer and style "
           f"{doc['plan_part_bytes_median'] / 1e3:.0f} kB")
+    print(f"  the PR2 drawn from its URDF  +{robot_bytes / 1e6:.3f} MB (tree and 26 meshes), "
+          f"{robot_s * 1000:.0f} ms to read and pack; trajectories add 8 numbers per sample")
     return 0
 
 
