@@ -246,7 +246,6 @@ WIDTH, HEIGHT = 1280, 800
 STICKER_RGB = {"U": (244, 244, 240), "R": (200, 16, 46), "F": (0, 155, 72), "D": (255, 213, 0),
                "L": (255, 106, 19), "B": (0, 70, 173)}  # viewer.js STICKER
 WRIST_X = -2.3  # viewer.js makeGripper: the wrist band's centre along the heading
-SEEN = ((-1, 0, 0), (0, -1, 0), (0, 0, 1))  # world faces the default camera looks at
 
 
 @pytest.fixture(scope="module")
@@ -261,10 +260,17 @@ def browser():
         yield b
 
 
-def project(point, rect) -> tuple[int, int]:
-    """Pixel of a world point under the page's default camera (three.js conventions, z up)."""
-    target = np.array(CAMERA["target"], dtype=float)
-    o = CAMERA["orbit"]
+def eye_of(camera) -> np.ndarray:
+    target = np.array(camera["target"], dtype=float)
+    o = camera["orbit"]
+    az, el = math.radians(o["azimuth"]), math.radians(o["elevation"])
+    return target + o["distance"] * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+
+
+def project(point, rect, camera=CAMERA) -> tuple[int, int]:
+    """Pixel of a world point under one of the page's cameras (three.js conventions, z up)."""
+    target = np.array(camera["target"], dtype=float)
+    o = camera["orbit"]
     az, el = math.radians(o["azimuth"]), math.radians(o["elevation"])
     eye = target + o["distance"] * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
     forward = (target - eye) / np.linalg.norm(target - eye)
@@ -273,7 +279,7 @@ def project(point, rect) -> tuple[int, int]:
     up = np.cross(right, forward)
     d = np.asarray(point, dtype=float) - eye
     depth = d @ forward
-    half = math.tan(math.radians(CAMERA["fov"]) / 2)
+    half = math.tan(math.radians(camera["fov"]) / 2)
     x = (d @ right) / (depth * half * rect["width"] / rect["height"])
     y = (d @ up) / (depth * half)
     return round(rect["left"] + (x + 1) / 2 * rect["width"]), round(rect["top"] + (1 - y) / 2 * rect["height"])
@@ -289,15 +295,17 @@ def classify(rgb, palette=STICKER_RGB) -> str:
     return min(palette, key=lambda f: np.linalg.norm(unit - np.array(palette[f]) / max(palette[f])))
 
 
-def expected_colours(facelets: str, orientation: int):
+def expected_colours(facelets: str, orientation: int, camera=CAMERA):
     """(world face normal, cubie cell) -> colour letter shown there, for the faces the camera sees."""
+    eye = eye_of(camera)
+    seen = [n for n in DIRECTIONS if np.dot(n, eye) > 3]
     r = np.array(ROTATIONS[orientation], dtype=int)
     index = {(face, cell): k for k, (face, _i, cell) in enumerate(FACELET_CELLS)}
     from rubikbot.backends.pybullet.geometry import NORMALS
 
     by_normal = {tuple(int(v) for v in n): f for f, n in NORMALS.items()}
     out = {}
-    for n in SEEN:
+    for n in seen:
         cube_face = by_normal[tuple(int(v) for v in r.T @ np.array(n))]
         for k, (face, _i, cell) in enumerate(FACELET_CELLS):
             if face == cube_face:
@@ -305,14 +313,14 @@ def expected_colours(facelets: str, orientation: int):
     return out
 
 
-def read_stickers(png: bytes, rect, colours) -> tuple[int, list[str]]:
+def read_stickers(png: bytes, rect, colours, camera=CAMERA) -> tuple[int, list[str]]:
     """How many visible stickers were read, and the mismatches (as text)."""
     from PIL import Image
 
     image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
     checked, wrong = 0, []
     for (normal, cell), letter in colours.items():
-        x, y = project(np.array(cell) + 0.49 * np.array(normal), rect)
+        x, y = project(np.array(cell) + 0.49 * np.array(normal), rect, camera)
         patch = image[y - 2:y + 3, x - 2:x + 3].reshape(-1, 3)
         got = classify(np.median(patch, axis=0))
         checked += 1
@@ -595,8 +603,11 @@ def test_pr2_page_places_the_robot_from_its_profile(browser, model, fsm_plan, tm
         want = (expected[arm.tool_link][0] - np.array(kin.cube.position)) / pitch
         assert np.allclose(got, want, atol=1e-3), (arm.name, got, want)
     # the cube close-up, robot hidden: the stickers are the cube's, as without the robot
+    from rubikbot.view.page import CUBE_BEFORE_ROBOT
+
     seek(browser, "t=0&view=cube&grippers=0", 0)
     checked, wrong = read_stickers(browser.screenshot(), rect,
-                                   expected_colours(start_cube(plan).facelets, model.profile.start.orientation))
+                                   expected_colours(start_cube(plan).facelets, model.profile.start.orientation,
+                                                    CUBE_BEFORE_ROBOT), CUBE_BEFORE_ROBOT)
     assert checked == 27 and not wrong, wrong
     assert glitches(browser.errors()) == []

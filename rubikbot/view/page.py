@@ -31,6 +31,15 @@ ROBOT_CAMERA: dict[str, Any] = {
 arms and the cube show (`CAMERA` stays a choice of the page's "view" menu)."""
 
 
+CUBE_BEFORE_ROBOT: dict[str, Any] = {
+    "fov": 30.0,
+    "target": [0.0, 0.0, 0.0],
+    "orbit": {"azimuth": -35.0, "elevation": 28.0, "distance": 24.0},
+}
+"""The cube close-up when the robot is drawn: from in front of the robot (its arms come from behind
+the cube), so the B, R and U faces of the start orientation face the camera."""
+
+
 def _asset(name: str) -> str:
     return resources.files("rubikbot.view").joinpath("assets", name).read_text(encoding="utf-8")
 
@@ -52,7 +61,7 @@ def render_page(scene: Scene, robot: dict[str, Any] | None = None) -> str:
     """The HTML text of the replay page of `scene`, with the robot's arms when `robot` is given
     (`rubikbot.view.robot.plan_robot`)."""
     data = scene.to_data()
-    data["cameras"] = {"cube": CAMERA} if robot is None else {"robot": ROBOT_CAMERA, "cube": CAMERA}
+    data["cameras"] = {"cube": CAMERA} if robot is None else {"robot": ROBOT_CAMERA, "cube": CUBE_BEFORE_ROBOT}
     data["robot"] = robot
     parts = {
         "@@TITLE@@": html.escape(page_title(scene)),
