@@ -19,6 +19,8 @@ COMMANDS: dict[str, str] = {
     "plan": "rubikbot.commands.plan:plan",
     "simulate": "rubikbot.commands.simulate:simulate",
     "inspect": "rubikbot.commands.inspect:inspect",
+    "view": "rubikbot.commands.view:view",
+    "robot": "rubikbot.commands.robot:robot",
 }
 
 SHORT_HELP: dict[str, str] = {
@@ -29,6 +31,8 @@ SHORT_HELP: dict[str, str] = {
     "plan": "Plan face turns and gripper motions for a cube.",
     "simulate": "Execute plans on a backend and report timing statistics.",
     "inspect": "Read a cube's facelets from six face images.",
+    "view": "Write a web page that replays a plan in 3D.",
+    "robot": "Show the robot's kinematic model (URDF, arms, cube pose).",
 }
 
 
