@@ -6,7 +6,7 @@ from __future__ import annotations
 import itertools
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rubikbot.cube import Cube, Move
@@ -89,10 +89,10 @@ def test_gap_formulas_are_the_cheapest_gaps_on_the_table(model):
 
 @settings(max_examples=15, deadline=None)
 @given(st.lists(st.integers(0, 17), min_size=1, max_size=7))
+@example([10, 14, 4, 5])        # D2 L' R2 R': two turns of R in a row, turned without opening between
 def test_no_exact_schedule_beats_the_model(model, moves):
     """Every plan of a sequence costs at least the model of the turns it performs (here: the exact
-    cheapest schedule, whose commuting re-orders are what it performs)."""
-    moves = [m for i, m in enumerate(moves) if i == 0 or m // 3 != moves[i - 1] // 3]
+    cheapest schedule), also when turns of one face follow each other (the model merges them)."""
     turns = [str(Move.from_index(m)) for m in moves]
     cube = Cube.solved().apply([Move.from_index(m).inverse() for m in reversed(moves)])
     g = bounds.gap_formulas(model.profile, pretouch=True)
@@ -100,6 +100,12 @@ def test_no_exact_schedule_beats_the_model(model, moves):
     plan = planners.get("sequential-optimal")(model, cube, turns)
     validate(plan, model, cube)
     assert bounds.model_cost(g, first, plan) <= plan.summary.estimated_time_s + 1e-6
+
+
+def test_model_merges_runs_of_one_face():
+    assert bounds.merged_turns(Move.parse(t) for t in "D2 L' R2 R'".split()) == [(3, 2), (4, 3), (1, 1)]
+    assert bounds.merged_turns(Move.parse(t) for t in "R L L' R".split()) == [(1, 2)]
+    assert bounds.merged_turns(Move.parse(t) for t in "U U'".split()) == []
 
 
 def test_real_plans_of_random_states_respect_the_model(model):

@@ -14,6 +14,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from rubikbot.cli import main
 from rubikbot.cube import FACES, Cube, Move, format_moves, parse_moves
@@ -379,20 +381,101 @@ def test_joint_with_defaults_not_worse_than_the_shortest_solutions_optimum(model
     assert result.summary.estimated_time_s <= cost + 1e-6
 
 
-def test_macro_dp_matches_exact_compressed_search(model):
-    from rubikbot.motion.schedule import Scheduler
+def reference_schedule(graph, moves, *, commute: bool = False):
+    """Reference for the library's programme (`MacroPlanner`): an A* over (progress in the sequence,
+    node) on the compressed graph of `schedule.py` — free nodes and raw two-hand states — with the
+    cheapest possible turn per remaining move as its admissible bound. Two turns in a row (a commuted
+    block's same-face neighbours) are two turn edges from a two-hand state, with no open between."""
+    from rubikbot.motion.compiler import AWAY, CLOSED, K_OPEN, K_REORIENT, status, status_grasp, status_mode
+    from rubikbot.motion.schedule import (AWAY_CLS, N_FREE, OPENED, Blocks, Close, GoHome, Open, Progress,
+                                          Reorient, Schedule, Turn, free_id, free_split, move_indices)
 
+    t = graph.table
+    nc = t.n_configs
+    mv = move_indices(moves)
+    prog = Progress.of(Blocks.of(mv, commute), graph.lower)
+    nxt, rest = prog.nxt, prog.rest
+    goal = len(nxt)
+    start = t.start_state
+    base = N_FREE + t.n_states
+    k0 = graph.free_of(start)
+    g = {k0: 0.0}
+    back = {}
+    heap = [(rest[0], 0.0, k0)]
+    turn_edges = {}
+
+    def relax(key, cost, p, frm, step):
+        if cost < g.get(key, float("inf")) - 1e-9:
+            g[key] = cost
+            back[key] = (frm, step)
+            heapq.heappush(heap, (cost + rest[p], cost, key))
+
+    while heap:
+        _, cost, key = heapq.heappop(heap)
+        if cost > g[key]:
+            continue
+        p, node = divmod(key, base)
+        if p == goal:
+            path = []
+            while key != k0:
+                key, step = back[key]
+                path.append(step)
+            return Schedule(graph, start, tuple(reversed(path)), cost, mv)
+        pk = p * base
+        if node < N_FREE:
+            o, yarm, gy, cls = free_split(node)
+            c1 = cost + graph.pre[cls] + graph.tail
+            for g2, cfg in graph.close_targets(yarm, gy):
+                relax(pk + N_FREE + o * nc + cfg, c1, p, key, Close(1 - yarm, g2))
+            if cls == OPENED:
+                relax(key + 1, cost + graph.away_s, p, key, GoHome(1 - yarm))
+            else:
+                ys = status(CLOSED, gy)
+                raw = t.state(o, *((ys, AWAY) if yarm == 0 else (AWAY, ys)))
+                for e in t.successors(raw):
+                    if e.kind == K_REORIENT:
+                        o2, sl, sr = t.split(e.target)
+                        relax(pk + free_id(o2, yarm, status_grasp(sr if yarm else sl), AWAY_CLS),
+                              cost + e.duration, p, key, Reorient(e.edge))
+        else:
+            state = node - N_FREE
+            if state not in turn_edges:
+                turn_edges[state] = [e for e in t.successors(state) if e.kind == K_TURN]
+            for e in turn_edges[state]:
+                for m, p2 in nxt[p]:
+                    if e.move == m:
+                        relax(p2 * base + N_FREE + e.target, cost + e.duration, p2, key, Turn(e.edge))
+            o, sl, sr = t.split(state)
+            for e in t.successors(state):
+                if e.kind == K_OPEN:
+                    other = sr if e.gripper == 0 else sl
+                    relax(pk + free_id(o, 1 - e.gripper, status_grasp(other), OPENED), cost + graph.open_s, p,
+                          key, Open(e.gripper))
+    raise AssertionError("no schedule")
+
+
+@pytest.mark.parametrize("text", ["R U F' D2 L", "U D' R2 L F B'", "F R2 B' U", "L2 R L R' D B'", "D2 R2 L' R'"])
+def test_macro_dp_matches_the_reference_search(model, text):
+    """The programme equals the A* reference, with and without re-ordering, and the steps it returns
+    replay to exactly its cost; `L2 R L R' D B'` re-ordered puts two L turns side by side (the
+    programme once charged a reposition there that the replay did not contain: 87.8 s for 85.9 s,
+    where turning twice without opening costs 79.3 s)."""
     mp = macro_planner(model)
-    sched = Scheduler(model.table)
-    for text in ("R U F' D2 L", "U D' R2 L F B'", "F R2 B' U"):
-        moves = [m.index for m in parse_moves(text)]
-        for commute in (False, True):
-            a = sched.search(moves, commute=commute).cost
-            b = mp.schedule(moves, commute=commute)
-            assert b.cost == pytest.approx(a, abs=1e-6)
-            edges, _, performed = b.edges()
-            assert sum(e.duration + (model.table.pretouch_s if e.kind == K_APPROACH else 0) for e in edges) \
-                == pytest.approx(b.cost, abs=1e-6)
+    moves = [m.index for m in parse_moves(text)]
+    for commute in (False, True):
+        ref = reference_schedule(mp.graph, moves, commute=commute)
+        assert ref.replayed_cost() == pytest.approx(ref.cost, abs=1e-6)
+        b = mp.schedule(moves, commute=commute)
+        assert b.cost == pytest.approx(ref.cost, abs=1e-6)
+        assert b.replayed_cost() == pytest.approx(b.cost, abs=1e-6)
+        assert sorted(b.turns) == sorted(moves)
+    if text == "L2 R L R' D B'":
+        assert mp.schedule(moves, commute=True).cost == pytest.approx(79.3, abs=1e-6)
+
+
+def test_schedule_turns_are_moves(model):
+    mp = macro_planner(model)
+    assert mp.schedule([m.index for m in parse_moves("R U F")]).turns == (3, 0, 6)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -483,14 +566,13 @@ def test_quick_pricer_bounds_and_unlimited_beam_is_exact(model, text):
 
 @pytest.mark.parametrize("scramble", ["R U F", "U D R L2 F B'"])
 def test_cost_search_finds_priced_solutions(model, scramble):
-    import time
-
+    from rubikbot.limits import Budget
     from rubikbot.motion.costsearch import QuickPricer, cost_search
 
     cube = Cube.from_scramble(scramble)
     quick = QuickPricer(macro_planner(model), beam=8, fan=8)
     for view in (0, 1, 2):
-        found = cost_search(quick, cube, float("inf"), time.perf_counter() + 5.0, 8, view=view)
+        found = cost_search(quick, cube, float("inf"), Budget(5.0), 8, view=view)
         assert found, view
         costs = [c for c, _ in found]
         assert costs == sorted(costs, reverse=True) and len(set(costs)) == len(costs)
@@ -535,3 +617,60 @@ def test_joint_prices_the_symmetric_images_of_a_symmetric_cube(model):
     result = planners.get("joint")(model, cube, time_budget=2.0)
     validate(result, model, cube)
     assert result.summary.estimated_time_s <= best_image + 1e-6
+
+
+# -- exact pricing, for all sequences -----------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def small_model(tmp_path_factory):
+    """A cheap robot for many examples: the PR2 with each arm reaching two headings (3,116
+    configurations instead of 13,158), so every face is turned after reorientations and handoffs."""
+    import yaml
+
+    from rubikbot.motion.profile import DEFAULT_PROFILE
+
+    doc = yaml.safe_load(DEFAULT_PROFILE.read_text())
+    doc["name"] = "pr2-two-headings"
+    doc["arms"]["left"]["headings"] = ["-y", "+z"]
+    doc["arms"]["right"]["headings"] = ["+y", "-z"]
+    path = tmp_path_factory.mktemp("profile") / "two_headings.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return load_model(str(path))
+
+
+def check_exact_pricing(model, moves, commute: bool, pretouch: bool) -> None:
+    """The programme's cost is the cost of the steps it returns replayed on the table (and of the plan
+    made of them). Re-ordered, as the joint planner does with a sequence and no cube: its
+    `joint_cost_s` (the programme's cost) is its plan's `estimated_time_s` (the replay's)."""
+    from rubikbot.motion.planners.sequential import plan_of
+
+    if commute:
+        joint = planners.get("joint")(model, None, list(moves), pretouch=pretouch)
+        assert joint.stats["joint_cost_s"] == pytest.approx(joint.summary.estimated_time_s, abs=0.01)
+        assert sorted(m.index for m in parse_moves(joint.turns)) == sorted(moves)
+        return
+    sched = macro_planner(model, pretouch).schedule(moves)
+    assert sched.replayed_cost() == pytest.approx(sched.cost, abs=0.01), format_moves(map(Move.from_index, moves))
+    assert sched.turns == tuple(moves)
+    p = plan_of("check", model, sched, None, None, pretouch)
+    assert p.summary.estimated_time_s == pytest.approx(sched.cost, abs=0.01)
+
+
+SEQUENCES = st.lists(st.integers(0, 17), min_size=1, max_size=12)
+
+
+@settings(max_examples=1500, deadline=None, derandomize=True)
+@given(moves=SEQUENCES, commute=st.booleans(), pretouch=st.booleans())
+def test_exact_pricing_on_a_small_robot(small_model, moves, commute, pretouch):
+    """Random sequences of 1-12 turns (turns of one face in a row included: `R R2`, and the ones a
+    commuted block brings together), with and without re-ordering and pre-touch."""
+    check_exact_pricing(small_model, moves, commute, pretouch)
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(moves=SEQUENCES, commute=st.booleans(), pretouch=st.booleans())
+@example(moves=[13, 3, 12, 5, 9, 17], commute=True, pretouch=True)     # L2 R L R' D B': 79.3 s, was 87.8
+@example(moves=[10, 4, 14, 5], commute=True, pretouch=False)           # D2 R2 L' R'
+@example(moves=[16, 15, 17, 0], commute=False, pretouch=True)          # B2 B B' U: a run of three
+def test_exact_pricing_on_the_pr2(model, moves, commute, pretouch):
+    check_exact_pricing(model, moves, commute, pretouch)

@@ -152,9 +152,9 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
         planner_fn = planners.get(planner_name)
     except planners.UnknownPlannerError as exc:
         die(str(exc))
+    extra = _planner_options(planner_name, {"time_budget": time_budget})
     model = _model(robot)
     turns = _task_turns(start, turns_text, max_length, timeout)
-    extra = {"time_budget": time_budget} if planner_name == "joint" else {}
     try:
         with progress(f"planning {planner_name}", None):
             result = planner_fn(model, start, turns, pretouch=pretouch, scramble=scramble, **extra)
@@ -168,13 +168,24 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
             die(f"cannot write {output}: {exc.strerror or exc}")
     if as_json:
         doc = result.to_dict()
-        if planner_name == "joint":
-            from rubikbot.motion.planners.joint import LAST_STATS
-
-            doc["planner_stats"] = dict(LAST_STATS)
+        if result.stats:
+            doc["planner_stats"] = dict(result.stats)
         print_json(doc)
         return
     _print_plan(stdout_console(), result)
+
+
+def _planner_options(name: str, given: dict) -> dict:
+    """The planner options from `given` that planner `name` declares (`planners.options`); one given
+    explicitly on the command line that it does not take is an error."""
+    from rubikbot.motion import planners
+
+    ctx = click.get_current_context()
+    takes = planners.options(name)
+    for key in given:
+        if key not in takes and ctx.get_parameter_source(key) == click.core.ParameterSource.COMMANDLINE:
+            die(f"--{key.replace('_', '-')} does not apply to planner {name}")
+    return {k: v for k, v in given.items() if k in takes}
 
 
 def _task_turns(start, turns_text: str | None, max_length: int, timeout: float):
@@ -213,7 +224,7 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
     rows = []
     for name in ("fsm", "sequential-optimal", "joint"):
         fn = planners.get(name)
-        opts = {"time_budget": time_budget} if name == "joint" else {}
+        opts = {k: v for k, v in {"time_budget": time_budget}.items() if k in planners.options(name)}
         t0 = time.perf_counter()
         try:
             with progress(f"planning {name}", None):

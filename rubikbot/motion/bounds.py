@@ -1,4 +1,5 @@
-"""A lower bound on the execution time of any plan under the rules (DESIGN §4), for every planner.
+"""A lower bound on the execution time of any plan under the rules (docs/motion.md "Rules"), for every
+planner (docs/joint.md, "What any planner can reach").
 
 The bound holds for every plan the compiled table allows, not only for our planners:
 
@@ -167,10 +168,26 @@ def turns_cost(g: dict[str, float], first: float, faces, halves) -> float:
             + (greedy_segments(faces) - 1) * (g["gap_switch_s"] - g["gap_same_s"]))
 
 
+def merged_turns(moves) -> list[tuple[int, int]]:
+    """(cube face as URFDLB index, quarter turns 1..3) of a sequence of `Move`s with each run of turns
+    of one face merged into one turn (dropped if they cancel), as the counting of rule 5 does."""
+    out: list[tuple[int, int]] = []
+    for m in moves:
+        face = "URFDLB".index(m.face)
+        if out and out[-1][0] == face:
+            q = (out.pop()[1] + m.turns) % 4
+            if q:
+                out.append((face, q))
+        else:
+            out.append((face, m.turns))
+    return out
+
+
 def model_cost(g: dict[str, float], first: float, plan) -> float:
-    """The bound's cost model for the turns a plan performs, in the order it performs them."""
-    turns = [a for a in plan.actions if a.kind == "turn"]
-    return turns_cost(g, first, ["URFDLB".index(a.face) for a in turns], [abs(a.angle) == 180 for a in turns])
+    """The bound's cost model for the turns a plan performs, in the order it performs them, runs of
+    one face merged (two turns of one face in a row need no gap; one roll is cheaper than two)."""
+    turns = merged_turns(a.move for a in plan.actions if a.kind == "turn")
+    return turns_cost(g, first, [f for f, _ in turns], [q == 2 for _, q in turns])
 
 
 def quantile_bounds(g: dict[str, float], first: float, served, quantiles=(0.1, 0.5, 0.9), max_len: int = 40):

@@ -227,6 +227,20 @@ class _Cols:
     angle: list[int]
 
 
+class EdgeColumns(NamedTuple):
+    """A read-only view of the configuration edges, one tuple per column, indexed by edge id
+    (`TransitionTable.columns`; the meaning of each column is in the module docstring)."""
+
+    kind: tuple[int, ...]
+    gripper: tuple[int, ...]
+    target: tuple[int, ...]
+    """The target configuration."""
+    duration: tuple[float, ...]
+    grasp: tuple[int, ...]
+    direction: tuple[int, ...]
+    angle: tuple[int, ...]
+
+
 class TransitionTable:
     """The compiled table of valid (state, action) -> (state, duration). See the module docstring."""
 
@@ -266,6 +280,21 @@ class TransitionTable:
         return f"cube {ORIENTATION_NAMES[o]}, left {status_name(left)}, right {status_name(right)}"
 
     # -- edges ---------------------------------------------------------------------------------------
+
+    @property
+    def columns(self) -> EdgeColumns:
+        """The edge columns as tuples (built once): for searches that read edges by id in a hot loop."""
+        cols = self.__dict__.get("_columns")
+        if cols is None:
+            c = self._c
+            cols = self.__dict__["_columns"] = EdgeColumns(
+                tuple(c.kind), tuple(c.gripper), tuple(c.target), tuple(c.duration), tuple(c.grasp),
+                tuple(c.direction), tuple(c.angle))
+        return cols
+
+    def edge_range(self, config: int) -> range:
+        """The ids of the edges leaving configuration `config`."""
+        return range(self.offsets[config], self.offsets[config + 1])
 
     def edge(self, e: int) -> tuple[int, int, int, float, int, int, int]:
         """(kind, gripper, target config, duration, grasp, direction, angle) of configuration edge e."""

@@ -1,8 +1,8 @@
-"""Turn macros: a fast exact dynamic programme over face-turn sequences.
+"""Turn macros: the exact dynamic programme over face-turn sequences (docs/joint.md).
 
 Between two face turns a schedule lives on *free* nodes (see `schedule.py`): one gripper holds the
-cube alone, the other is just opened or at home. After every turn a gripper opens, so each layer of
-the programme ("after i turns") is a set of free nodes ``(orientation, holder arm, holder grasp,
+cube alone, the other is just opened or at home. After a turn a gripper opens, so each layer of the
+programme ("after i turns") is a set of free nodes ``(orientation, holder arm, holder grasp,
 opened)`` with costs.
 
 Free nodes are taken relative to the cube's orientation: what the robot can do from a free node does
@@ -13,28 +13,35 @@ reorientations — gives
 
 * ``dist``: the cheapest non-turn cost to every relative free node (used for exact dominance: node b
   is useless if some node a has ``cost(a) + dist(a -> b) <= cost(b)``), and
-* ``entries[(d, k)]``: every way to turn the face that lies along world direction d *now* by k
-  quarter turns, ending in a free node ``(rotation W, class)``, with its cost (including the gripper
-  that opens after the turn), pruned by the same dominance rule.
+* ``entries[entry_key(d, k)]``: every way to turn the face that lies along world direction d *now*
+  by k quarter turns, ending in a free node ``(rotation W, class)``, with its cost (including the
+  gripper that opens after the turn), pruned by the same dominance rule;
+* ``runs`` (built when a sequence needs them): the same for two or more turns of one face in a row by
+  one turner that does not open in between (a task sequence such as ``R R2``, or a commuted block
+  putting two turns of one face side by side: ``R L2 | L R'`` from ``L2 R L R'``); re-closing on the
+  pose just left would cost a retreat, an approach and a close more than turning again.
 
-A layer step is then a short loop over a few entries per node, and the layers are pruned by
-dominance too. The result is exact (the same optimum as a search over the raw table; the tests check
-this against a brute force), and a schedule is rebuilt as macro steps that `schedule.Schedule`
-replays into table edges.
+A layer step is a short loop over a few entries per node, and the layers are pruned by dominance too.
+The result is exact: the same optimum as a search over the raw table (tests/test_joint.py checks it
+against an A* over the compressed graph, a brute force and an exhaustive trie over the raw table),
+and the cost of the steps it returns replayed on the table.
 """
 
 from __future__ import annotations
 
 import heapq
-from typing import Sequence
+from typing import Callable, NamedTuple, Sequence
 
-from rubikbot.cube import Move, MoveLike
-from rubikbot.motion.compiler import (AWAY, CLOSED, K_OPEN, K_REORIENT, K_TURN, TransitionTable, status,
-                                      status_grasp)
+from rubikbot.cube import MoveLike
+from rubikbot.limits import Budget
+from rubikbot.motion.compiler import AWAY, CLOSED, K_OPEN, K_REORIENT, K_TURN, TransitionTable, status, \
+    status_grasp
 from rubikbot.motion.grasps import N_GRASPS
 from rubikbot.motion.orientation import (DIRECTION_INDEX, DIRECTIONS, NORMAL_OF, N_ORIENTATIONS,
                                          ROTATION_INDEX, ROTATIONS, apply, matmul, rotation_about)
-from rubikbot.motion.schedule import AWAY_CLS, INF, OPENED, Blocks, Schedule, ScheduleError, Scheduler
+from rubikbot.motion.plan import ANGLE_TURNS
+from rubikbot.motion.schedule import (AWAY_CLS, INF, OPENED, Blocks, Close, FreeGraph, GoHome, Open,
+                                      Progress, Reorient, Schedule, ScheduleError, Step, Turn, move_indices)
 
 NC = 2 * N_GRASPS * 2            # classes: (holder arm, holder grasp, opened/away)
 COMP = tuple(tuple(ROTATION_INDEX[matmul(a, b)] for b in ROTATIONS) for a in ROTATIONS)
@@ -42,9 +49,11 @@ INV = tuple(next(j for j in range(N_ORIENTATIONS) if COMP[i][j] == 0) for i in r
 ROT_DIR = tuple(tuple(DIRECTION_INDEX[apply(r, v)] for v in DIRECTIONS) for r in ROTATIONS)
 EPS = 1e-9
 MACRO_VERSION = 1     # bump when the layout or meaning of the cached class tables changes
+FALLBACK_BEAM = 8     # nodes per layer once a `budget` has run out
 
 
 def cid_of(yarm: int, gy: int, cls: int) -> int:
+    """The class number of (holder arm, holder grasp, OPENED or AWAY_CLS)."""
     return (yarm * N_GRASPS + gy) * 2 + cls
 
 
@@ -54,77 +63,181 @@ def cid_split(c: int) -> tuple[int, int, int]:
     return yarm, gy, cls
 
 
+def entry_key(direction: int, quarters: int) -> int:
+    """The key of the entries that turn the face along world `direction` by `quarters` (1..3)."""
+    return direction * 4 + quarters
+
+
+class ClassMove(NamedTuple):
+    """A non-turn macro edge out of a class: a handoff, a trip home or a reorientation."""
+
+    cost: float
+    rotation: int       # the world rotation it composes onto the free node (reorientations)
+    cls: int
+    steps: tuple[Step, ...]
+
+
+class TurnExit(NamedTuple):
+    """Out of a class: close, one or two turns of the face along world `direction`, a gripper opens."""
+
+    cost: float
+    direction: int
+    quarters: tuple[int, ...]   # of each turn: (k,) or (k1, k2)
+    cls: int                    # the class after the opening
+    steps: tuple[Step, ...]
+
+
+class TurnEntry(NamedTuple):
+    """One undominated way to turn from a class's start: reach relative node `origin` (rotation * NC +
+    class) by class moves, then take exit `exit` of that class; ends in (`rotation`, `cls`)."""
+
+    cost: float
+    rotation: int
+    cls: int
+    origin: int
+    exit: int
+
+
 class _Class:
-    __slots__ = ("dist", "parent", "entries")
+    __slots__ = ("dist", "parent", "entries", "runs", "dist_array")
 
     def __init__(self) -> None:
         self.dist: list[float] = []
-        self.parent: list[tuple[int, tuple] | None] = []
-        self.entries: dict[tuple[int, int], list[tuple[float, int, int, int, tuple]]] = {}
+        self.parent: list[tuple[int, int] | None] = []     # (previous relative node, class move index)
+        self.entries: dict[int, list[TurnEntry]] = {}
+        self.runs: dict[tuple[int, tuple[int, ...]], list[TurnEntry]] = {}   # built on demand
+        self.dist_array = None                                   # dist as a numpy array, for runs
+
+
+class _Back(NamedTuple):
+    """A layer's back-pointer: from layer `layer`, node (o, c), by one of the single-turn entries, or
+    of the runs of `quarters` if not empty (the entry is stored beside it)."""
+
+    layer: int
+    o: int
+    c: int
+    quarters: tuple[int, ...]
 
 
 class MacroPlanner:
     """Exact cheapest schedules of face-turn sequences on one table (memoises per class)."""
 
+    use_disk_cache = True
+
     def __init__(self, table: TransitionTable, pretouch: bool = True) -> None:
         self.table = table
-        self.sched = Scheduler(table, pretouch)
+        self.graph = FreeGraph(table, pretouch)
         self.pretouch = pretouch
-        self._moves: dict[int, list[tuple[float, int, int, tuple]]] = {}
-        self._exits: dict[int, list[tuple[float, int, int, int, tuple]]] = {}
+        self._moves: dict[int, list[ClassMove]] = {}
+        self._exits: dict[int, list[TurnExit]] = {}
+        self._run_exits: dict[tuple[int, tuple[int, ...]], list[TurnExit]] = {}
+        self._partials: dict[tuple[int, tuple[int, ...]], list] = {}
+        self._run_table: dict[tuple[int, tuple[int, ...]], tuple] = {}
+        self._comp = None
         self._classes: dict[int, _Class] = {}
-        self.open_s = self.sched.open_s
-        self.lower = self.sched.lower
+        self.open_s = self.graph.open_s
+        self.lower = self.graph.lower
         self._store: dict | None = None
         self._store_tried = False
 
     # -- the class graph (orientation independent) -------------------------------------------------
 
-    def _class_moves(self, c: int) -> list[tuple[float, int, int, tuple]]:
-        """Non-turn macro edges of class c: (cost, world rotation, class, steps)."""
+    def class_moves(self, c: int) -> list[ClassMove]:
+        """The non-turn macro edges of class c (memoised; their order is part of the cache layout)."""
         out = self._moves.get(c)
         if out is not None:
             return out
-        t, s = self.table, self.sched
+        t, g = self.table, self.graph
+        cols = t.columns
         yarm, gy, cls = cid_split(c)
         x = 1 - yarm
         out = []
         exits = []
-        lead = s.pre[cls] + s.tail
-        kinds, grippers = t._c.kind, t._c.gripper
-        for g2, cfg in s.close_targets(yarm, gy):
-            close = ("close", x, g2)
-            for e in range(t.offsets[cfg], t.offsets[cfg + 1]):
-                kind = kinds[e]
-                if kind == K_OPEN and grippers[e] == yarm:
-                    out.append((lead + t._c.duration[e], 0, cid_of(x, g2, OPENED), (close, ("open", yarm))))
+        lead = g.pre[cls] + g.tail
+        for g2, cfg in g.close_targets(yarm, gy):
+            close = Close(x, g2)
+            for e in t.edge_range(cfg):
+                kind = cols.kind[e]
+                if kind == K_OPEN and cols.gripper[e] == yarm:
+                    out.append(ClassMove(lead + cols.duration[e], 0, cid_of(x, g2, OPENED), (close, Open(yarm))))
                 elif kind == K_TURN:
-                    dur = t._c.duration[e]
-                    n = t._c.direction[e]
-                    k = {90: 1, -90: 3, 180: 2, -180: 2}[t._c.angle[e]]
-                    tc = t._c.target[e]
-                    pair = t.configs[tc]
-                    for e2 in range(t.offsets[tc], t.offsets[tc + 1]):
-                        if kinds[e2] == K_OPEN:
-                            opener = grippers[e2]
-                            holder = 1 - opener
-                            c2 = cid_of(holder, status_grasp(pair[holder]), OPENED)
-                            exits.append((lead + dur + t._c.duration[e2], n, k, c2,
-                                          (close, ("turn", e), ("open", opener))))
+                    n, quarters = cols.direction[e], (ANGLE_TURNS[cols.angle[e]],)
+                    for cost, c2, steps in self._opens(cols.target[e]):
+                        exits.append(TurnExit(lead + cols.duration[e] + cost, n, quarters, c2,
+                                              (close, Turn(e)) + steps))
         if cls == OPENED:
-            out.append((s.away_s, 0, cid_of(yarm, gy, AWAY_CLS), (("away", x),)))
+            out.append(ClassMove(g.away_s, 0, cid_of(yarm, gy, AWAY_CLS), (GoHome(x),)))
         else:
             ys = status(CLOSED, gy)
             cfg = t.config_index.get((ys, AWAY) if yarm == 0 else (AWAY, ys))
             if cfg is not None:
-                for e in range(t.offsets[cfg], t.offsets[cfg + 1]):
-                    if kinds[e] == K_REORIENT:
-                        r = ROTATION_INDEX[rotation_about(DIRECTIONS[t._c.direction[e]], t._c.angle[e])]
-                        pair = t.configs[t._c.target[e]]
-                        out.append((t._c.duration[e], r, cid_of(yarm, status_grasp(pair[yarm]), AWAY_CLS),
-                                    (("reorient", e),)))
+                for e in t.edge_range(cfg):
+                    if cols.kind[e] == K_REORIENT:
+                        r = ROTATION_INDEX[rotation_about(DIRECTIONS[cols.direction[e]], cols.angle[e])]
+                        pair = t.configs[cols.target[e]]
+                        out.append(ClassMove(cols.duration[e], r, cid_of(yarm, status_grasp(pair[yarm]), AWAY_CLS),
+                                             (Reorient(e),)))
         self._moves[c] = out
         self._exits[c] = exits
+        return out
+
+    def _opens(self, cfg: int) -> list[tuple[float, int, tuple[Step, ...]]]:
+        """(cost, class after, steps) of each gripper opening in two-hand configuration `cfg`."""
+        t = self.table
+        cols = t.columns
+        pair = t.configs[cfg]
+        out = []
+        for e in t.edge_range(cfg):
+            if cols.kind[e] == K_OPEN:
+                opener = cols.gripper[e]
+                holder = 1 - opener
+                out.append((cols.duration[e], cid_of(holder, status_grasp(pair[holder]), OPENED), (Open(opener),)))
+        return out
+
+    def exits(self, c: int) -> list[TurnExit]:
+        """The single-turn exits of class c."""
+        self.class_moves(c)
+        return self._exits[c]
+
+    def run_exits(self, c: int, quarters: tuple[int, ...]) -> list[TurnExit]:
+        """The exits of class c that turn one face len(quarters) >= 2 times in a row with the same
+        turner, by these quarter turns, then open (memoised)."""
+        key = (c, quarters)
+        out = self._run_exits.get(key)
+        if out is None:
+            cols = self.table.columns
+            out = []
+            for cost, steps, cfg, direction in self._run_partials(c, quarters):
+                for open_s, c2, opening in self._opens(cfg):
+                    out.append(TurnExit(cost + open_s, direction, quarters, c2, steps + opening))
+            self._run_exits[key] = out
+        return out
+
+    def _run_partials(self, c: int, quarters: tuple[int, ...]) -> list[tuple[float, tuple[Step, ...], int, int]]:
+        """(cost, steps, two-hand configuration, world direction) after closing and turning one face
+        by `quarters` in a row, before anyone opens."""
+        key = (c, quarters)
+        out = self._partials.get(key)
+        if out is not None:
+            return out
+        t, cols = self.table, self.table.columns
+        out = []
+        if len(quarters) == 1:
+            lead = self.graph.pre[cid_split(c)[2]] + self.graph.tail
+            seen: set[tuple[Step, Step]] = set()
+            for ex in self.exits(c):
+                close, turn = ex.steps[0], ex.steps[1]
+                if ex.quarters == quarters and (close, turn) not in seen:
+                    seen.add((close, turn))
+                    out.append((lead + cols.duration[turn.edge], (close, turn), cols.target[turn.edge], ex.direction))
+        else:
+            for cost, steps, cfg, direction in self._run_partials(c, quarters[:-1]):
+                turner = cols.gripper[steps[-1].edge]
+                for e in t.edge_range(cfg):
+                    if (cols.kind[e] == K_TURN and cols.gripper[e] == turner and cols.direction[e] == direction
+                            and ANGLE_TURNS[cols.angle[e]] == quarters[-1]):
+                        out.append((cost + cols.duration[e], steps + (Turn(e),), cols.target[e], direction))
+        self._partials[key] = out
         return out
 
     def _class(self, c0: int) -> _Class:
@@ -148,40 +261,127 @@ class MacroPlanner:
         parent: list = [None] * n
         dist[c0] = 0.0
         heap = [(0.0, c0)]
-        settled = []
         while heap:
             d, rid = heapq.heappop(heap)
             if d > dist[rid]:
                 continue
-            settled.append(rid)
             w, c = divmod(rid, NC)
-            for j, (cost, r, c2, _) in enumerate(self._class_moves(c)):
-                rid2 = COMP[r][w] * NC + c2
-                nd = d + cost
+            for j, mv in enumerate(self.class_moves(c)):
+                rid2 = COMP[mv.rotation][w] * NC + mv.cls
+                nd = d + mv.cost
                 if nd < dist[rid2] - EPS:
                     dist[rid2] = nd
                     parent[rid2] = (rid, j)
                     heapq.heappush(heap, (nd, rid2))
         cl.dist, cl.parent = dist, parent
         self._classes[c0] = cl   # dist is ready: dominance checks may use it from here on
-        raw: dict[tuple[int, int], dict[int, tuple]] = {}
-        for rid in settled:
-            w, c = divmod(rid, NC)
-            d = dist[rid]
-            inv = ROT_DIR[INV[w]]
-            for j, (cost, nworld, k, c2, _) in enumerate(self._exits[c]):
-                best = raw.setdefault((inv[nworld], k), {})
-                tkey = w * NC + c2
-                old = best.get(tkey)
-                if old is None or d + cost < old[0] - EPS:
-                    best[tkey] = (d + cost, w, c2, rid, j)
-        for key, lst in raw.items():
-            cl.entries[key] = self._prune(sorted(lst.values()), 1, 2)
+        cl.entries = self._entries(cl, self.exits)
         return cl
 
-    # -- the on-disk cache of the class tables -------------------------------------------------------
+    def _entries(self, cl: _Class, exits_of: Callable[[int], list[TurnExit]]) -> dict[int, list[TurnEntry]]:
+        """The undominated turn entries of a class whose Dijkstra is `cl.dist`, over `exits_of`."""
+        raw: dict[int, dict[int, TurnEntry]] = {}
+        for rid, d in enumerate(cl.dist):
+            if d == INF:
+                continue
+            w, c = divmod(rid, NC)
+            inv = ROT_DIR[INV[w]]
+            for j, ex in enumerate(exits_of(c)):
+                # the key in the class's own frame: the direction seen from rotation w
+                best = raw.setdefault(entry_key(inv[ex.direction], ex.quarters[0]), {})
+                tkey = w * NC + ex.cls
+                old = best.get(tkey)
+                if old is None or d + ex.cost < old.cost - EPS:
+                    best[tkey] = TurnEntry(d + ex.cost, w, ex.cls, rid, j)
+        return {key: self._prune(sorted(lst.values())) for key, lst in raw.items()}
 
-    use_disk_cache = True
+    def entries(self, c: int) -> dict[int, list[TurnEntry]]:
+        """Class c's undominated single-turn entries by `entry_key` (cheapest first)."""
+        return self._class(c).entries
+
+    def runs(self, c0: int, direction: int, quarters: tuple[int, ...]) -> list[TurnEntry]:
+        """Class c0's entries that turn the face along `direction` (in the class's frame) len(quarters)
+        >= 2 times in a row without opening between, cheapest first (built on first use, not cached on
+        disk; one per end node, pruned by dominance against the cheapest few)."""
+        import numpy as np
+
+        cl = self._class(c0)
+        key = (direction, quarters)
+        out = cl.runs.get(key)
+        if out is not None:
+            return out
+        src, tgt, cost, exit_ = self._run_rows(direction, quarters)
+        if cl.dist_array is None:
+            cl.dist_array = np.asarray(cl.dist)
+        total = cl.dist_array[src] + cost
+        live = np.flatnonzero(np.isfinite(total))
+        order = live[np.lexsort((total[live], tgt[live]))]
+        if len(order):
+            order = order[np.concatenate(([True], tgt[order][1:] != tgt[order][:-1]))]   # cheapest per end
+            order = order[np.argsort(total[order], kind="stable")]
+            order = self._prune_array(order, total, tgt)
+        out = [TurnEntry(float(total[i]), int(tgt[i]) // NC, int(tgt[i]) % NC, int(src[i]), int(exit_[i]))
+               for i in order.tolist()]
+        cl.runs[key] = out
+        return out
+
+    def _prune_array(self, order, total, tgt, rounds: int = 8):
+        """`order` (indices sorted by `total`) without the items that one of the `rounds` cheapest
+        kept items dominates (exact dominance, as `_prune`, against fewer items)."""
+        import numpy as np
+
+        comp, inv = self._comp_array()
+        kept = 0
+        while kept < min(rounds, len(order)):
+            a = order[kept]
+            wa, ca = int(tgt[a]) // NC, int(tgt[a]) % NC
+            row = self._class(ca).dist_array
+            if row is None:
+                row = self._class(ca).dist_array = np.asarray(self._class(ca).dist)
+            rest = order[kept + 1:]
+            w, c = tgt[rest] // NC, tgt[rest] % NC
+            dominated = total[a] + row[comp[w, inv[wa]] * NC + c] <= total[rest] + EPS
+            order = np.concatenate((order[:kept + 1], rest[~dominated]))
+            kept += 1
+        return order
+
+    def _comp_array(self):
+        import numpy as np
+
+        if self._comp is None:
+            self._comp = (np.array(COMP, dtype=np.int64), np.array(INV, dtype=np.int64))
+        return self._comp
+
+    def _run_rows(self, direction: int, quarters: tuple[int, ...]):
+        """Every run exit of every relative node (rotation w, class c) that turns the face along
+        `direction` of the frame it starts from, as arrays (origin node, end node, cost, exit index)."""
+        import numpy as np
+
+        key = (direction, quarters)
+        rows = self._run_table.get(key)
+        if rows is None:
+            src, tgt, cost, exit_ = [], [], [], []
+            for c in range(NC):
+                yarm, gy, _ = cid_split(c)
+                if not self.graph.close_targets(yarm, gy):
+                    continue
+                by_direction: dict[int, list[int]] = {}
+                for j, ex in enumerate(self.run_exits(c, quarters)):
+                    by_direction.setdefault(ex.direction, []).append(j)
+                if not by_direction:
+                    continue
+                exits = self.run_exits(c, quarters)
+                for w in range(N_ORIENTATIONS):
+                    for j in by_direction.get(ROT_DIR[w][direction], ()):
+                        src.append(w * NC + c)
+                        tgt.append(w * NC + exits[j].cls)
+                        cost.append(exits[j].cost)
+                        exit_.append(j)
+            rows = self._run_table[key] = (np.array(src, dtype=np.int64), np.array(tgt, dtype=np.int64),
+                                           np.array(cost, dtype=np.float64), np.array(exit_, dtype=np.int64))
+        return rows
+
+    # -- the on-disk cache of the class tables -------------------------------------------------------
 
     def start_class(self) -> int:
         t = self.table
@@ -210,9 +410,7 @@ class MacroPlanner:
             done.add(c)
             cl = self._class(c)
             for lst in cl.entries.values():
-                for it in lst:
-                    if it[2] not in done:
-                        todo.append(it[2])
+                todo.extend(it.cls for it in lst if it.cls not in done)
         done |= set(self._classes)
         ids = sorted(done)
         n = N_ORIENTATIONS * NC
@@ -227,9 +425,8 @@ class MacroPlanner:
             for r, par in enumerate(cl.parent):
                 if par is not None:
                     prid[i, r], pj[i, r] = par
-            for (d, k), lst in sorted(cl.entries.items()):
-                for cost, w, c2, rid, j, *_ in lst:
-                    rows.append((d * 4 + k, cost, w, c2, rid, j))
+            for key, lst in sorted(cl.entries.items()):
+                rows.extend((key, *it) for it in lst)
             offsets.append(len(rows))
         cols = list(zip(*rows)) if rows else [()] * 6
         return {"ids": np.array(ids, dtype=np.int32), "dist": dist, "parent_rid": prid, "parent_j": pj,
@@ -249,6 +446,7 @@ class MacroPlanner:
         self._store = {"row": {c: i for i, c in enumerate(ids)}, "arrays": arrays}
 
     def _from_store(self, c0: int) -> _Class:
+        assert self._store is not None
         a = self._store["arrays"]
         i = self._store["row"][c0]
         cl = _Class()
@@ -260,16 +458,16 @@ class MacroPlanner:
         rows = zip(a["e_cost"][lo:hi].tolist(), a["e_w"][lo:hi].tolist(), a["e_c2"][lo:hi].tolist(),
                    a["e_rid"][lo:hi].tolist(), a["e_j"][lo:hi].tolist())
         for key, row in zip(keys, rows):
-            cl.entries.setdefault(divmod(key, 4), []).append(row)
+            cl.entries.setdefault(key, []).append(TurnEntry(*row))
         return cl
 
-    def _prune(self, items: list, wi: int, ci: int) -> list:
-        """Keep items (sorted by cost at index 0; rotation at wi, class at ci) that no cheaper kept
-        item dominates."""
+    def _prune(self, items: list) -> list:
+        """Keep the items (sorted by cost; each with .cost, .rotation, .cls or a (cost, rotation,
+        class) tuple) that no cheaper kept item dominates."""
         kept: list = []
         rows: list = []
         for it in items:
-            cost, w, c = it[0], it[wi], it[ci]
+            cost, w, c = it[0], it[1], it[2]
             lim = cost + EPS
             for k0, kw, row in rows:
                 if k0 + row[COMP[w][INV[kw]] * NC + c] <= lim:
@@ -281,130 +479,128 @@ class MacroPlanner:
 
     # -- sequences ---------------------------------------------------------------------------------
 
-    def cost(self, moves: Sequence[MoveLike], *, commute: bool = False, bound: float = INF,
-             start: int | None = None, beam: int | None = None) -> tuple[float, list] | None:
-        """(cheapest cost, layer back-pointers) for `moves`, or None if nothing beats `bound`.
+    def cost(self, moves: Sequence[int | MoveLike], *, commute: bool = False, bound: float = INF,
+             start: int | None = None, beam: int | None = None, budget: Budget | None = None,
+             on_layer: Callable[[int, int], None] | None = None) -> tuple[float, tuple] | None:
+        """(cheapest cost, back-pointers) for `moves`, or None if nothing beats `bound`.
 
         With `beam`, only the `beam` cheapest undominated nodes of each layer are expanded: a quick
-        upper bound for screening candidate sequences (exact without it)."""
+        upper bound (exact without it). Once `budget` has run out, the remaining layers keep
+        `FALLBACK_BEAM` nodes (the result is then an upper bound too). `on_layer(done, total)` is
+        called after each layer (progress of long sequences)."""
         t = self.table
-        mv = tuple(m if isinstance(m, int) else (m if isinstance(m, Move) else Move.parse(str(m))).index
-                   for m in moves)
+        mv = move_indices(moves)
         start = t.start_state if start is None else start
-        f0 = self.sched.free_of(start)
-        if f0 is None:
+        if self.graph.free_of(start) is None:
             raise ScheduleError("the macro planner starts from one gripper holding and the other at home")
         o0 = start // t.n_configs
         _, yl, yr = t.split(start)
         yarm = 0 if yr == AWAY else 1
         c0 = cid_of(yarm, status_grasp(yl if yarm == 0 else yr), AWAY_CLS)
-        blocks = Blocks.of(mv, commute)
-        prog, nxt, rest = _progress(blocks, self.lower)
-        goal = len(prog)
-        layers: list[dict[tuple[int, int], tuple[float, tuple | None]]] = [dict() for _ in range(goal + 1)]
-        layers[0][(o0, c0)] = (0.0, None)
+        prog = Progress.of(Blocks.of(mv, commute), self.lower)
+        nxt, rest = prog.nxt, prog.rest
+        goal = len(nxt)
+        layers: list[dict[tuple[int, int], tuple]] = [dict() for _ in range(goal + 1)]   # (cost, _Back, entry)
+        layers[0][(o0, c0)] = (0.0, None, None)
         open_s = self.open_s
         for p in range(goal):
             layer = layers[p]
+            if on_layer is not None:
+                on_layer(p, goal)
             if not layer:
                 continue
-            items = sorted(((v[0], o, c) for (o, c), v in layer.items()), key=lambda x: x[0])
-            items = self._prune(items, 1, 2)
-            if beam is not None:
-                items = items[:beam]
+            items = sorted((v[0], o, c) for (o, c), v in layer.items())
+            width = beam
+            if budget is not None and budget.expired():
+                width = FALLBACK_BEAM if width is None else min(width, FALLBACK_BEAM)
+            if width is not None:
+                # a beam keeps the cheapest undominated nodes (without a beam, expanding the dominated
+                # ones costs less than finding them)
+                items = self._prune(items)[:width]
             for cost, o, c in items:
                 cl = self._class(c)
                 normals = NORMAL_OF[o]
                 for m, p2 in nxt[p]:
-                    lst = cl.entries.get((normals[m // 3], m % 3 + 1))
-                    if not lst:
-                        continue
-                    target = layers[p2]
-                    lim = bound - rest[p2] + (open_s if p2 == goal else 0.0)
-                    for ecost, w, c2, rid, j in lst:
-                        nc = cost + ecost
-                        if nc >= lim - EPS:
-                            break
-                        key = (COMP[w][o], c2)
-                        old = target.get(key)
-                        if old is None or nc < old[0] - EPS:
-                            target[key] = (nc, (p, o, c, m, rid, j))
-        final = layers[goal]
+                    d = normals[m // 3]
+                    lst = cl.entries.get(entry_key(d, m % 3 + 1))
+                    if lst:
+                        self._relax(layers[p2], lst, cost, o, bound - rest[p2] + (open_s if p2 == goal else 0.0),
+                                    _Back(p, o, c, ()))
+                    for quarters, p3 in _same_face_runs(nxt, m, p2):
+                        lst = self.runs(c, d, quarters)
+                        if lst:
+                            self._relax(layers[p3], lst, cost, o, bound - rest[p3] + (open_s if p3 == goal else 0.0),
+                                        _Back(p, o, c, quarters))
         if not mv:
-            return 0.0, []
+            return 0.0, ()
+        final = layers[goal]
         if not final:
             if bound == INF:
                 raise ScheduleError("no motion schedule performs these turns with this robot profile")
             return None
-        key, (cost, _) = min(final.items(), key=lambda kv: kv[1][0])
+        key, (cost, _, _) = min(final.items(), key=lambda kv: kv[1][0])
         return cost - open_s, (layers, key, goal)
 
-    def schedule(self, moves: Sequence[MoveLike], *, commute: bool = False, bound: float = INF,
-                 start: int | None = None, beam: int | None = None) -> Schedule | None:
-        """The cheapest schedule of `moves` as a replayable `Schedule` (None if none beats bound)."""
+    @staticmethod
+    def _relax(target: dict, entries: list[TurnEntry], cost: float, o: int, lim: float, back: _Back) -> None:
+        for ent in entries:
+            nc = cost + ent.cost
+            if nc >= lim - EPS:
+                break
+            key = (COMP[ent.rotation][o], ent.cls)
+            old = target.get(key)
+            if old is None or nc < old[0] - EPS:
+                target[key] = (nc, back, ent)
+
+    def schedule(self, moves: Sequence[int | MoveLike], *, commute: bool = False, bound: float = INF,
+                 start: int | None = None, beam: int | None = None, budget: Budget | None = None,
+                 on_layer: Callable[[int, int], None] | None = None) -> Schedule | None:
+        """The cheapest schedule of `moves` as a replayable `Schedule` (None if none beats bound);
+        the options as for `cost`."""
         t = self.table
         start = t.start_state if start is None else start
-        res = self.cost(moves, commute=commute, bound=bound, start=start, beam=beam)
+        mv = move_indices(moves)
+        res = self.cost(mv, commute=commute, bound=bound, start=start, beam=beam, budget=budget,
+                        on_layer=on_layer)
         if res is None:
             return None
         cost, info = res
-        mv = tuple(m if isinstance(m, int) else (m if isinstance(m, Move) else Move.parse(str(m))).index
-                   for m in moves)
         if not info:
-            return Schedule(self.sched, start, (), 0.0, mv)
+            return Schedule(self.graph, start, (), 0.0, mv)
         layers, key, p = info
         segments = []
         while p > 0:
-            _, back = layers[p][key]
-            pp, o, c, m, rid, j = back
-            self._class_moves(rid % NC)
-            steps = self._exits[rid % NC][j][4]
-            cl = self._class(c)
-            inner = []
-            r = rid
+            _, back, ent = layers[p][key]
+            origin = ent.origin % NC
+            exits = self.run_exits(origin, back.quarters) if back.quarters else self.exits(origin)
+            steps = exits[ent.exit].steps
+            cl = self._class(back.c)
+            inner: list[tuple[Step, ...]] = []
+            r = ent.origin
             while cl.parent[r] is not None:
                 prev, j = cl.parent[r]
-                inner.append(self._class_moves(prev % NC)[j][3])
+                inner.append(self.class_moves(prev % NC)[j].steps)
                 r = prev
             inner.reverse()
             segments.append([s for st in inner for s in st] + list(steps))
-            key, p = (o, c), pp
+            key, p = (back.o, back.c), back.layer
         segments.reverse()
         flat = [s for seg in segments for s in seg]
-        if flat and flat[-1][0] == "open":
+        if flat and isinstance(flat[-1], Open):
             flat.pop()               # no need to let go after the last turn
-        return Schedule(self.sched, start, tuple(flat), cost, mv)
+        return Schedule(self.graph, start, tuple(flat), cost, mv)
 
 
-def _progress(blocks: Blocks, lower: dict[int, float]):
-    prog: list[tuple[int, int]] = []
-    pid: dict[tuple[int, int], int] = {}
-    for b, blk in enumerate(blocks.blocks):
-        full = (1 << len(blk)) - 1
-        for mask in range(full):
-            pid[(b, mask)] = len(prog)
-            prog.append((b, mask))
-    goal = len(prog)
-    nxt: list[list[tuple[int, int]]] = []
-    rest: list[float] = []
-    mv = blocks.moves
-    try:
-        for b, mask in prog:
-            blk = blocks.blocks[b]
-            full = (1 << len(blk)) - 1
-            opts = []
-            for j, i in enumerate(blk):
-                if mask & (1 << j):
-                    continue
-                m2 = mask | (1 << j)
-                p2 = pid.get((b + 1, 0), goal) if m2 == full else pid[(b, m2)]
-                opts.append((mv[i], p2))
-            nxt.append(opts)
-            left = [mv[i] for j, i in enumerate(blk) if not mask & (1 << j)]
-            left += [mv[i] for blk2 in blocks.blocks[b + 1:] for i in blk2]
-            rest.append(sum(lower[m % 3 + 1] for m in left))
-    except KeyError as exc:
-        raise ScheduleError(f"the profile allows no wrist roll for a turn of {exc.args[0]} quarter turns") \
-            from None
-    rest.append(0.0)
-    return prog, nxt, rest
+def _same_face_runs(nxt: list[list[tuple[int, int]]], m: int, p2: int) -> list[tuple[tuple[int, ...], int]]:
+    """(quarter turns, progress node after) of every run of two or more turns of move m's face that
+    starts with m (reaching progress node p2) in the progress graph `nxt`."""
+    out: list[tuple[tuple[int, ...], int]] = []
+    stack = [((m % 3 + 1,), p2)]
+    goal = len(nxt)
+    while stack:
+        quarters, q = stack.pop()
+        if len(quarters) > 1:
+            out.append((quarters, q))
+        if q < goal:
+            stack.extend((quarters + (m2 % 3 + 1,), q2) for m2, q2 in nxt[q] if m2 // 3 == m // 3)
+    return out

@@ -202,8 +202,12 @@ class Plan:
     scramble: str | None = None
     facelets: str | None = None
     _summary: Summary | None = field(default=None, repr=False, compare=False)
+    stats: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    """What the planner reports about its search (the joint planner: docs/joint.md); not part of
+    the plan document."""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "stats", dict(self.stats))      # a copy (plans are pickled to workers)
         object.__setattr__(self, "turns", tuple(str(Move.parse(str(t))) for t in self.turns))
         object.__setattr__(self, "actions", tuple(self.actions))
         performed = tuple(str(a.move) for a in self.actions if a.kind == "turn")

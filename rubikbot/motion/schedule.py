@@ -1,41 +1,41 @@
-"""Exact cheapest motion schedules for face-turn sequences over the compiled transition table.
+"""Motion schedules of face-turn sequences: the compressed graph they live on, their steps, their replay.
 
-The search runs on a compressed view of the table that loses no optimal schedule:
+The planners work on a compressed view of the compiled table that loses no optimal schedule
+(docs/joint.md, "Exact schedules over the compiled table"):
 
-* a *free* node ``(orientation, holder arm, holder grasp, where the other gripper is)`` — one gripper
+* a *free* node ``(orientation, holder arm, holder grasp, where the other gripper is)``: one gripper
   closed and holding alone, the other either just opened at its contact pose (``OPENED``) or at home
-  (``AWAY``). Every free node with the other gripper at *some* contact pose has the same costs to
-  everything else, so which pose is forgotten; going back to the grasp it came from is a cycle and
-  never part of a cheapest schedule;
+  (``AWAY_CLS``). Every contact pose the free gripper may have just left costs the same to leave, so
+  which one is forgotten;
 * a *two-hand* node: a raw table state with both grippers closed (after a close, and after a turn).
 
-Macro edges between them are the only things a schedule does between two turns: the free gripper's
-trip to a grasp (retreat, reposition — or home and back if that is quicker — [pre-touch], approach,
-close), a trip home, a reorientation by the sole holder, a gripper opening, and a turn. Their costs
-are sums of table durations; the path is replayed on the raw table (`replay`), so every schedule is
-made of table edges and passes the validator.
+Between two turns a schedule only takes *steps* (the named tuples below): the free gripper's trip to
+a grasp (`Close`: retreat, reposition — or home and back if that is quicker — [pre-touch], approach,
+close), a trip home (`GoHome`), a gripper letting go (`Open`), a reorientation by the sole holder
+(`Reorient`) and a turn (`Turn`). `FreeGraph` prices these steps; `rubikbot.motion.macro` finds the
+cheapest schedule; `Schedule.replay` expands the steps into table edges, so every schedule is made of
+table edges and passes the validator.
 
-`Schedule` search is a Dijkstra (A* with an admissible bound: the cheapest possible turn for each
-remaining face turn) over (progress in the sequence, node). Progress allows two freedoms of the task
-plan: adjacent turns of opposite faces commute (``R L == L R``), so a block of two may be done in
-either order; and a half turn may use any wrist roll the table has for it. A cost bound (`bound`)
-makes the search give up early (branch and bound across candidate sequences).
+`Blocks` carries one freedom of the task plan: adjacent turns of opposite faces commute
+(``R L == L R``), so a block of two may be done in either order.
 """
 
 from __future__ import annotations
 
-import heapq
-from dataclasses import dataclass
-from typing import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Iterable, NamedTuple, Sequence, Union
 
 from rubikbot.cube import Move, MoveLike
-from rubikbot.motion.compiler import (AWAY, CLOSED, K_APPROACH, K_CLOSE, K_OPEN, K_PRETOUCH, K_REORIENT,
-                                      K_REPOSITION, K_RETREAT, K_TRANSIT, K_TURN, Edge, TransitionTable,
-                                      status, status_grasp, status_mode)
+from rubikbot.motion.compiler import (AWAY, CLOSED, K_APPROACH, K_CLOSE, K_OPEN, K_PRETOUCH, K_REPOSITION,
+                                      K_RETREAT, K_TRANSIT, K_TURN, Edge, TransitionTable, status,
+                                      status_grasp, status_mode)
 from rubikbot.motion.grasps import N_GRASPS
 from rubikbot.motion.orientation import N_ORIENTATIONS
+from rubikbot.motion.plan import ANGLE_TURNS
 
 OPENED, AWAY_CLS = 0, 1
+"""Where the free gripper of a free node is: just opened at a contact pose, or at home."""
 N_FREE = N_ORIENTATIONS * 2 * N_GRASPS * 2
 INF = float("inf")
 
@@ -44,15 +44,62 @@ class ScheduleError(ValueError):
     """No schedule exists (the profile cannot perform some turn), or the start state is unsupported."""
 
 
-def _free_id(o: int, yarm: int, gy: int, cls: int) -> int:
+def move_indices(moves: Iterable[int | MoveLike] | str) -> tuple[int, ...]:
+    """Move indices (`Move.index`, 0..17) of a sequence of indices, `Move`s or move strings."""
+    if isinstance(moves, str):
+        moves = moves.replace(",", " ").split()
+    return tuple(m if isinstance(m, int) else (m if isinstance(m, Move) else Move.parse(str(m))).index
+                 for m in moves)
+
+
+def free_id(o: int, yarm: int, gy: int, cls: int) -> int:
+    """The number of free node (orientation, holder arm, holder grasp, OPENED or AWAY_CLS)."""
     return ((o * 2 + yarm) * N_GRASPS + gy) * 2 + cls
 
 
-def _free_split(f: int) -> tuple[int, int, int, int]:
+def free_split(f: int) -> tuple[int, int, int, int]:
+    """(orientation, holder arm, holder grasp, class) of a free node number."""
     f, cls = divmod(f, 2)
     f, gy = divmod(f, N_GRASPS)
     o, yarm = divmod(f, 2)
     return o, yarm, gy, cls
+
+
+# -- steps -------------------------------------------------------------------------------------------
+
+class Close(NamedTuple):
+    """The free gripper `arm` goes to grasp `grasp` and closes on it (from home or from the contact
+    pose it just opened at)."""
+
+    arm: int
+    grasp: int
+
+
+class GoHome(NamedTuple):
+    """The just-opened gripper `arm` retreats and goes home."""
+
+    arm: int
+
+
+class Open(NamedTuple):
+    """Gripper `arm` lets go (the other holds alone)."""
+
+    arm: int
+
+
+class Turn(NamedTuple):
+    """A face turn: configuration edge `edge` of the table."""
+
+    edge: int
+
+
+class Reorient(NamedTuple):
+    """The sole holder rolls the whole cube: configuration edge `edge` of the table."""
+
+    edge: int
+
+
+Step = Union[Close, GoHome, Open, Turn, Reorient]
 
 
 @dataclass(frozen=True)
@@ -77,35 +124,77 @@ class Blocks:
         return cls(tuple(moves), tuple(out))
 
 
-class Scheduler:
-    """Exact cheapest schedules on one transition table (build once per table; memoises its views)."""
+class Progress(NamedTuple):
+    """The progress graph of a `Blocks`: node p is (block, mask of its moves done); `nxt[p]` lists
+    (move, next progress node); `rest[p]` is an admissible bound on the time still needed; node
+    ``len(nxt)`` is the goal."""
+
+    nxt: list[list[tuple[int, int]]]
+    rest: list[float]
+
+    @classmethod
+    def of(cls, blocks: Blocks, lower: dict[int, float]) -> "Progress":
+        pid: dict[tuple[int, int], int] = {}
+        prog: list[tuple[int, int]] = []
+        for b, blk in enumerate(blocks.blocks):
+            for mask in range((1 << len(blk)) - 1):
+                pid[(b, mask)] = len(prog)
+                prog.append((b, mask))
+        goal = len(prog)
+        nxt: list[list[tuple[int, int]]] = []
+        rest: list[float] = []
+        mv = blocks.moves
+        try:
+            for b, mask in prog:
+                blk = blocks.blocks[b]
+                full = (1 << len(blk)) - 1
+                opts = []
+                for j, i in enumerate(blk):
+                    if mask & (1 << j):
+                        continue
+                    m2 = mask | (1 << j)
+                    opts.append((mv[i], pid.get((b + 1, 0), goal) if m2 == full else pid[(b, m2)]))
+                nxt.append(opts)
+                left = [mv[i] for j, i in enumerate(blk) if not mask & (1 << j)]
+                left += [mv[i] for blk2 in blocks.blocks[b + 1:] for i in blk2]
+                rest.append(sum(lower[m % 3 + 1] for m in left))
+        except KeyError as exc:
+            raise ScheduleError(f"the profile allows no wrist roll for a turn of {exc.args[0]} quarter "
+                                "turns") from None
+        rest.append(0.0)
+        return cls(nxt, rest)
+
+
+# -- the compressed graph ----------------------------------------------------------------------------
+
+class FreeGraph:
+    """The costs of the macro steps on one table, and which grasps a free gripper may usefully close on
+    (memoised). Build once per (table, pre-touch)."""
 
     def __init__(self, table: TransitionTable, pretouch: bool = True) -> None:
         self.table = table
         self.pretouch = pretouch
         d = table.profile.durations
-        self.d = d
         pt = table.pretouch_s if pretouch else 0.0
         self.via_home = 2 * d.transit_s < d.reposition_s
+        """A free gripper moves between two pre-grasp poses through home (quicker than a reposition)."""
         hop = min(d.reposition_s, 2 * d.transit_s)
-        self.tail = pt + d.approach_s + d.close_s            # pre-grasp -> closed
-        self.pre = (d.retreat_s + hop, d.transit_s)           # to a pre-grasp pose, by class
+        self.tail = pt + d.approach_s + d.close_s
+        """Pre-grasp pose -> closed."""
+        self.pre = (d.retreat_s + hop, d.transit_s)
+        """To a pre-grasp pose, by class (OPENED, AWAY_CLS)."""
         self.away_s = d.retreat_s + d.transit_s
         self.open_s = d.open_s
         self._close_targets: dict[tuple[int, int], list[tuple[int, int]]] = {}
-        self._turns: dict[int, list[Edge]] = {}
-        rolls = {}
-        for e in range(table.n_edges):
-            kind, _, _, dur, _, _, angle = table.edge(e)
+        cols = table.columns
+        rolls: dict[int, float] = {}
+        for kind, duration, angle in zip(cols.kind, cols.duration, cols.angle):
             if kind == K_TURN:
-                k = {90: 1, -90: 3, 180: 2, -180: 2}[angle]
-                rolls[k] = min(rolls.get(k, INF), dur)
+                k = ANGLE_TURNS[angle]
+                rolls[k] = min(rolls.get(k, INF), duration)
         lead = min(self.pre) + self.tail
-        # admissible bound per remaining move: the cheapest trip to a grasp plus the cheapest roll
         self.lower = {k: lead + r for k, r in rolls.items()}
-        self.nc = table.n_configs
-
-    # -- the compressed graph ------------------------------------------------------------------------
+        """An admissible bound per turn, by quarter turns: the cheapest trip to a grasp + the cheapest roll."""
 
     def close_targets(self, yarm: int, gy: int) -> list[tuple[int, int]]:
         """(grasp g, config) for the free gripper closing on g while `yarm` holds gy — only grasps
@@ -115,189 +204,67 @@ class Scheduler:
         if out is not None:
             return out
         t = self.table
+        cols = t.columns
         out = []
         ys = status(CLOSED, gy)
         for g in range(N_GRASPS):
-            pair = (status(CLOSED, g), ys) if yarm == 1 else (ys, status(CLOSED, g))
-            c = t.config_index.get(pair)
+            c = t.config_index.get((status(CLOSED, g), ys) if yarm == 1 else (ys, status(CLOSED, g)))
             if c is None:
                 continue
-            useful = False
-            for e in range(t.offsets[c], t.offsets[c + 1]):
-                kind, arm = t._c.kind[e], t._c.gripper[e]
-                if kind == K_TURN or (kind == K_OPEN and arm == yarm):
-                    useful = True
-                    break
-            if useful:
+            if any(cols.kind[e] == K_TURN or (cols.kind[e] == K_OPEN and cols.gripper[e] == yarm)
+                   for e in t.edge_range(c)):
                 out.append((g, c))
         self._close_targets[key] = out
-        return out
-
-    def turn_edges(self, state: int) -> list[Edge]:
-        out = self._turns.get(state)
-        if out is None:
-            out = [e for e in self.table.successors(state) if e.kind == K_TURN]
-            self._turns[state] = out
         return out
 
     def free_of(self, state: int) -> int | None:
         """The free node of a raw state (one gripper closed, the other away), else None."""
         o, left, right = self.table.split(state)
         if status_mode(left) == CLOSED and right == AWAY:
-            return _free_id(o, 0, status_grasp(left), AWAY_CLS)
+            return free_id(o, 0, status_grasp(left), AWAY_CLS)
         if status_mode(right) == CLOSED and left == AWAY:
-            return _free_id(o, 1, status_grasp(right), AWAY_CLS)
-        return None
-
-    # -- search --------------------------------------------------------------------------------------
-
-    def search(self, moves: Sequence[MoveLike], start: int | None = None, *, commute: bool = False,
-               bound: float = INF) -> "Schedule | None":
-        """The cheapest schedule that performs `moves` from raw state `start` (default: the table's
-        start). With `commute`, adjacent opposite-face turns may be swapped. Returns None if no
-        schedule costs less than `bound`; raises ScheduleError if none exists at all."""
-        t = self.table
-        nc = self.nc
-        mv = tuple(m if isinstance(m, int) else (m if isinstance(m, Move) else Move.parse(str(m))).index
-                   for m in moves)
-        blocks = Blocks.of(mv, commute)
-        # progress states: (block, mask of done moves in the block)
-        prog: list[tuple[int, int]] = []
-        pid: dict[tuple[int, int], int] = {}
-        for b, blk in enumerate(blocks.blocks):
-            for mask in range(1 << len(blk)) if len(blk) > 1 else (0,):
-                if mask != (1 << len(blk)) - 1:
-                    pid[(b, mask)] = len(prog)
-                    prog.append((b, mask))
-        goal = len(prog)
-        # per progress: list of (move index, next progress) and the remaining lower bound
-        nxt: list[list[tuple[int, int]]] = []
-        rest: list[float] = []
-        for b, mask in prog:
-            blk = blocks.blocks[b]
-            opts = []
-            for j, i in enumerate(blk):
-                if mask & (1 << j):
-                    continue
-                m2 = mask | (1 << j)
-                if m2 == (1 << len(blk)) - 1:
-                    p2 = pid.get((b + 1, 0), goal)
-                else:
-                    p2 = pid[(b, m2)]
-                opts.append((mv[i], p2))
-            nxt.append(opts)
-            left_moves = [mv[i] for j, i in enumerate(blk) if not mask & (1 << j)]
-            left_moves += [mv[i] for blk2 in blocks.blocks[b + 1:] for i in blk2]
-            try:
-                rest.append(sum(self.lower[m % 3 + 1] for m in left_moves))
-            except KeyError as exc:
-                raise ScheduleError(f"the profile allows no wrist roll for a turn of {exc.args[0]} "
-                                    "quarter turns") from None
-        rest.append(0.0)
-        start = t.start_state if start is None else start
-        if not mv:
-            return Schedule(self, start, (), 0.0, mv)
-        base = N_FREE + t.n_states
-        f0 = self.free_of(start)
-        o0, l0, r0 = t.split(start)
-        if f0 is not None:
-            n0 = f0
-        elif status_mode(l0) == CLOSED and status_mode(r0) == CLOSED:
-            n0 = N_FREE + start
-        else:
-            raise ScheduleError(f"cannot schedule from [{t.describe(start)}]: a gripper is neither "
-                                "closed nor at home")
-        k0 = n0
-        g: dict[int, float] = {k0: 0.0}
-        back: dict[int, tuple[int, tuple]] = {}
-        heap = [(rest[0], 0.0, k0)]
-        pre_cost, tail, away_s, open_s = self.pre, self.tail, self.away_s, self.open_s
-        push = heapq.heappush
-        pop = heapq.heappop
-        succ = t.successors
-        bound_eps = bound - 1e-9
-
-        def relax(key: int, cost: float, p: int, frm: int, how: tuple) -> None:
-            if cost < g.get(key, INF):
-                f = cost + rest[p]
-                if f < bound_eps:
-                    g[key] = cost
-                    back[key] = (frm, how)
-                    push(heap, (f, cost, key))
-
-        while heap:
-            f, cost, key = pop(heap)
-            if cost > g[key]:
-                continue
-            p, node = divmod(key, base)
-            if p == goal:
-                path = []
-                while key != k0:
-                    frm, how = back[key]
-                    path.append(how)
-                    key = frm
-                path.reverse()
-                return Schedule(self, start, tuple(path), cost, mv)
-            pk = p * base
-            if node < N_FREE:
-                o, yarm, gy, cls = _free_split(node)
-                c1 = cost + pre_cost[cls] + tail
-                for g2, cfg in self.close_targets(yarm, gy):
-                    relax(pk + N_FREE + o * nc + cfg, c1, p, key, ("close", 1 - yarm, g2))
-                if cls == OPENED:
-                    relax(key + 1, cost + away_s, p, key, ("away", 1 - yarm))
-                else:
-                    raw = t.state(o, *((status(CLOSED, gy), AWAY) if yarm == 0 else (AWAY, status(CLOSED, gy))))
-                    for e in succ(raw):
-                        if e.kind == K_REORIENT:
-                            o2, sl, sr = t.split(e.target)
-                            relax(pk + _free_id(o2, yarm, status_grasp(sr if yarm else sl), AWAY_CLS),
-                                  cost + e.duration, p, key, ("reorient", e.edge))
-            else:
-                state = node - N_FREE
-                opts = nxt[p]
-                for e in self.turn_edges(state):
-                    for m, p2 in opts:
-                        if e.move == m:
-                            relax(p2 * base + N_FREE + e.target, cost + e.duration, p2, key, ("turn", e.edge))
-                o, sl, sr = t.split(state)
-                for arm, other in ((0, sr), (1, sl)):
-                    # `arm` opens while the other holds alone (if the table allows it)
-                    cfg = state % nc
-                    for e in range(t.offsets[cfg], t.offsets[cfg + 1]):
-                        if t._c.kind[e] == K_OPEN and t._c.gripper[e] == arm:
-                            relax(pk + _free_id(o, 1 - arm, status_grasp(other), OPENED), cost + open_s, p,
-                                  key, ("open", arm))
-                            break
-        if bound == INF:
-            raise ScheduleError("no motion schedule performs these turns with this robot profile")
+            return free_id(o, 1, status_grasp(right), AWAY_CLS)
         return None
 
 
+# -- schedules ---------------------------------------------------------------------------------------
+
+class Replay(NamedTuple):
+    """A schedule expanded on the raw table."""
+
+    edges: tuple[Edge, ...]
+    end_state: int
+    moves: tuple[int, ...]
+    """The move indices in the order the schedule performs them."""
+
+
+@dataclass(frozen=True)
 class Schedule:
-    """A cheapest schedule found by `Scheduler.search`: macro steps and their total cost."""
+    """A motion schedule of a face-turn sequence: its steps from raw state `start` and what it costs
+    (`cost`: seconds until right after the last turn, pre-touch scans included when the graph has
+    them)."""
 
-    def __init__(self, scheduler: Scheduler, start: int, steps: tuple, cost: float, moves: tuple[int, ...]):
-        self.scheduler = scheduler
-        self.start = start
-        self.steps = steps
-        self.cost = cost
-        self.moves = moves
+    graph: FreeGraph = field(repr=False, compare=False)
+    start: int
+    steps: tuple[Step, ...]
+    cost: float
+    moves: tuple[int, ...]
+    """The task sequence scheduled (the schedule may perform commuting turns in another order)."""
 
     @property
     def turns(self) -> tuple[int, ...]:
         """The move indices in the order the schedule performs them."""
-        t = self.scheduler.table
-        out = []
-        for how in self.steps:
-            if how[0] == "turn":
-                kind, _, _, _, _, direction, angle = t.edge(how[1])
-                out.append(how[1])
-        return tuple(out)
+        return self.replay.moves
 
     def edges(self) -> tuple[list[Edge], int, list[int]]:
-        """Replay the macro steps on the raw table: (edges, end state, performed move indices)."""
-        t = self.scheduler.table
+        """(edges, end state, performed move indices) of the replay on the raw table."""
+        r = self.replay
+        return list(r.edges), r.end_state, list(r.moves)
+
+    @cached_property
+    def replay(self) -> Replay:
+        """The steps expanded into table edges (every step must be an edge sequence of the table)."""
+        t = self.graph.table
         state = self.start
         edges: list[Edge] = []
         performed: list[int] = []
@@ -309,7 +276,7 @@ class Schedule:
                     continue
                 if edge is not None and e.edge != edge:
                     continue
-                if grasp is not None and t._c.grasp[e.edge] != grasp:
+                if grasp is not None and t.columns.grasp[e.edge] != grasp:
                     continue
                 edges.append(e)
                 if e.kind == K_TURN:
@@ -318,18 +285,16 @@ class Schedule:
                 return
             raise AssertionError(f"schedule replay: no {kind} edge for arm {arm} from [{t.describe(state)}]")
 
-        via_home = self.scheduler.via_home
-        for how in self.steps:
-            op = how[0]
-            if op == "close":
-                _, arm, g2 = how
-                s = t.split(state)[1 + arm]
-                if s != AWAY:
+        via_home = self.graph.via_home
+        for step in self.steps:
+            if isinstance(step, Close):
+                arm, g2 = step
+                if t.split(state)[1 + arm] != AWAY:
                     take(K_RETREAT, arm)
                     if status_grasp(t.split(state)[1 + arm]) == g2:
-                        # back onto the pose it just let go (after a half turn that left the grasp
-                        # as it was, when a commuted block puts two turns of one face together):
-                        # already at that pre-grasp pose; the schedule's cost counted a reposition
+                        # back onto the pose it just let go: no move between pre-grasp poses. The
+                        # programme never chooses this (a second turn without opening is cheaper);
+                        # it is here so that any step list replays.
                         pass
                     elif via_home:
                         take(K_TRANSIT, arm, -1)
@@ -340,15 +305,19 @@ class Schedule:
                     take(K_TRANSIT, arm, g2)
                 take(K_APPROACH, arm, g2)
                 take(K_CLOSE, arm, g2)
-            elif op == "away":
-                take(K_RETREAT, how[1])
-                take(K_TRANSIT, how[1], -1)
-            elif op == "open":
-                take(K_OPEN, how[1])
-            else:  # turn / reorient: a configuration edge id
-                kind = t._c.kind[how[1]]
-                take(kind, t._c.gripper[how[1]], edge=how[1])
-        return edges, state, performed
+            elif isinstance(step, GoHome):
+                take(K_RETREAT, step.arm)
+                take(K_TRANSIT, step.arm, -1)
+            elif isinstance(step, Open):
+                take(K_OPEN, step.arm)
+            else:  # Turn / Reorient: a configuration edge id
+                cols = t.columns
+                take(cols.kind[step.edge], cols.gripper[step.edge], edge=step.edge)
+        return Replay(tuple(edges), state, tuple(performed))
+
+    def replayed_cost(self) -> float:
+        """What the replayed edges cost (equal to `cost` for the programme's schedules)."""
+        return schedule_cost(self.graph.table, self.replay.edges, self.graph.pretouch)
 
 
 def schedule_cost(table: TransitionTable, edges: Sequence[Edge], pretouch: bool = True) -> float:

@@ -7,7 +7,12 @@ A planner is a function::
 `model` is a `rubikbot.motion.model.RobotModel`, `cube` the starting `Cube`, `turns` the task plan
 (face turns; planners that choose their own face turns may ignore it, the fsm calls the solver when it
 is None). With `pretouch=True` (the default) a `pretouch` action precedes every approach. Planners
-never import backends. Every plan they return passes `rubikbot.motion.validate.validate`.
+never import backends. Every plan they return passes `rubikbot.motion.validate.validate`; what a
+planner reports about its search is on `Plan.stats`.
+
+Each planner module declares the keyword options its `plan` takes beyond the common ones in
+`OPTIONS` (a frozenset of names, e.g. ``"time_budget"``); `options(name)` returns it, so callers pass
+an option only to planners that take it.
 """
 
 from __future__ import annotations
@@ -32,6 +37,13 @@ class PlannerError(ValueError):
 
 def names() -> list[str]:
     return sorted(PLANNERS)
+
+
+def options(name: str) -> frozenset[str]:
+    """The keyword options planner `name` takes beyond the common ones (UnknownPlannerError if none
+    is registered under that name)."""
+    fn = get(name)
+    return getattr(importlib.import_module(fn.__module__), "OPTIONS", frozenset())
 
 
 def get(name: str) -> Callable:

@@ -1,4 +1,4 @@
-"""The paper's finite-state-machine motion planner (planner "fsm"; DESIGN §6, paper §II).
+"""The paper's finite-state-machine motion planner (planner "fsm"; docs/motion.md "Planners", the paper's §II).
 
 Constraints 1-4 of the paper, exactly:
 1. after each face turn the turning gripper returns to its home pose;
@@ -26,6 +26,9 @@ from rubikbot.motion.orientation import normal_of
 from rubikbot.motion.plan import GRIPPERS, Action, Plan
 from rubikbot.motion.planners import PlannerError
 
+
+OPTIONS = frozenset({"max_length", "timeout"})
+"""The keyword options `plan` takes beyond the common ones."""
 
 TURN_ANGLES = {1: (90,), 3: (-90,), 2: (180, -180)}
 

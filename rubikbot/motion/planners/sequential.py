@@ -1,17 +1,20 @@
-"""The `sequential-optimal` planner (DESIGN §6): the solver's first solution, then the cheapest motions
+"""The `sequential-optimal` planner (docs/joint.md): the solver's first solution, then the cheapest motions
 for that fixed face-turn sequence — an exact shortest path over the compiled transition table
 (`rubikbot.motion.macro`). No re-ordering, no other solutions: the honest middle baseline between the
 paper's FSM and the joint planner."""
 
 from __future__ import annotations
 
-from typing import Iterable
+from typing import Any, Iterable, Mapping
 
-from rubikbot.cube import Cube, Move, MoveLike, parse_moves
+from rubikbot.cube import Cube, Move, MoveLike
 from rubikbot.motion.compiler import expand_actions
 from rubikbot.motion.plan import Plan
 from rubikbot.motion.planners import PlannerError
-from rubikbot.motion.schedule import Schedule, ScheduleError
+from rubikbot.motion.schedule import Schedule, ScheduleError, move_indices
+
+OPTIONS = frozenset({"max_length", "timeout"})
+"""The keyword options `plan` takes beyond the common ones."""
 
 _PLANNERS: dict = {}
 
@@ -29,13 +32,13 @@ def macro_planner(model, pretouch: bool = True):
 
 
 def plan_of(name: str, model, schedule: Schedule, cube: Cube | None, scramble: str | None,
-            pretouch: bool) -> Plan:
+            pretouch: bool, stats: Mapping[str, Any] | None = None) -> Plan:
     """A Plan from a schedule: replay its macro steps into table edges, then into actions."""
-    table = model.table
-    edges, _, performed = schedule.edges()
-    actions, _ = expand_actions(table, schedule.start, edges, pretouch=pretouch)
-    return Plan(planner=name, robot=model.profile.name, turns=tuple(str(Move.from_index(m)) for m in performed),
-                actions=tuple(actions), scramble=scramble, facelets=cube.facelets if cube is not None else None)
+    replay = schedule.replay
+    actions, _ = expand_actions(model.table, schedule.start, replay.edges, pretouch=pretouch)
+    return Plan(planner=name, robot=model.profile.name, turns=tuple(str(Move.from_index(m)) for m in replay.moves),
+                actions=tuple(actions), scramble=scramble, facelets=cube.facelets if cube is not None else None,
+                stats=stats or {})
 
 
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
@@ -48,7 +51,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         from rubikbot.solver import solve
 
         turns = solve(cube, max_length=max_length, timeout=timeout).moves
-    moves = [m.index for m in parse_moves(turns)]
+    moves = move_indices(turns)
     try:
         sched = macro_planner(model, pretouch).schedule(moves)
     except ScheduleError as exc:
