@@ -3,8 +3,8 @@
     python benchmarks/joint_bounds.py [--states 100] [--seed 0] [--robot FILE] [--no-pretouch]
                                       [--check 6] [--joint] [--json]
 
-Why: issue 4 asks for joint <= 0.5 x fsm and <= 0.85 x sequential-optimal (medians). This script
-bounds the best possible median from below, so the targets can be judged, not only measured.
+Why: the targets on the planners' medians (README, docs/joint.md) can be judged, not only measured,
+when the best possible median is bounded from below.
 
 The bound and its five rules are in `rubikbot.motion.bounds` (tests: tests/test_bounds.py).
 

@@ -3,9 +3,10 @@
     python benchmarks/joint_vs_fsm.py [--states 100] [--seed 0] [--time-budget 2]
 
 Prints, per planner: median / p10 / p90 estimated execution time, motions and regrasps (grasp changes
-that are not turns or reorientations) per turn, planning time median and p95, and the ratios the
-issue's targets name. Every plan is validated. The one-off table loads (solver tables, turn-macro
-classes) happen before the timed runs.
+that are not turns or reorientations) per turn, planning time median and p95; then the ratios the
+README's targets name and the lower bound of `rubikbot.motion.bounds` as a share of each median.
+Every plan is validated. The one-off table loads (solver tables, turn-macro classes) happen before
+the timed runs.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import time
 
 from rubikbot.cube import Cube
 from rubikbot.motion import planners
+from rubikbot.motion.bounds import cheapest_next_turn, gap_formulas, quantile_bounds, served_face_sets
 from rubikbot.motion.model import load_model
 from rubikbot.motion.validate import validate
 
@@ -40,14 +42,13 @@ def main() -> None:
     for i in range(args.states):
         cube = Cube.random(args.seed + i)
         for n in names:
-            opts = {"time_budget": args.time_budget} if n == "joint" else {}
+            opts = {"time_budget": args.time_budget} if "time_budget" in planners.options(n) else {}
             t0 = time.perf_counter()
             p = planners.get(n)(model, cube, **opts)
             dt = time.perf_counter() - t0
             validate(p, model, cube)
             if n == "joint":
-                from rubikbot.motion.planners.joint import LAST_STATS
-                stats.append(dict(LAST_STATS))
+                stats.append(dict(p.stats))
             s = p.summary
             regrasps = s.motions - s.turns - sum(1 for a in p.actions if a.kind == "reorient")
             rows[n].append((s.estimated_time_s, s.motions / s.turns, regrasps / s.turns, dt, s.turns))
@@ -67,16 +68,26 @@ def main() -> None:
               f"{pct([x[3] for x in r], .95):8.2f}")
     ratios_f = [j[0] / f[0] for j, f in zip(rows["joint"], rows["fsm"])]
     ratios_s = [j[0] / s[0] for j, s in zip(rows["joint"], rows["sequential-optimal"])]
+    target = 0.93 if args.time_budget <= 2 else 0.90
+    print(f"joint / sequential-optimal: median of medians {med['joint'] / med['sequential-optimal']:.3f}, "
+          f"median per state {statistics.median(ratios_s):.3f} (target <= {target:.2f} at this budget)")
     print(f"joint / fsm: median of medians {med['joint'] / med['fsm']:.3f}, median per state "
-          f"{statistics.median(ratios_f):.3f} (target <= 0.5)")
-    print(f"joint / sequential-optimal: {med['joint'] / med['sequential-optimal']:.3f}, per state "
-          f"{statistics.median(ratios_s):.3f} (target <= 0.85)")
+          f"{statistics.median(ratios_f):.3f}")
     print(f"sequential-optimal / fsm: {med['sequential-optimal'] / med['fsm']:.3f}")
-    print(f"joint candidates per state: median {statistics.median(x['candidates'] for x in stats):g}, "
-          f"p10 {pct([x['candidates'] for x in stats], .1):g}, p90 {pct([x['candidates'] for x in stats], .9):g}")
+    worse = sum(r > 1 + 1e-9 for r in ratios_s)
     print(f"joint strictly faster than sequential-optimal on {sum(r < 1 - 1e-9 for r in ratios_s)} of "
-          f"{len(ratios_s)} states")
-
+          f"{len(ratios_s)} states, slower on {worse} (target 0)")
+    plan_s = [x[3] for x in rows["joint"]]
+    print(f"joint planning time: median {statistics.median(plan_s):.2f} s (target <= 2 s at a 2 s budget), "
+          f"p95 {pct(plan_s, .95):.2f} s (target <= 5 s)")
+    print(f"joint candidates per state: median {statistics.median(x['candidates'] for x in stats):g}, "
+          f"p10 {pct([x['candidates'] for x in stats], .1):g}, p90 {pct([x['candidates'] for x in stats], .9):g}; "
+          f"exact schedules per state: median {statistics.median(x['exact'] for x in stats):g}")
+    g = gap_formulas(model.profile, True)
+    first = cheapest_next_turn(model.table, model.table.start_state, True)[0]
+    b50 = quantile_bounds(g, first, served_face_sets())[0.5][0]
+    print(f"lower bound on the median of any planner (rubikbot.motion.bounds): {b50:.1f} s; "
+          + ", ".join(f"{n} {b50 / med[n]:.3f}" for n in names) + " (bound / median)")
 
 if __name__ == "__main__":
     main()

@@ -31,6 +31,9 @@ from rubikbot.console import die
 @click.option("--protocol", metavar="M-N", default=None,
               help="Rubiks-M-N benchmark (Yang et al.): M trials (at most 100,000) of one fixed sequence of "
                    "N random turns (at most 10,000).")
+@click.option("--time-budget", default=None, type=click.FloatRange(min=0, min_open=True), metavar="S",
+              help="Seconds the planner may search (planners that take a budget: joint; default 2). Off a "
+                   "terminal, planning a long sequence reports its progress on stderr every 10 %.")
 @click.option("--gui", is_flag=True, help="pybullet: show the simulation in a window (needs a display).")
 @click.option("--record", "record_dir", metavar="DIR", default=None,
               help="pybullet: save a PNG frame per action and a contact sheet in DIR "
@@ -38,7 +41,7 @@ from rubikbot.console import die
 def simulate(cube: str | None, backend_name: str, planner_name: str | None, robot: str | None,
              trials: int | None, seed: int, no_pretouch: bool, no_errors: bool, workers: int,
              as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None,
-             gui: bool, record_dir: str | None) -> None:
+             time_budget: float | None, gui: bool, record_dir: str | None) -> None:
     """Execute CUBE's plan (scramble or facelets) many times and report success and timing.
 
     Each trial samples the robot profile's error model (arm actuation error, slip of the cube in the
@@ -113,13 +116,23 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             + (f" (got {', '.join(sources)})" if sources else ""))
     if plan_file and planner_name:
         die("--planner does not apply to --plan FILE (the plan is already made)")
+    if plan_file and time_budget is not None:
+        die("--time-budget does not apply to --plan FILE (the plan is already made)")
     planner_name = planner_name or "fsm"
     planner = None
+    planner_opts: dict = {}
     if not plan_file:
         try:
             planner = planners.get(planner_name)
         except planners.UnknownPlannerError as exc:
             die(str(exc))
+        takes = planners.options(planner_name)
+        if time_budget is not None:
+            if "time_budget" not in takes:
+                die(f"--time-budget does not apply to planner {planner_name}")
+            planner_opts["time_budget"] = time_budget
+        if "progress" in takes:
+            planner_opts["progress"] = _PercentLines(f"planning {planner_name}")
     protocol_mn = None
     if protocol:
         try:
@@ -189,7 +202,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             what = f"planning {planner_name}" + (f" ({len(turns)} turns)" if turns else "")
             try:
                 with progress(what, None):  # a long protocol sequence takes tens of seconds
-                    plan = planner(model, known, turns, pretouch=not no_pretouch, scramble=scramble)
+                    plan = planner(model, known, turns, pretouch=not no_pretouch, scramble=scramble,
+                                   **planner_opts)
             except ValueError as exc:  # PlannerError and friends
                 die(f"planner {planner_name}: {exc}", exit_code=1)
             except AssertionError as exc:  # a planner's own consistency check: its bug, said in one line
@@ -254,6 +268,27 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                         title=f"{plan.planner} on {backend_name}")
         except OSError as exc:
             die(f"cannot write {plot}: {exc.strerror or exc}")
+
+
+class _PercentLines:
+    """A planner's `progress(done, total)` off a terminal: one line on stderr per 10 % of a long
+    sequence (on a terminal the pulsing bar of `console.progress` shows the time instead)."""
+
+    MIN_TOTAL = 200      # shorter sequences plan in well under a minute: no lines
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+        self.shown = 0
+
+    def __call__(self, done: int, total: int) -> None:
+        from rubikbot.console import is_interactive
+
+        if total < self.MIN_TOTAL or is_interactive():
+            return
+        tenth = 10 * (done + 1) // total
+        if tenth > self.shown:
+            self.shown = tenth
+            click.echo(f"{self.what}: {10 * tenth} % ({done + 1}/{total} steps)", err=True)
 
 
 def _physical_figures(reports, plan) -> dict:

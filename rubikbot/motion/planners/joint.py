@@ -27,7 +27,7 @@ from __future__ import annotations
 import heapq
 import time
 from dataclasses import asdict, dataclass
-from typing import Iterable, Iterator
+from typing import Callable, Iterable, Iterator
 
 from rubikbot.cube import Cube, MoveLike
 from rubikbot.limits import Budget
@@ -37,7 +37,7 @@ from rubikbot.motion.plan import Plan
 from rubikbot.motion.planners.sequential import PlannerError, macro_planner, plan_of
 from rubikbot.motion.schedule import Schedule, ScheduleError, move_indices
 
-OPTIONS = frozenset({"time_budget", "max_length", "timeout", "slack", "cost_search_share"})
+OPTIONS = frozenset({"time_budget", "max_length", "timeout", "slack", "cost_search_share", "progress"})
 """The keyword options `plan` takes beyond the common ones (the CLI passes only these)."""
 
 SCREEN_BEAM = 8         # quick pricing of every candidate: nodes kept per layer / entries per turn
@@ -121,11 +121,13 @@ class Screen:
 
 # -- stages ------------------------------------------------------------------------------------------
 
-def first_schedule(mp: MacroPlanner, moves: tuple[int, ...]) -> tuple[Schedule, float]:
-    """The exact schedule of `moves` with its commuting re-orderings, and the seconds it took."""
+def first_schedule(mp: MacroPlanner, moves: tuple[int, ...], budget: Budget | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> tuple[Schedule, float]:
+    """The exact schedule of `moves` with its commuting re-orderings (once `budget`, if given, runs out:
+    the beam fallback of `MacroPlanner.cost`), and the seconds it took."""
     t0 = time.perf_counter()
     try:
-        best = mp.schedule(moves, commute=True)
+        best = mp.schedule(moves, commute=True, budget=budget, on_layer=progress)
     except ScheduleError as exc:
         raise PlannerError(str(exc)) from None
     assert best is not None
@@ -189,13 +191,17 @@ def schedule_best(best: Schedule, ranked: list[tuple[int, ...]], beam: ExactPric
                   budget: Budget, reserve_s: float, exact_s: float, stats: JointStats,
                   also: list[tuple[int, ...]] = (), done: Iterable[tuple[int, ...]] = ()) -> Schedule:
     """The cheapest schedule of `best` and the `ranked` sequences: the first `FINAL_TOP` with the beam
-    pricer, the winner exactly, then the others exactly (ranked first, then `also`), each while
-    another exact schedule (about `exact_s` seconds) fits before `reserve_s` of the budget is left."""
+    pricer while another fits in the budget, the winner exactly, then the others exactly (ranked
+    first, then `also`), each while another exact schedule (about `exact_s` seconds) fits before
+    `reserve_s` of the budget is left."""
     chosen = None
+    beam_s = 0.0
     for cand in ranked[:FINAL_TOP]:
-        if budget.expired() and chosen is not None:
+        if budget.remaining() < beam_s:
             break
+        t0 = time.perf_counter()
         sched = beam.schedule(cand, bound=best.cost)
+        beam_s = time.perf_counter() - t0
         if sched is not None and sched.cost < best.cost - 1e-9:
             best, chosen = sched, cand
     priced = set(done)
@@ -221,11 +227,14 @@ def schedule_best(best: Schedule, ranked: list[tuple[int, ...]], beam: ExactPric
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
          timeout: float = 10.0, time_budget: float = 2.0, slack: int = 4,
-         cost_search_share: float = COST_SEARCH_SHARE) -> Plan:
+         cost_search_share: float = COST_SEARCH_SHARE,
+         progress: Callable[[int, int], None] | None = None) -> Plan:
     """The fastest plan found for `cube` within `time_budget` seconds (see the module docstring).
 
     `turns`, when given, is one more candidate (e.g. a task plan from the command line); with no
-    cube, only that sequence (and its re-orderings) is planned.
+    cube, only that sequence (and its re-orderings) is planned: exactly, unless `time_budget` runs out
+    first (a sequence of thousands of turns), when the rest is planned with a narrow beam.
+    `progress(done, total)` is called as the first sequence's turns are planned.
     """
     from rubikbot.solver import NoSolutionError, solve
 
@@ -243,7 +252,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
             pool.add(solve(cube, max_length=max_length, timeout=timeout).moves)
         except NoSolutionError as exc:
             raise PlannerError(str(exc)) from None
-    best, exact_s = first_schedule(mp, pool.moves[0])
+    best, exact_s = first_schedule(mp, pool.moves[0], budget if cube is None else None, progress)
     stats = JointStats(exact=1, first_solution_cost_s=round(best.cost, 3))
     if cube is not None and not cube.is_solved():
         screen = Screen(QuickPricer(mp, beam=SCREEN_BEAM, fan=SCREEN_FAN), REFINE_TOP)

@@ -5,7 +5,7 @@ paper's FSM and the joint planner."""
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 from rubikbot.cube import Cube, Move, MoveLike
 from rubikbot.motion.compiler import expand_actions
@@ -13,7 +13,7 @@ from rubikbot.motion.plan import Plan
 from rubikbot.motion.planners import PlannerError
 from rubikbot.motion.schedule import Schedule, ScheduleError, move_indices
 
-OPTIONS = frozenset({"max_length", "timeout"})
+OPTIONS = frozenset({"max_length", "timeout", "progress"})
 """The keyword options `plan` takes beyond the common ones."""
 
 _PLANNERS: dict = {}
@@ -43,8 +43,9 @@ def plan_of(name: str, model, schedule: Schedule, cube: Cube | None, scramble: s
 
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
-         timeout: float = 10.0) -> Plan:
-    """The cheapest motions for `turns` (default: the solver's first solution of `cube`)."""
+         timeout: float = 10.0, progress: Callable[[int, int], None] | None = None) -> Plan:
+    """The cheapest motions for `turns` (default: the solver's first solution of `cube`);
+    `progress(done, total)` is called as the turns are planned."""
     if turns is None:
         if cube is None:
             raise PlannerError("the sequential-optimal planner needs a cube or a sequence of turns")
@@ -53,7 +54,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         turns = solve(cube, max_length=max_length, timeout=timeout).moves
     moves = move_indices(turns)
     try:
-        sched = macro_planner(model, pretouch).schedule(moves)
+        sched = macro_planner(model, pretouch).schedule(moves, on_layer=progress)
     except ScheduleError as exc:
         raise PlannerError(str(exc)) from None
     assert sched is not None
