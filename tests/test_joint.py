@@ -674,3 +674,39 @@ def test_exact_pricing_on_a_small_robot(small_model, moves, commute, pretouch):
 @example(moves=[16, 15, 17, 0], commute=False, pretouch=True)          # B2 B B' U: a run of three
 def test_exact_pricing_on_the_pr2(model, moves, commute, pretouch):
     check_exact_pricing(model, moves, commute, pretouch)
+
+
+# -- planner options and long sequences ---------------------------------------------------------------
+
+def test_planners_declare_their_options():
+    assert "time_budget" in planners.options("joint")
+    assert "time_budget" not in planners.options("fsm") | planners.options("sequential-optimal")
+    with pytest.raises(planners.UnknownPlannerError):
+        planners.options("nope")
+
+
+def test_time_budget_only_for_planners_that_take_it():
+    runner = CliRunner()
+    r = runner.invoke(main, ["plan", "R U", "--planner", "fsm", "--time-budget", "3"])
+    assert r.exit_code == 2 and "--time-budget does not apply to planner fsm" in r.output
+    r = runner.invoke(main, ["simulate", "R U", "--planner", "sequential-optimal", "--time-budget", "3"])
+    assert r.exit_code == 2 and "--time-budget does not apply to planner sequential-optimal" in r.output
+    r = runner.invoke(main, ["plan", "R U", "--planner", "fsm", "--json"])       # the default is no error
+    assert r.exit_code == 0, r.output
+    assert "planner_stats" not in json.loads(r.output)
+
+
+def test_long_sequences_report_progress_off_a_terminal_and_keep_the_budget():
+    """200 protocol turns: a line on stderr per 10 % (CliRunner's stderr is no terminal); the joint
+    planner with a tiny budget falls back to the beam after it and still makes a valid plan."""
+    runner = CliRunner()
+    r = runner.invoke(main, ["simulate", "--protocol", "1-200", "--planner", "sequential-optimal", "--json",
+                             "--no-errors"])
+    assert r.exit_code == 0, r.output
+    lines = [x for x in r.stderr.splitlines() if x.startswith("planning sequential-optimal:")]
+    assert [x.split(":")[1].split("%")[0].strip() for x in lines] == [str(10 * i) for i in range(1, 11)]
+    r = runner.invoke(main, ["simulate", "--protocol", "1-400", "--planner", "joint", "--time-budget", "0.2",
+                             "--json", "--no-errors"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["successes"] == 1 and doc["turns_planned"] == 400
