@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import random as _random
 from dataclasses import dataclass
-from enum import IntEnum
 from typing import Iterable, Sequence, Union
 
 FACES = "URFDLB"
@@ -28,15 +27,6 @@ CORNER_FACELETS = ((8, 9, 20), (6, 18, 38), (0, 36, 47), (2, 45, 11),
 EDGE_FACELETS = ((5, 10), (7, 19), (3, 37), (1, 46), (32, 16), (28, 25),
                  (30, 43), (34, 52), (23, 12), (21, 41), (50, 39), (48, 14))
 CENTRE_FACELETS = (4, 13, 22, 31, 40, 49)
-
-
-class Face(IntEnum):
-    U = 0
-    R = 1
-    F = 2
-    D = 3
-    L = 4
-    B = 5
 
 
 # ---------------------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Single-hand grasps of a parallel-jaw gripper on the cube (DESIGN §3, the paper's §II).
+"""Single-hand grasps of a parallel-jaw gripper on the cube (docs/motion.md "Grasps", the paper's §II).
 
 A grasp is given in the world frame: the gripper's heading ``h`` (the direction it points while
 approaching), its roll (which of the two axes perpendicular to ``h`` is the pinch axis ``p``), and a

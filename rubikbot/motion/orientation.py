@@ -1,7 +1,8 @@
 """World directions and the 24 orientations of the cube in the world.
 
-World frame (DESIGN §2): +x forward (away from the robot), +y to the robot's left, +z up. A direction
-is one of six unit vectors, named ``"+x" "-x" "+y" "-y" "+z" "-z"`` and indexed 0..5 in that order.
+World frame (docs/motion.md "Frames and names"): +x forward (away from the robot), +y to the robot's
+left, +z up. A direction is one of six unit vectors, named ``"+x" "-x" "+y" "-y" "+z" "-z"`` and
+indexed 0..5 in that order.
 
 An orientation is the rotation that carries the cube frame into the world frame. The cube frame is the
 world frame at the start: U at +z, F at -x (toward the robot), R at -y, L at +y, B at +x, D at -z.

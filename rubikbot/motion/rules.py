@@ -1,4 +1,4 @@
-"""The rules of DESIGN §4 as predicates on grasps (world frame), plus the grasp arithmetic of the
+"""The rules (docs/motion.md "Rules") as predicates on grasps (world frame), plus the grasp arithmetic of the
 paper's §II that `rubikbot grasps` prints.
 
 Every predicate is a pure function of grasps, the profile's rule parameters and world directions; the

@@ -1,4 +1,4 @@
-"""One validator for every plan (DESIGN §6): each transition is in the compiled table (with its
+"""One validator for every plan (docs/motion.md "Plans"): each transition is in the compiled table (with its
 duration), the cube is held at every step, and the turns replayed on the cube model solve it."""
 
 from __future__ import annotations
