@@ -386,7 +386,7 @@ def reference_schedule(graph, moves, *, commute: bool = False):
     node) on the compressed graph of `schedule.py` — free nodes and raw two-hand states — with the
     cheapest possible turn per remaining move as its admissible bound. Two turns in a row (a commuted
     block's same-face neighbours) are two turn edges from a two-hand state, with no open between."""
-    from rubikbot.motion.compiler import AWAY, CLOSED, K_OPEN, K_REORIENT, status, status_grasp, status_mode
+    from rubikbot.motion.compiler import AWAY, CLOSED, K_OPEN, K_REORIENT, status, status_grasp
     from rubikbot.motion.schedule import (AWAY_CLS, N_FREE, OPENED, Blocks, Close, GoHome, Open, Progress,
                                           Reorient, Schedule, Turn, free_id, free_split, move_indices)
 

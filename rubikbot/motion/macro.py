@@ -205,7 +205,6 @@ class MacroPlanner:
         key = (c, quarters)
         out = self._run_exits.get(key)
         if out is None:
-            cols = self.table.columns
             out = []
             for cost, steps, cfg, direction in self._run_partials(c, quarters):
                 for open_s, c2, opening in self._opens(cfg):
