@@ -198,6 +198,9 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             if hasattr(backend_cls, "inspect"):
                 # the robot reads the cube itself; it plans in each trial from what it saw
                 inspect = {"planner": planner_name, "pretouch": not no_pretouch}
+                if time_budget is not None:   # the backend plans inside each trial, with its defaults
+                    die(f"--time-budget does not apply with --backend {backend_name} and a CUBE (the robot "
+                        "plans from what it reads, with the planner's default budget)")
         if inspect is None:
             # the protocol's N turns are the task: no cube, so that a planner that chooses its own
             # face turns (joint) executes exactly those and not a shorter solution of the scramble
