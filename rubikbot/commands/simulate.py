@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from rubikbot.console import die
-from rubikbot.params import backend_choice, planner_choice
+from rubikbot.params import backend_choice, planner_choice, seconds_type
 
 
 @click.command()
@@ -36,6 +36,9 @@ from rubikbot.params import backend_choice, planner_choice
 @click.option("--table", "table", type=click.Choice(["rules", "validated"]), default=None,
               help="Transition table: 'rules' (the default) or 'validated' (needs a kinematics section; "
                    "docs/kinematics.md).")
+@click.option("--time-budget", default=None, type=seconds_type(), metavar="S",
+              help="Seconds the planner may search (planners that take a budget: joint; default 2). Off a "
+                   "terminal, planning a long sequence reports its progress on stderr every 10 %.")
 @click.option("--gui", is_flag=True, help="pybullet: show the simulation in a window (needs a display).")
 @click.option("--record", "record_dir", metavar="DIR", default=None,
               help="pybullet: save a PNG frame per action and a contact sheet in DIR "
@@ -43,7 +46,7 @@ from rubikbot.params import backend_choice, planner_choice
 def simulate(cube: str | None, backend_name: str, planner_name: str | None, robot: str | None,
              trials: int | None, seed: int, no_pretouch: bool, no_errors: bool, workers: int,
              as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None,
-             table: str | None, gui: bool, record_dir: str | None) -> None:
+             table: str | None, time_budget: float | None, gui: bool, record_dir: str | None) -> None:
     """Execute CUBE's plan (scramble or facelets) many times and report success and timing.
 
     Each trial samples the robot profile's error model (arm actuation error, slip of the cube in the
@@ -119,13 +122,23 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             + (f" (got {', '.join(sources)})" if sources else ""))
     if plan_file and planner_name:
         die("--planner does not apply to --plan FILE (the plan is already made)")
+    if plan_file and time_budget is not None:
+        die("--time-budget does not apply to --plan FILE (the plan is already made)")
     planner_name = planner_name or "fsm"
     planner = None
+    planner_opts: dict = {}
     if not plan_file:
         try:
             planner = planners.get(planner_name)
         except planners.UnknownPlannerError as exc:
             die(str(exc))
+        takes = planners.options(planner_name)
+        if time_budget is not None:
+            if "time_budget" not in takes:
+                die(f"--time-budget does not apply to planner {planner_name}")
+            planner_opts["time_budget"] = time_budget
+        if "progress" in takes:
+            planner_opts["progress"] = _PercentLines(f"planning {planner_name}")
     protocol_mn = None
     if protocol:
         try:
@@ -188,6 +201,9 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             if hasattr(backend_cls, "inspect"):
                 # the robot reads the cube itself; it plans in each trial from what it saw
                 inspect = {"planner": planner_name, "pretouch": not no_pretouch}
+                if time_budget is not None:   # the backend plans inside each trial, with its defaults
+                    die(f"--time-budget does not apply with --backend {backend_name} and a CUBE (the robot "
+                        "plans from what it reads, with the planner's default budget)")
         if inspect is None:
             # the protocol's N turns are the task: no cube, so that a planner that chooses its own
             # face turns (joint) executes exactly those and not a shorter solution of the scramble
@@ -195,7 +211,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             what = f"planning {planner_name}" + (f" ({len(turns)} turns)" if turns else "")
             try:
                 with progress(what, None):  # a long protocol sequence takes tens of seconds
-                    plan = planner(model, known, turns, pretouch=not no_pretouch, scramble=scramble)
+                    plan = planner(model, known, turns, pretouch=not no_pretouch, scramble=scramble,
+                                   **planner_opts)
             except ValueError as exc:  # PlannerError and friends
                 die(f"planner {planner_name}: {exc}", exit_code=1)
             except AssertionError as exc:  # a planner's own consistency check: its bug, said in one line
@@ -260,6 +277,27 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                         trial_times=[r.total_time_s for r in reports])
         except OSError as exc:
             die(f"cannot write {plot}: {exc.strerror or exc}")
+
+
+class _PercentLines:
+    """A planner's `progress(done, total)` off a terminal: one line on stderr per 10 % of a long
+    sequence (on a terminal the pulsing bar of `console.progress` shows the time instead)."""
+
+    MIN_TOTAL = 200      # shorter sequences plan in well under a minute: no lines
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+        self.shown = 0
+
+    def __call__(self, done: int, total: int) -> None:
+        from rubikbot.console import is_interactive
+
+        if total < self.MIN_TOTAL or is_interactive():
+            return
+        tenth = 10 * (done + 1) // total
+        if tenth > self.shown:
+            self.shown = tenth
+            click.echo(f"{self.what}: {10 * tenth} % ({done + 1}/{total} steps)", err=True)
 
 
 def _physical_figures(reports, plan) -> dict:
