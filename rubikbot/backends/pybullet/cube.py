@@ -34,6 +34,7 @@ PLASTIC_RGBA = (0.04, 0.04, 0.04, 1.0)
 
 GROUP_CUBE = 2     # collision group of the cubies
 GROUP_WORLD = 1    # grippers and table
+GROUP_ROBOT = 4    # a robot's arm links (they touch the cube only; pybullet ORs the group/mask tests)
 
 
 class CubeJammed(RuntimeError):

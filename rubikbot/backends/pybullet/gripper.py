@@ -63,6 +63,24 @@ class Gripper:
         self.grips: list[int] = []
         self.gripped: list[int] = []
         self.jaw_target = 0.05
+        self.mounted: tuple[int, int] | None = None
+
+    def mount(self, body: int, link: int, force: float = 5000.0) -> None:
+        """Fix the gripper rigidly to a robot link (its frame is the gripper frame) instead of driving
+        it through the world; the arm then carries it."""
+        p = self.p
+        p.removeConstraint(self.drive)
+        ls = p.getLinkState(body, link, computeForwardKinematics=1)
+        p.resetBasePositionAndOrientation(self.body, ls[4], ls[5])
+        p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
+        self.drive = p.createConstraint(body, link, self.body, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 0])
+        p.changeConstraint(self.drive, maxForce=force)
+        self.mounted = (body, link)
+
+    def masses(self) -> list[tuple[int, float]]:
+        """(link, mass) of the gripper's base (-1) and fingers."""
+        return [(link, self.p.getDynamicsInfo(self.body, link)[0])
+                for link in range(-1, self.p.getNumJoints(self.body))]
 
     # -- pose ----------------------------------------------------------------------------------------
 

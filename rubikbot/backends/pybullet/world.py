@@ -101,21 +101,29 @@ class World:
         self.sim_time = 0.0  # simulated seconds, physics steps plus kinematic (counted) time
         self._closed = False
         self.table = None
+        self.before_step: list = []
+        """Callables run before every physics step (e.g. the arms' counterbalance)."""
 
-    def add_table(self, top_z: float) -> int:
+    def add_table(self, top_z: float, centre=(0.0, 0.0), half_size=(0.4, 0.6)) -> int:
         """A static table top below the workspace (what a dropped cube falls onto)."""
         p = self.p
-        half = [0.4, 0.6, 0.02]
+        half = [half_size[0], half_size[1], 0.02]
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half)
         vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.42, 0.3, 1])
-        self.table = p.createMultiBody(0, col, vis, [0.0, 0.0, top_z - half[2]])
+        self.table = p.createMultiBody(0, col, vis, [float(centre[0]), float(centre[1]), top_z - half[2]])
+        from rubikbot.backends.pybullet.cube import GROUP_CUBE, GROUP_WORLD
+
+        p.setCollisionFilterGroupMask(self.table, -1, GROUP_WORLD, GROUP_WORLD | GROUP_CUBE)
         return self.table
 
     def step(self, n: int = 1, hook=None) -> None:
         """Step the physics n times; `hook()` is called before each step (to drive constraints)."""
         p = self.p
         dt = self.settings.time_step
+        before = self.before_step
         for _ in range(n):
+            for fn in before:
+                fn()
             if hook is not None:
                 hook()
             p.stepSimulation()

@@ -1,0 +1,507 @@
+"""The robot in the simulation: a URDF with two arms driven by joint position/velocity control.
+
+The robot is data (the profile's `kinematics` section: URDF, base pose, torso height, per arm its
+joint names, tool link and home configuration); nothing here names a PR2 joint. `ArmRobot` loads the
+URDF as a fixed-base multibody into the physics `World`, holds the torso, and drives each arm's joints
+with `POSITION_CONTROL` (target positions and velocities, forces capped at the URDF's effort limits).
+
+Inverse and forward kinematics run on a second, kinematic-only pybullet client with the same URDF
+(`KinematicModel`), so solving IK never disturbs the physics state.
+
+The arms are spring-counterbalanced on the real robot; here the counterbalance is modelled by
+compensating gravity on the robot's links exactly (the world then applies gravity only to the free
+bodies; see `World.gravity_bodies`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from rubikbot.backends.pybullet import geometry as g
+
+
+@dataclass(frozen=True)
+class ArmDescription:
+    """One arm of the robot: its joints (shoulder to wrist), the link whose frame is the tool frame
+    (x = approach direction h, y = pinch axis p, z = h x p, origin between the fingertips) and its
+    home configuration (radians, in joint order)."""
+
+    joints: tuple[str, ...]
+    tool_link: str
+    home: tuple[float, ...]
+    finger_joint: str | None = None
+    """The joint that opens the robot's own fingers; the URDF's mimic joints of it follow it through
+    gear constraints."""
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """What the simulator needs of a robot: where its URDF is and how it stands."""
+
+    name: str
+    urdf: Path
+    base_position: tuple[float, float, float]
+    base_yaw_deg: float
+    arms: Mapping[str, ArmDescription]
+    fixed_joints: Mapping[str, float]
+    """Joints held at a value during the whole run (the torso lift, the head), by name."""
+    cube_position: tuple[float, float, float]
+    """The cube's working position (its centre) in the world frame."""
+    camera_link: str | None = None
+    """The link of the head camera (its optical frame: z forward, x right, y down)."""
+    head_joints: tuple[str, str] | None = None
+    """Pan and tilt joints that point the head camera at the cube."""
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    lower: np.ndarray
+    upper: np.ndarray
+    effort: np.ndarray
+    velocity: np.ndarray
+
+    @property
+    def bounded(self) -> np.ndarray:
+        """Which joints have position limits (continuous joints have lower > upper in pybullet)."""
+        return self.lower <= self.upper
+
+    def within(self, q: np.ndarray, slack: float = 1e-6) -> bool:
+        b = self.bounded
+        return bool(np.all(~b | ((q >= self.lower - slack) & (q <= self.upper + slack))))
+
+    def wrap_near(self, q: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """Continuous joints moved by whole turns to lie within half a turn of `reference`."""
+        turns = np.round((q - reference) / (2 * math.pi))
+        return np.where(self.bounded, q, q - 2 * math.pi * turns)
+
+
+@dataclass(frozen=True)
+class IkSolution:
+    q: np.ndarray
+    position_error_m: float
+    rotation_error_rad: float
+    ok: bool
+    """Within tolerance and within the joint limits."""
+
+
+class KinematicModel:
+    """The robot's URDF in its own kinematic-only DIRECT client: IK and FK without touching physics."""
+
+    def __init__(self, robot: RobotDescription) -> None:
+        import pybullet
+        from pybullet_utils import bullet_client
+
+        from rubikbot.backends.pybullet.world import quiet_stdout
+
+        with quiet_stdout((1, 2)):
+            self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+            self.body = _load(self.p, robot)
+        self.index = _joint_index(self.p, self.body)
+        self.links = _link_index(self.p, self.body)
+        self.movable = [j for j in range(self.p.getNumJoints(self.body))
+                        if self.p.getJointInfo(self.body, j)[2] != self.p.JOINT_FIXED]
+        for name, value in robot.fixed_joints.items():
+            self.p.resetJointState(self.body, self.index[name], value)
+        self.position = {j: k for k, j in enumerate(self.movable)}
+
+    def set(self, joints: Sequence[int], q: Sequence[float]) -> None:
+        for j, v in zip(joints, q):
+            self.p.resetJointState(self.body, j, float(v))
+
+    def fk(self, joints: Sequence[int], q: Sequence[float], link: int) -> tuple[np.ndarray, np.ndarray]:
+        self.set(joints, q)
+        ls = self.p.getLinkState(self.body, link, computeForwardKinematics=1)
+        return np.array(ls[4]), g.matrix_from_quat(ls[5])
+
+    def ik(self, joints: Sequence[int], link: int, position, rotation, seeds: Sequence[Sequence[float]],
+           limits: "JointLimits", tolerance_m: float = 1e-4, tolerance_rad: float = 1e-3,
+           random_seeds: int = 12, rng: np.random.Generator | None = None) -> "IkSolution":
+        """Joint values of `joints` putting `link` at the pose, within `limits`.
+
+        Damped least squares (pybullet's IK with every other joint damped so that only the arm moves),
+        refined from each seed in turn, then from random configurations inside the limits; the first
+        solution within tolerance and limits wins (the seeds first, so the arm stays near where it is).
+        Continuous joints are wrapped to the turn nearest the first seed."""
+        p = self.p
+        target_q = g.quat_from_matrix(rotation)
+        cols = [self.position[j] for j in joints]
+        damping = [0.01 if j in set(joints) else 1000.0 for j in self.movable]
+        rng = rng or np.random.default_rng(0)
+        reference = np.asarray(seeds[0], float)
+        candidates = [np.asarray(s, float) for s in seeds]
+        lo = np.where(limits.bounded, limits.lower, -math.pi)
+        hi = np.where(limits.bounded, limits.upper, math.pi)
+        best = IkSolution(reference, math.inf, math.inf, False)
+        k = 0
+        while k < len(candidates) + random_seeds:
+            q = candidates[k] if k < len(candidates) else rng.uniform(lo, hi)
+            k += 1
+            for _ in range(12):
+                self.set(joints, q)
+                sol = p.calculateInverseKinematics(self.body, link, list(map(float, position)), target_q,
+                                                   jointDamping=damping, maxNumIterations=100,
+                                                   residualThreshold=1e-7)
+                q = limits.wrap_near(np.array([sol[c] for c in cols]), reference)
+                pos, rot = self.fk(joints, q, link)
+                e_pos = float(np.linalg.norm(pos - np.asarray(position)))
+                e_rot = g.rotation_angle(rot @ np.asarray(rotation).T)
+                if e_pos < tolerance_m and e_rot < tolerance_rad:
+                    break
+            ok = e_pos < tolerance_m and e_rot < tolerance_rad and limits.within(q)
+            if ok:
+                return IkSolution(q, e_pos, e_rot, True)
+            if limits.within(q) and e_pos + 0.05 * e_rot < best.position_error_m + 0.05 * best.rotation_error_rad:
+                best = IkSolution(q, e_pos, e_rot, False)
+        return best
+
+    def close(self) -> None:
+        try:
+            self.p.disconnect()
+        except Exception:  # pragma: no cover - already gone
+            pass
+
+
+@dataclass
+class Tracking:
+    """Arm tracking: distance between where the controller is told to put the tool and where it is."""
+
+    samples: int = 0
+    total_m: float = 0.0
+    max_m: float = 0.0
+
+    def add(self, error_m: float) -> None:
+        self.samples += 1
+        self.total_m += error_m
+        self.max_m = max(self.max_m, error_m)
+
+    @property
+    def mean_m(self) -> float:
+        return self.total_m / self.samples if self.samples else 0.0
+
+
+class Arm:
+    """One arm of the simulated robot: joints, limits, its tool link, and the commanded trajectory."""
+
+    def __init__(self, robot: "ArmRobot", name: str, desc: ArmDescription) -> None:
+        p = robot.p
+        self.robot = robot
+        self.name = name
+        self.desc = desc
+        missing = [j for j in desc.joints if j not in robot.index]
+        if missing:
+            raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no joint {missing[0]!r} in the URDF")
+        if desc.tool_link not in robot.links:
+            raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no link {desc.tool_link!r} in the URDF")
+        self.joints = [robot.index[j] for j in desc.joints]
+        self.tool = robot.links[desc.tool_link]
+        info = [p.getJointInfo(robot.body, j) for j in self.joints]
+        self.limits = JointLimits(np.array([i[8] for i in info]), np.array([i[9] for i in info]),
+                                  np.array([i[10] for i in info]), np.array([i[11] for i in info]))
+        self.home = np.array(desc.home, dtype=float)
+        self.command = self.home.copy()
+        self.command_velocity = np.zeros(len(self.joints))
+        self.tracking = Tracking()
+        self.fingers: list[int] = []
+        if desc.finger_joint is not None:
+            if desc.finger_joint not in robot.index:
+                raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no joint {desc.finger_joint!r} in the URDF")
+            mimics = [robot.index[j] for j, (lead, _m) in robot.mimics.items() if lead == desc.finger_joint]
+            self.fingers = [robot.index[desc.finger_joint], *mimics]
+
+    # -- state ---------------------------------------------------------------------------------------
+
+    def q(self) -> np.ndarray:
+        return np.array([s[0] for s in self.robot.p.getJointStates(self.robot.body, self.joints)])
+
+    def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        ls = self.robot.p.getLinkState(self.robot.body, self.tool, computeForwardKinematics=1)
+        return np.array(ls[4]), g.matrix_from_quat(ls[5])
+
+    def commanded_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.robot.kin.fk(self.joints, self.command, self.tool)
+
+    def tracking_error(self) -> float:
+        """How far (m) the tool is from where the commanded joints would put it."""
+        return float(np.linalg.norm(self.tool_pose()[0] - self.commanded_pose()[0]))
+
+    # -- control -------------------------------------------------------------------------------------
+
+    def reset(self, q: Sequence[float]) -> None:
+        """Put the arm at q at once (scene set-up only) and hold it there."""
+        q = np.asarray(q, dtype=float)
+        for j, v in zip(self.joints, q):
+            self.robot.p.resetJointState(self.robot.body, j, float(v), 0.0)
+        self.drive(q, np.zeros(len(q)))
+
+    def drive(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Position/velocity control toward (q, qd), each joint's force capped at its effort limit."""
+        self.command = np.asarray(q, dtype=float)
+        self.command_velocity = np.clip(qd, -self.limits.velocity, self.limits.velocity)
+        self.robot.p.setJointMotorControlArray(
+            self.robot.body, self.joints, self.robot.p.POSITION_CONTROL,
+            targetPositions=self.command.tolist(), targetVelocities=self.command_velocity.tolist(),
+            forces=self.limits.effort.tolist(),
+            positionGains=[self.robot.position_gain] * len(self.joints),
+            velocityGains=[self.robot.velocity_gain] * len(self.joints))
+
+    def ik(self, position, rotation, near: Sequence[float] | None = None, random_seeds: int = 12) -> IkSolution:
+        """Joints reaching the tool pose, from `near` (default: the current command) first, so that
+        the solution is the nearby one and wrist rolls stay continuous, then the home configuration,
+        then random configurations."""
+        first = self.command if near is None else np.asarray(near, float)
+        return self.robot.kin.ik(self.joints, self.tool, position, rotation, [first, self.home],
+                                 self.limits, random_seeds=random_seeds)
+
+    def set_fingers(self, angle: float) -> None:
+        """Drive the finger joint to `angle`; its mimics follow through the gear constraints."""
+        if not self.fingers:
+            return
+        p = self.robot.p
+        p.setJointMotorControl2(self.robot.body, self.fingers[0], p.POSITION_CONTROL, targetPosition=angle,
+                                force=self.robot.finger_force)
+
+
+class ArmRobot:
+    """The robot body in the physics world, its arms, and its kinematic twin."""
+
+    position_gain = 0.3
+    velocity_gain = 1.0
+    finger_force = 20.0
+
+    def __init__(self, world, desc: RobotDescription) -> None:
+        from rubikbot.backends.pybullet.world import quiet_stdout
+
+        self.world = world
+        self.p = p = world.p
+        self.desc = desc
+        with quiet_stdout((1, 2)):  # the URDF importer warns about frame links without inertia
+            self.body = _load(p, desc)
+        self.index = _joint_index(p, self.body)
+        self.links = _link_index(p, self.body)
+        for name in list(desc.fixed_joints) + list(desc.head_joints or ()):
+            if name not in self.index:
+                raise ValueError(f"{desc.urdf.name}: no joint {name!r} in the URDF")
+        self.kin = KinematicModel(desc)
+        self.mimics = _mimic_multipliers(desc.urdf)
+        n = p.getNumJoints(self.body)
+        movable = [j for j in range(n) if p.getJointInfo(self.body, j)[2] != p.JOINT_FIXED]
+        # no joint friction motors: only the controllers below act
+        p.setJointMotorControlArray(self.body, movable, p.VELOCITY_CONTROL, forces=[0.0] * len(movable))
+        for name, value in desc.fixed_joints.items():
+            self.hold(name, value)
+        self.arms = {name: Arm(self, name, a) for name, a in desc.arms.items()}
+        for arm in self.arms.values():
+            arm.reset(arm.home)
+            self._gear_fingers(arm)
+        self._filter_collisions()
+        self.counterbalanced = [(self.body, self._links_of_arms())]
+        self._finger_table = self._finger_openings()
+        self.head = self._point_head(np.asarray(desc.cube_position, float)) if desc.head_joints else None
+
+    def _filter_collisions(self) -> None:
+        """The arms' links collide with the cube only (never with the table, the mounted jaw model or
+        each other); the robot's own fingers, replaced by the jaw model, and the rest of the body
+        collide with nothing."""
+        from rubikbot.backends.pybullet.cube import GROUP_CUBE, GROUP_ROBOT
+
+        p = self.p
+        fingers = {j for arm in self.arms.values() for j in arm.fingers}
+        arm_links = {link for link, _m in self._links_of_arms()}
+        for link in range(-1, p.getNumJoints(self.body)):
+            if link in arm_links and link not in fingers:
+                p.setCollisionFilterGroupMask(self.body, link, GROUP_ROBOT, GROUP_CUBE)
+            else:
+                p.setCollisionFilterGroupMask(self.body, link, 0, 0)
+
+    def hold(self, joint: str, value: float) -> None:
+        j = self.index[joint]
+        self.p.resetJointState(self.body, j, value, 0.0)
+        self.p.setJointMotorControl2(self.body, j, self.p.POSITION_CONTROL, targetPosition=value,
+                                     force=self.p.getJointInfo(self.body, j)[10] or 100.0)
+
+    def _gear_fingers(self, arm: Arm) -> None:
+        """Tie each mimic finger joint to the driving one with a gear constraint (ratio from the URDF's
+        mimic multiplier: pybullet does not honour <mimic>)."""
+        p = self.p
+        if not arm.fingers:
+            return
+        lead = arm.fingers[0]
+        for j in arm.fingers[1:]:
+            ratio = self.mimic_ratio(j)
+            c = p.createConstraint(self.body, lead, self.body, j, p.JOINT_GEAR, [0, 0, 1], [0, 0, 0], [0, 0, 0])
+            # gear constraint: q_lead * gearRatio + q_child = 0 in pybullet's sign convention
+            p.changeConstraint(c, gearRatio=-ratio, maxForce=1000.0, erp=0.8)
+            p.setJointMotorControl2(self.body, j, p.VELOCITY_CONTROL, force=0.0)
+
+    def mimic_ratio(self, joint: int) -> float:
+        """The URDF's mimic multiplier of a finger joint (1 when it names none)."""
+        return self.mimics.get(self.p.getJointInfo(self.body, joint)[1].decode(), ("", 1.0))[1]
+
+    def _links_of_arms(self) -> list[tuple[int, float]]:
+        """(link, mass) of every link the arms carry (from their first joint outward)."""
+        p = self.p
+        parents = {j: p.getJointInfo(self.body, j)[16] for j in range(p.getNumJoints(self.body))}
+        roots = {arm.joints[0] for arm in self.arms.values()}
+        out = []
+        for link in range(p.getNumJoints(self.body)):
+            k = link
+            while k >= 0 and k not in roots:
+                k = parents[k]
+            if k in roots:
+                out.append((link, p.getDynamicsInfo(self.body, link)[0]))
+        return out
+
+    def counterbalance_bodies(self, bodies: Sequence[tuple[int, Sequence[tuple[int, float]]]]) -> None:
+        """Also carry the weight of these bodies' links (a gripper mounted on an arm)."""
+        self.counterbalanced.extend((b, list(links)) for b, links in bodies)
+
+    def counterbalance(self, g_z: float) -> None:
+        """Cancel gravity on the arms and what they carry (the robot's spring counterbalance): call
+        before each physics step. (pybullet's module functions are called directly: the bullet
+        client's per-call wrapper costs more than the call at this rate.)"""
+        import pybullet
+
+        cid = self.p._client
+        apply = pybullet.applyExternalForce
+        for body, links in self.counterbalanced:
+            arm_links = [link for link, _m in links if link >= 0]
+            coms = {link: st[0] for link, st in zip(arm_links, pybullet.getLinkStates(
+                body, arm_links, physicsClientId=cid))} if arm_links else {}
+            for link, mass in links:
+                com = coms[link] if link >= 0 else pybullet.getBasePositionAndOrientation(
+                    body, physicsClientId=cid)[0]
+                apply(body, link, (0.0, 0.0, -mass * g_z), com, pybullet.WORLD_FRAME, physicsClientId=cid)
+
+    # -- fingers -------------------------------------------------------------------------------------
+
+    def _finger_openings(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(finger angles, openings): how far each fingertip stands from the centre line (m) at each
+        angle of the driving finger joint, measured on the kinematic twin (0 when closed)."""
+        arm = next((a for a in self.arms.values() if a.fingers), None)
+        if arm is None:
+            return None
+        kin = self.kin
+        lead = arm.fingers[0]
+        info = kin.p.getJointInfo(kin.body, lead)
+        tips = [j for j in arm.fingers if not any(kin.p.getJointInfo(kin.body, k)[16] == j for k in arm.fingers)]
+        angles = np.linspace(max(0.0, info[8]), info[9], 40)
+        spans = []
+        for a in angles:
+            kin.set(arm.fingers, [a * self.mimic_ratio(j) if j != lead else a for j in arm.fingers])
+            pts = [np.array(kin.p.getLinkState(kin.body, j, computeForwardKinematics=1)[4]) for j in tips]
+            spans.append(float(np.linalg.norm(pts[0] - pts[-1])) if len(pts) > 1 else 0.0)
+        spans = np.array(spans)
+        return angles, (spans - spans[0]) / 2.0
+
+    def finger_angle(self, opening: float) -> float:
+        """The driving finger joint's angle that opens the robot's fingertips to `opening` (m from the
+        centre line), so the robot's own fingers show what the jaw model does."""
+        if self._finger_table is None:
+            return 0.0
+        angles, openings = self._finger_table
+        return float(np.interp(opening, openings, angles))
+
+    # -- head ----------------------------------------------------------------------------------------
+
+    def _point_head(self, target: np.ndarray) -> tuple[float, float]:
+        """Pan and tilt that point the camera's optical axis at `target` (Newton steps on the
+        kinematic twin), held in the physics."""
+        pan, tilt = self.desc.head_joints
+        joints = [self.kin.index[pan], self.kin.index[tilt]]
+        q = np.zeros(2)
+
+        def angles(q):
+            eye, forward, _up = self._camera_frame(joints, q)
+            d = target - eye
+            want = np.array([math.atan2(d[1], d[0]), math.atan2(d[2], math.hypot(d[0], d[1]))])
+            have = np.array([math.atan2(forward[1], forward[0]),
+                             math.atan2(forward[2], math.hypot(forward[0], forward[1]))])
+            return (want - have + math.pi) % (2 * math.pi) - math.pi
+
+        for _ in range(8):
+            e = angles(q)
+            if np.max(np.abs(e)) < 1e-5:
+                break
+            jac = np.zeros((2, 2))
+            for k in range(2):
+                dq = np.zeros(2)
+                dq[k] = 1e-4
+                jac[:, k] = (e - angles(q + dq)) / 1e-4
+            q = q + np.linalg.lstsq(jac, e, rcond=None)[0]
+        self.hold(pan, float(q[0]))
+        self.hold(tilt, float(q[1]))
+        return float(q[0]), float(q[1])
+
+    def _camera_frame(self, joints, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        link = self.kin.links[self.desc.camera_link]
+        pos, rot = self.kin.fk(joints, q, link)
+        return pos, rot[:, 2], -rot[:, 1]  # optical frame: z forward, y down
+
+    def look_at(self, target) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The head camera's (eye, forward, up) in the world, the head pointed at `target`."""
+        if self.desc.camera_link is None:
+            raise ValueError(f"{self.desc.name}: the robot description names no camera link")
+        if self.desc.head_joints:
+            self.head = self._point_head(np.asarray(target, dtype=float))
+        ls = self.p.getLinkState(self.body, self.links[self.desc.camera_link], computeForwardKinematics=1)
+        rot = g.matrix_from_quat(ls[5])
+        return np.array(ls[4]), rot[:, 2], -rot[:, 1]
+
+    def close(self) -> None:
+        self.kin.close()
+
+
+def _load(p, desc: RobotDescription) -> int:
+    yaw = math.radians(desc.base_yaw_deg)
+    return p.loadURDF(str(desc.urdf), list(desc.base_position), [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)],
+                      useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
+
+
+def _joint_index(p, body: int) -> dict[str, int]:
+    return {p.getJointInfo(body, j)[1].decode(): j for j in range(p.getNumJoints(body))}
+
+
+def _link_index(p, body: int) -> dict[str, int]:
+    return {p.getJointInfo(body, j)[12].decode(): j for j in range(p.getNumJoints(body))}
+
+
+def _mimic_multipliers(urdf: Path) -> dict[str, tuple[str, float]]:
+    """joint name -> (the joint it mimics, multiplier), from the URDF's <mimic> tags."""
+    import xml.etree.ElementTree as ET
+
+    out = {}
+    for joint in ET.parse(urdf).getroot().iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            out[joint.get("name")] = (mimic.get("joint"), float(mimic.get("multiplier", "1")))
+    return out
+
+
+def smooth(a: float) -> tuple[float, float]:
+    """A minimum-jerk time scaling s(a) on [0, 1] and its derivative ds/da (zero speed at both ends)."""
+    a = min(1.0, max(0.0, a))
+    return 10 * a ** 3 - 15 * a ** 4 + 6 * a ** 5, 30 * a ** 2 - 60 * a ** 3 + 30 * a ** 4
+
+
+def joint_path(start: np.ndarray, end: np.ndarray) -> Callable[[float], tuple[np.ndarray, np.ndarray]]:
+    """q(a), dq/da of a straight joint-space move with minimum-jerk timing (a in [0, 1])."""
+    delta = end - start
+
+    def at(a: float):
+        s, ds = smooth(a)
+        return start + delta * s, delta * ds
+
+    return at
+
+
+def robot_description(profile) -> RobotDescription | None:
+    """The robot of a profile's `kinematics` section, or None (the floating-gripper scene)."""
+    kinematics = getattr(profile, "kinematics", None)
+    if kinematics is None:
+        return None
+    raise NotImplementedError("the profile's kinematics section is read once the motion package has it")
