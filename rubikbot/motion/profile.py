@@ -125,6 +125,16 @@ class KinematicArm:
 
 
 @dataclass(frozen=True)
+class HeadCamera:
+    """The head camera the simulator inspects the cube with: its optical-frame link (z forward, y down)
+    and the pan and tilt joints that point it at the cube."""
+
+    link: str
+    pan_joint: str
+    tilt_joint: str
+
+
+@dataclass(frozen=True)
 class Kinematics:
     """The robot's kinematic model: the `kinematics` section of a profile (docs/kinematics.md)."""
 
@@ -146,6 +156,8 @@ class Kinematics:
     """Distance of the pre-grasp pose from the contact pose, back along the heading."""
     clearance_m: float
     """Minimum distance between bodies that counts as free (a safety margin)."""
+    camera: HeadCamera | None = None
+    """The head camera (pybullet backend's inspection); None: a fixed camera in front of the cube."""
 
     def arm(self, name: str) -> KinematicArm:
         return self.arms[ARMS.index(name)]
@@ -384,7 +396,7 @@ def profile_from_dict(data: Any, source: str = "<profile>") -> Profile:
 # -- the kinematics section ---------------------------------------------------------------------------
 
 KINEMATICS_KEYS = ("urdf", "base", "fixed_joints", "cube", "speed_scale", "acceleration_rad_s2",
-                   "pregrasp_m", "clearance_m", "arms")
+                   "pregrasp_m", "clearance_m", "arms", "camera")
 KINEMATIC_ARM_KEYS = ("urdf", "base", "joints", "tool_link", "tool_axes", "tool_offset_m", "home", "gripper",
                       "contact_links")
 URDF_PREFIXES = ("rubikbot:", "pybullet_data:")
@@ -529,6 +541,12 @@ def _kinematics(r: _Reader, kd: Mapping) -> Kinematics:
             tool_offset=_vector(r, am.get("tool_offset_m", [0, 0, 0]), f"{a}tool_offset_m", 3),  # type: ignore[arg-type]
             home=home, gripper=gripper, contact_links=_names(r, am.get("contact_links"), f"{a}contact_links"),
             urdf=arm_urdf, base=arm_base))
+    camera = None
+    if kd.get("camera") is not None:
+        cam = r.section(kd, "camera", k)
+        r.known(cam, f"{k}camera.", ("link", "pan_joint", "tilt_joint"))
+        camera = HeadCamera(*(_name(r, cam.get(key), f"{k}camera.{key}") for key in ("link", "pan_joint", "tilt_joint")))
     return Kinematics(urdf=urdf, base=base, fixed_joints=MappingProxyType(fixed_joints), cube=cube,
                       cube_edge_m=edge, arms=tuple(arms), speed_scale=speed_scale,  # type: ignore[arg-type]
-                      acceleration_rad_s2=acceleration, pregrasp_m=pregrasp, clearance_m=clearance)
+                      acceleration_rad_s2=acceleration, pregrasp_m=pregrasp, clearance_m=clearance,
+                      camera=camera)

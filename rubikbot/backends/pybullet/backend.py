@@ -297,7 +297,7 @@ class PybulletBackend(Backend):
             for name, arm in self.robot.arms.items():
                 pos, rot = arm.tool_pose()
                 grip = Gripper(w, name, self._urdf, pos, rot, jaw_force=15.0)
-                grip.mount(self.robot.body, arm.tool)
+                grip.mount(self.robot.body, arm.tool, arm.grip_offset, arm.grip_axes)
                 grip.reset_jaws(JAW_OPEN)
                 hands[name] = _Hand(grip, ArmMount(w, grip, arm))
                 arm.set_fingers(self.robot.finger_angle(JAW_OPEN))
@@ -357,9 +357,8 @@ class PybulletBackend(Backend):
         try:
             if kind in ("transit", "reposition"):
                 self._transit(hand, grasp, action)
-            elif kind == "pretouch":
-                self._pretouch(hand)
-                w.advance_clock(action.duration_s)
+            elif kind == "pretouch":  # the scan happens while the arm holds still at the pre-grasp
+                hand.mount.dwell(action.duration_s, then=lambda: self._pretouch(hand))
                 sensing = action.duration_s
             elif kind == "approach":
                 self._approach(hand, action.duration_s)

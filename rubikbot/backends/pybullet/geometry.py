@@ -171,6 +171,8 @@ def facelets_from_cubies(poses: dict[tuple[int, int, int], tuple[tuple[int, int,
         raise ValueError("two cubies share a lattice cell")
     out = []
     for face, _i, cell in FACELET_CELLS:
+        if cell not in by_cell:
+            raise ValueError(f"no cubie at cell {cell}: the cube is off the lattice")
         _home, rot = by_cell[cell]
         home_dir = np.asarray(rot).T @ NORMALS[face]
         home_face = face_of_normal(home_dir, tol=0.1)

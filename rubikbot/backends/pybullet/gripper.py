@@ -65,15 +65,24 @@ class Gripper:
         self.jaw_target = 0.05
         self.mounted: tuple[int, int] | None = None
 
-    def mount(self, body: int, link: int, force: float = 5000.0) -> None:
-        """Fix the gripper rigidly to a robot link (its frame is the gripper frame) instead of driving
-        it through the world; the arm then carries it."""
+    def mount(self, body: int, link: int, offset=(0.0, 0.0, 0.0), axes=None, force: float = 5000.0) -> None:
+        """Fix the gripper rigidly to a robot link, its frame at `offset` in the link frame with the
+        link-frame axes `axes` (columns h, p, t), instead of driving it through the world; the arm
+        then carries it."""
         p = self.p
         p.removeConstraint(self.drive)
+        rot = np.eye(3) if axes is None else np.asarray(axes, dtype=float)
+        # constraint frames are given relative to the link's centre of mass frame
+        info = p.getDynamicsInfo(body, link)
+        inv_pos, inv_orn = p.invertTransform(info[3], info[4])
+        frame_pos, frame_orn = p.multiplyTransforms(inv_pos, inv_orn, list(map(float, offset)),
+                                                    g.quat_from_matrix(rot))
         ls = p.getLinkState(body, link, computeForwardKinematics=1)
-        p.resetBasePositionAndOrientation(self.body, ls[4], ls[5])
+        pos, orn = p.multiplyTransforms(ls[4], ls[5], list(map(float, offset)), g.quat_from_matrix(rot))
+        p.resetBasePositionAndOrientation(self.body, pos, orn)
         p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
-        self.drive = p.createConstraint(body, link, self.body, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 0])
+        self.drive = p.createConstraint(body, link, self.body, -1, p.JOINT_FIXED, [0, 0, 0], frame_pos,
+                                        [0, 0, 0], parentFrameOrientation=frame_orn)
         p.changeConstraint(self.drive, maxForce=force)
         self.mounted = (body, link)
 

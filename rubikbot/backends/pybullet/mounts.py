@@ -61,6 +61,11 @@ class FloatingMount:
         self.world.step(2)
         self.world.advance_clock(max(0.0, seconds - 2 * dt))
 
+    def dwell(self, seconds: float, then: Callable[[], None]) -> None:
+        """Stay put for `seconds` (counted, not stepped), doing `then` at the start."""
+        then()
+        self.world.advance_clock(seconds)
+
     def follow(self, path: CartesianPath, seconds: float) -> None:
         n = max(1, int(round(seconds / self.world.settings.time_step)))
         grip = self.gripper
@@ -126,6 +131,12 @@ class ArmMount:
             path = joint_path(start, goal)
         self._run(path, seconds)
         self._target = self.arm.commanded_pose() if pose is None else pose
+
+    def dwell(self, seconds: float, then: Callable[[], None]) -> None:
+        """Hold the commanded configuration for `seconds` in physics (the arm settles), then `then`."""
+        q = self.arm.command.copy()
+        self._run(lambda a: (q, np.zeros_like(q)), seconds)
+        then()
 
     def follow(self, path: CartesianPath, seconds: float) -> None:
         """A contact move: IK at waypoints along the Cartesian path, joint targets interpolated

@@ -34,9 +34,17 @@ class ArmDescription:
     joints: tuple[str, ...]
     tool_link: str
     home: tuple[float, ...]
-    finger_joint: str | None = None
-    """The joint that opens the robot's own fingers; the URDF's mimic joints of it follow it through
-    gear constraints."""
+    finger_joints: tuple[str, ...] = ()
+    """The robot's own finger joints: the first drives, the others follow it through gear constraints
+    with the ratios of the URDF's <mimic> tags (pybullet does not honour <mimic>)."""
+    tool_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """From the tool link's origin to the gripper frame's origin (midway between the pads), tool frame."""
+    tool_axes: tuple[tuple[float, float, float], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    """The gripper frame's axes h (approach), p (pinch), t = h x p in tool-link coordinates."""
+
+    def grip_in_tool(self) -> tuple[np.ndarray, np.ndarray]:
+        """The gripper frame in the tool link's frame: (origin, rotation whose columns are h, p, t)."""
+        return np.array(self.tool_offset, dtype=float), np.array(self.tool_axes, dtype=float).T
 
 
 @dataclass(frozen=True)
@@ -46,7 +54,7 @@ class RobotDescription:
     name: str
     urdf: Path
     base_position: tuple[float, float, float]
-    base_yaw_deg: float
+    base_quaternion: tuple[float, float, float, float]
     arms: Mapping[str, ArmDescription]
     fixed_joints: Mapping[str, float]
     """Joints held at a value during the whole run (the torso lift, the head), by name."""
@@ -206,12 +214,11 @@ class Arm:
         self.command = self.home.copy()
         self.command_velocity = np.zeros(len(self.joints))
         self.tracking = Tracking()
-        self.fingers: list[int] = []
-        if desc.finger_joint is not None:
-            if desc.finger_joint not in robot.index:
-                raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no joint {desc.finger_joint!r} in the URDF")
-            mimics = [robot.index[j] for j, (lead, _m) in robot.mimics.items() if lead == desc.finger_joint]
-            self.fingers = [robot.index[desc.finger_joint], *mimics]
+        missing = [j for j in desc.finger_joints if j not in robot.index]
+        if missing:
+            raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no joint {missing[0]!r} in the URDF")
+        self.fingers = [robot.index[j] for j in desc.finger_joints]
+        self.grip_offset, self.grip_axes = desc.grip_in_tool()
 
     # -- state ---------------------------------------------------------------------------------------
 
@@ -219,11 +226,20 @@ class Arm:
         return np.array([s[0] for s in self.robot.p.getJointStates(self.robot.body, self.joints)])
 
     def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The gripper frame (pad midpoint; axes h, p, t) where the arm's joints put it now."""
         ls = self.robot.p.getLinkState(self.robot.body, self.tool, computeForwardKinematics=1)
-        return np.array(ls[4]), g.matrix_from_quat(ls[5])
+        return self._grip_of_tool(np.array(ls[4]), g.matrix_from_quat(ls[5]))
 
     def commanded_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.robot.kin.fk(self.joints, self.command, self.tool)
+        """The gripper frame where the commanded joints would put it."""
+        return self._grip_of_tool(*self.robot.kin.fk(self.joints, self.command, self.tool))
+
+    def _grip_of_tool(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return pos + rot @ self.grip_offset, rot @ self.grip_axes
+
+    def _tool_of_grip(self, pos, rot) -> tuple[np.ndarray, np.ndarray]:
+        tool_rot = np.asarray(rot, float) @ self.grip_axes.T
+        return np.asarray(pos, float) - tool_rot @ self.grip_offset, tool_rot
 
     def tracking_error(self) -> float:
         """How far (m) the tool is from where the commanded joints would put it."""
@@ -250,11 +266,12 @@ class Arm:
             velocityGains=[self.robot.velocity_gain] * len(self.joints))
 
     def ik(self, position, rotation, near: Sequence[float] | None = None, random_seeds: int = 12) -> IkSolution:
-        """Joints reaching the tool pose, from `near` (default: the current command) first, so that
+        """Joints putting the gripper frame at the pose, from `near` (default: the current command) first, so that
         the solution is the nearby one and wrist rolls stay continuous, then the home configuration,
         then random configurations."""
         first = self.command if near is None else np.asarray(near, float)
-        return self.robot.kin.ik(self.joints, self.tool, position, rotation, [first, self.home],
+        tool_pos, tool_rot = self._tool_of_grip(position, rotation)
+        return self.robot.kin.ik(self.joints, self.tool, tool_pos, tool_rot, [first, self.home],
                                  self.limits, random_seeds=random_seeds)
 
     def set_fingers(self, angle: float) -> None:
@@ -288,6 +305,7 @@ class ArmRobot:
                 raise ValueError(f"{desc.urdf.name}: no joint {name!r} in the URDF")
         self.kin = KinematicModel(desc)
         self.mimics = _mimic_multipliers(desc.urdf)
+        self._lighten_frame_links()
         n = p.getNumJoints(self.body)
         movable = [j for j in range(n) if p.getJointInfo(self.body, j)[2] != p.JOINT_FIXED]
         # no joint friction motors: only the controllers below act
@@ -302,6 +320,17 @@ class ArmRobot:
         self.counterbalanced = [(self.body, self._links_of_arms())]
         self._finger_table = self._finger_openings()
         self.head = self._point_head(np.asarray(desc.cube_position, float)) if desc.head_joints else None
+
+    def _lighten_frame_links(self) -> None:
+        """Links the URDF gives no <inertial> (pure frames: tool, camera, LED frames) get pybullet's
+        default of 1 kg and 1 kg m^2, which would make the PR2's wrist as hard to turn as a flywheel;
+        give them a negligible mass and inertia instead."""
+        import xml.etree.ElementTree as ET
+
+        bare = {link.get("name") for link in ET.parse(self.desc.urdf).getroot().iter("link")
+                if link.find("inertial") is None}
+        for name in bare & set(self.links):
+            self.p.changeDynamics(self.body, self.links[name], mass=1e-4, localInertiaDiagonal=[1e-8] * 3)
 
     def _filter_collisions(self) -> None:
         """The arms' links collide with the cube only (never with the table, the mounted jaw model or
@@ -457,8 +486,7 @@ class ArmRobot:
 
 
 def _load(p, desc: RobotDescription) -> int:
-    yaw = math.radians(desc.base_yaw_deg)
-    return p.loadURDF(str(desc.urdf), list(desc.base_position), [0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)],
+    return p.loadURDF(str(desc.urdf), list(desc.base_position), list(desc.base_quaternion),
                       useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
 
 
@@ -501,7 +529,25 @@ def joint_path(start: np.ndarray, end: np.ndarray) -> Callable[[float], tuple[np
 
 def robot_description(profile) -> RobotDescription | None:
     """The robot of a profile's `kinematics` section, or None (the floating-gripper scene)."""
-    kinematics = getattr(profile, "kinematics", None)
-    if kinematics is None:
+    from rubikbot.motion.orientation import DIRECTIONS
+
+    kin = getattr(profile, "kinematics", None)
+    if kin is None:
         return None
-    raise NotImplementedError("the profile's kinematics section is read once the motion package has it")
+    if kin.urdf is None or any(a.urdf is not None for a in kin.arms):
+        raise ValueError(f"{profile.source}: kinematics: the pybullet backend simulates one robot body "
+                         "carrying both arms (kinematics.urdf); arms with their own URDF are not supported")
+    arms = {}
+    for a in kin.arms:
+        h = np.array(DIRECTIONS[a.approach_axis], dtype=float)
+        p = np.array(DIRECTIONS[a.pinch_axis], dtype=float)
+        axes = (tuple(h), tuple(p), tuple(np.cross(h, p)))
+        arms[a.name] = ArmDescription(joints=a.joints, tool_link=a.tool_link, home=a.home,
+                                      finger_joints=a.gripper.joints, tool_offset=a.tool_offset,
+                                      tool_axes=axes)
+    camera = getattr(kin, "camera", None)
+    return RobotDescription(
+        name=profile.name, urdf=kin.urdf, base_position=kin.base.position,
+        base_quaternion=kin.base.quaternion, arms=arms, fixed_joints=dict(kin.fixed_joints),
+        cube_position=kin.cube.position, camera_link=camera.link if camera else None,
+        head_joints=(camera.pan_joint, camera.tilt_joint) if camera else None)

@@ -113,6 +113,10 @@ kinematics:
   acceleration_rad_s2: 2.0     # trapezoidal profile acceleration per joint
   pregrasp_m: 0.08             # pre-grasp pose: this far back from contact along the heading
   clearance_m: 0.002           # a gap this small already counts as a collision
+  camera:                      # the head camera that inspects the cube (pybullet backend)
+    link: high_def_optical_frame
+    pan_joint: head_pan_joint
+    tilt_joint: head_tilt_joint
   arms:
     left:
       joints: [l_shoulder_pan_joint, l_shoulder_lift_joint, l_upper_arm_roll_joint, l_elbow_flex_joint,
