@@ -11,10 +11,18 @@ from rubikbot.cube import Cube, format_moves, invert_moves
 
 
 @pytest.fixture(scope="module")
-def model():
-    from rubikbot.motion.model import load_model
+def model(tmp_path_factory):
+    """The PR2 profile without its kinematics section: the floating-gripper scene."""
+    import yaml
 
-    return load_model()
+    from rubikbot.motion.model import load_model
+    from rubikbot.motion.profile import DEFAULT_PROFILE
+
+    data = yaml.safe_load(DEFAULT_PROFILE.read_text())
+    data.pop("kinematics", None)
+    path = tmp_path_factory.mktemp("floating") / "pr2-floating.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_model(path)
 
 
 @pytest.fixture()

@@ -34,11 +34,14 @@ from rubikbot.console import die
 @click.option("--gui", is_flag=True, help="pybullet: show the simulation in a window (needs a display).")
 @click.option("--record", "record_dir", metavar="DIR", default=None,
               help="pybullet: save a PNG frame per action and a contact sheet in DIR "
-                   "(DIR/trial_NNNN/ for several trials).")
+                   "(DIR/trial_NNNN/ for several trials); DIR must not hold frames of an earlier run.")
+@click.option("--video", "video_file", metavar="FILE", default=None,
+              help="pybullet: write the run as a video, FILE.mp4 or FILE.gif (one frame per second of "
+                   "robot time, 10 frames per second; every trial in turn); needs rubikbot[video].")
 def simulate(cube: str | None, backend_name: str, planner_name: str | None, robot: str | None,
              trials: int | None, seed: int, no_pretouch: bool, no_errors: bool, workers: int,
              as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None,
-             gui: bool, record_dir: str | None) -> None:
+             gui: bool, record_dir: str | None, video_file: str | None) -> None:
     """Execute CUBE's plan (scramble or facelets) many times and report success and timing.
 
     Each trial samples the robot profile's error model (arm actuation error, slip of the cube in the
@@ -55,6 +58,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
       rubikbot simulate --protocol 500-200 --no-pretouch --workers 2 --json
       rubikbot simulate --plan plan.json --plot run.png
       rubikbot simulate "R U F" --backend pybullet --trials 1 --record frames/
+      rubikbot simulate "R U F" --backend pybullet --video run.mp4
     """
     import numpy as np
 
@@ -87,18 +91,29 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     except backends.UnknownBackendError as exc:
         die(str(exc))
     physical = bool(getattr(backend_cls, "physical", False))
-    for flag, given in (("--gui", gui), ("--record", record_dir)):
+    for flag, given in (("--gui", gui), ("--record", record_dir), ("--video", video_file)):
         if given and not physical:
             die(f"{flag} needs a simulator backend (--backend pybullet); the {backend_name} backend has "
                 "nothing to show")
     if gui:
-        from rubikbot.backends.pybullet.world import has_display
+        from rubikbot.backends.pybullet.world import display_problem
 
-        if not has_display():
-            die("--gui needs a display (no DISPLAY or WAYLAND_DISPLAY is set); run without --gui for "
-                "the headless DIRECT mode")
+        problem = display_problem()
+        if problem:
+            die(problem)
         if workers > 1:
             die(f"--gui shows one window: use --workers 1 (got {workers})")
+    if video_file is not None:
+        from rubikbot.backends.pybullet.video import VideoPathError, VideoUnavailable, check_video_path
+
+        try:
+            check_video_path(video_file)
+        except VideoUnavailable as exc:
+            die(str(exc))
+        except VideoPathError as exc:
+            die(f"--video: {exc}")
+        if workers > 1:
+            die(f"--video writes one file from one process: use --workers 1 (got {workers})")
     if record_dir is not None:
         from pathlib import Path
 
@@ -106,6 +121,10 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             die("--record: empty directory name")
         if Path(record_dir).exists() and not Path(record_dir).is_dir():
             die(f"--record: {record_dir} is not a directory")
+        old = _earlier_frames(Path(record_dir))
+        if old:  # new frames beside old ones would make a run nobody can tell apart
+            die(f"--record: {record_dir} already holds frames of an earlier run ({old}); give an empty or "
+                "new directory, or remove them")
     sources = [name for name, given in (("CUBE", cube), ("--plan", plan_file), ("--protocol", protocol))
                if given]
     if len(sources) != 1:
@@ -149,6 +168,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     options = {"errors": not no_errors}
     if physical:
         options.update(pretouch=not no_pretouch, gui=gui)
+        if video_file is not None:
+            options["video"] = video_file
     inspect = None
     if plan_file:
         try:
@@ -283,7 +304,30 @@ def _physical_figures(reports, plan) -> dict:
     sheets = [r.extras["contact_sheet"] for r in reports if r.extras.get("contact_sheet")]
     if sheets:
         doc["contact_sheets"] = sheets
+    doc["robot_model"] = one_or_all("robot_model")
+    tracking = [r.extras["arm_tracking_error_mm"] for r in reports if r.extras.get("arm_tracking_error_mm")]
+    if tracking:
+        doc["arm_tracking_error_mm"] = {"max": max(t["max"] for t in tracking),
+                                        "mean": mean([t["mean"] for t in tracking])}
+    for key in ("holding_compliance_mm", "slip_in_pads", "contact_error_mm"):
+        if reports and reports[-1].extras.get(key) is not None:
+            doc[key] = reports[-1].extras[key]  # the last trial's: each report carries its own
+    videos = [r.extras["video"] for r in reports if r.extras.get("video")]
+    if videos:
+        doc["video"] = {"path": videos[-1]["path"], "frames": videos[-1]["frames"]}
     return doc
+
+
+def _earlier_frames(folder) -> str | None:
+    """What of an earlier `--record` run is in `folder` (None when nothing is)."""
+    if not folder.is_dir():
+        return None
+    found = sorted(p.name for p in folder.iterdir()
+                   if (p.name.startswith("frame_") and p.suffix == ".png") or p.name == "contact_sheet.png"
+                   or (p.name.startswith("trial_") and p.is_dir()))
+    if not found:
+        return None
+    return ", ".join(found[:3]) + (f" and {len(found) - 3} more" if len(found) > 3 else "")
 
 
 def _cube_of_plan(plan):
@@ -372,6 +416,12 @@ def _render(doc: dict, np) -> None:
         rows.append(("plan: simulated / dry-run estimate", f"{_fmt(doc['simulated_time_s'], ' s')} / "
                                                          f"{_fmt(doc['estimated_time_s'], ' s')}"))
         rows.append(("wall time per trial", _fmt(doc["wall_time_s"], " s")))
+        rows.append(("robot model", _facelets(doc.get("robot_model"))))
+        if doc.get("arm_tracking_error_mm"):
+            t = doc["arm_tracking_error_mm"]
+            rows.append(("arm tracking error: max / mean", f"{_fmt(t['max'], ' mm')} / {_fmt(t['mean'], ' mm')}"))
+        if doc.get("video"):
+            rows.append(("video", f"{doc['video']['path']} ({doc['video']['frames']} frames)"))
         for sheet in doc.get("contact_sheets", [])[:3]:
             rows.append(("contact sheet", sheet))
     if "protocol" in doc:

@@ -770,7 +770,7 @@ class PybulletBackend(Backend):
                       "pretouch_scans": len(run.sensing_log),
                       "pretouch_seen": sum(e.seen for e in run.sensing_log),
                       "wrong_layer_grips": run.measured.wrong_layer_grips,
-                      "robot_model": self.profile.name if self.robot_desc else "floating grippers"})
+                      "robot_model": self.profile.name if self.robot_desc else None})
         extra.update(self._measured_figures())
         if self._video is not None:
             extra["video"] = {"path": str(self.video_path), "frames": self._video.frames}
@@ -808,9 +808,9 @@ class PybulletBackend(Backend):
             if self.robot is None:
                 eye, target, fov = self.workspace + np.array([-0.45, 0.25, 0.28]), self.workspace, 45
             else:
-                eye = self.workspace + np.array([0.95, -0.75, 0.45])
-                target = self.workspace + np.array([-0.25, 0.0, -0.05])
-                fov = 50
+                eye = self.workspace + np.array([0.62, -0.62, 0.32])
+                target = self.workspace + np.array([-0.22, 0.0, 0.05])
+                fov = 52
             self._scene_camera = Camera(self.world, eye, target, width=width, height=height, fov_deg=fov,
                                         lighting=self.lighting)
         return self._scene_camera

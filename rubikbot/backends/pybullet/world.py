@@ -60,10 +60,64 @@ def quiet_stdout(fds: tuple[int, ...] = (1,)):
         os.close(devnull)
 
 
-def has_display() -> bool:
+def display_problem() -> str | None:
+    """Why a GUI window cannot open here (None when it can): no DISPLAY / WAYLAND_DISPLAY, or one that
+    names a server nobody answers on. Checked before pybullet tries, because pybullet's GUI prints
+    "cannot connect to X server" and ends the whole process."""
     if sys.platform.startswith(("win", "darwin")):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+        return None
+    display = os.environ.get("DISPLAY")
+    wayland = os.environ.get("WAYLAND_DISPLAY")
+    if not display and not wayland:
+        return ("--gui needs a display (no DISPLAY or WAYLAND_DISPLAY is set); run without --gui for the "
+                "headless DIRECT mode")
+    if display and _x_server_answers(display):
+        return None
+    if wayland and not display:
+        return (f"--gui: pybullet's window needs an X server (XWayland); WAYLAND_DISPLAY={wayland} is set "
+                "but DISPLAY is not")
+    return (f"--gui: no X server answers on DISPLAY={display}; start one (or unset DISPLAY) or run "
+            "without --gui for the headless DIRECT mode")
+
+
+def _x_server_answers(display: str) -> bool:
+    """Whether an X server accepts a connection on `display` (libX11's XOpenDisplay when the library
+    is present, else a socket connection to the display's Unix or TCP address)."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("X11")
+    if name:
+        try:
+            x11 = ctypes.CDLL(name)
+            x11.XOpenDisplay.restype = ctypes.c_void_p
+            x11.XOpenDisplay.argtypes = [ctypes.c_char_p]
+            handle = x11.XOpenDisplay(display.encode())
+            if handle:
+                x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+                x11.XCloseDisplay(handle)
+                return True
+            return False
+        except (OSError, AttributeError):
+            pass
+    import re
+    import socket
+
+    m = re.fullmatch(r"(?:unix)?([^:]*):(\d+)(?:\.\d+)?", display)
+    if not m:
+        return False
+    host, number = m.group(1), int(m.group(2))
+    try:
+        if host in ("", "unix"):
+            with socket.socket(socket.AF_UNIX) as s:
+                s.settimeout(1.0)
+                s.connect(f"/tmp/.X11-unix/X{number}")
+        else:
+            with socket.create_connection((host, 6000 + number), timeout=1.0):
+                pass
+    except OSError:
+        return False
+    return True
 
 
 class World:
@@ -76,9 +130,9 @@ class World:
                 from pybullet_utils import bullet_client
         except ImportError as exc:  # pragma: no cover - pybullet is a dependency
             raise BackendUnavailable(f"pybullet is not installed ({exc}); pip install pybullet") from exc
-        if gui and not has_display():
-            raise BackendUnavailable("--gui needs a display (no DISPLAY or WAYLAND_DISPLAY is set); "
-                                     "run without --gui for the headless DIRECT mode")
+        problem = display_problem() if gui else None
+        if problem:
+            raise BackendUnavailable(problem)
         self.settings = settings or PhysicsSettings()
         self.gui = gui
         self.pb = pybullet

@@ -1,0 +1,173 @@
+"""The pybullet backend with the whole robot: the arms carry the grippers, the fingers are geared,
+the video option, and the CLI checks of --video / --record / --gui before any work starts."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from rubikbot.cli import main
+from rubikbot.cube import Cube, format_moves, invert_moves
+
+
+@pytest.fixture(scope="module")
+def model():
+    from rubikbot.motion.model import load_model
+
+    m = load_model()
+    assert m.profile.kinematics is not None  # the PR2 profile carries its robot
+    return m
+
+
+def _plan(model, turns, pretouch=True):
+    from rubikbot.motion.planners import get
+
+    cube = Cube.from_scramble(format_moves(invert_moves(turns)))
+    return cube, get("fsm")(model, cube=cube, turns=turns, pretouch=pretouch)
+
+
+@pytest.fixture(scope="module")
+def turn_run(model):
+    """One face turn executed by the arms (errors off), watched step by step."""
+    from rubikbot import backends
+
+    cube, plan = _plan(model, "R")
+    watched = []
+    with backends.get("pybullet")(model, errors=False) as b:
+        b.reset(cube, seed=0)
+        holder = next(h for h in b.arms.values() if h.closed)
+        for action in plan.actions:
+            before = b.cube.core_pose()[0]
+            result = b.execute(action)
+            watched.append((action, result, before, b.cube.core_pose()[0], holder.gripper.holding))
+        report_extras = dict(b.report_extras())
+        final = b.final_facelets()
+    return plan, watched, report_extras, final
+
+
+def test_arms_reach_each_contact_pose_within_5_mm(turn_run):
+    plan, watched, extras, final = turn_run
+    assert all(r.ok for _a, r, *_ in watched), [(str(a), r.cause) for a, r, *_ in watched if not r.ok]
+    assert final == Cube.solved().facelets
+    assert extras["robot_model"] == "pr2"
+    closes = sum(a.kind == "close" for a in plan.actions)
+    assert closes >= 1 and extras["contact_error_mm"]["max"] < 5.0
+    tracking = extras["arm_tracking_error_mm"]
+    assert 0.0 <= tracking["mean"] <= tracking["max"] < 5.0
+
+
+def test_held_cube_survives_the_other_arms_turn(turn_run):
+    _plan_, watched, extras, _final = turn_run
+    turn = next(w for w in watched if w[0].kind == "turn")
+    _action, result, before, after, holding = turn
+    assert result.ok and holding
+    assert np.linalg.norm(after - before) < 0.002  # the holder's arm gives less than 2 mm
+    give = extras["holding_compliance_mm"]["give"]
+    assert give is not None and give["max"] < 2.0
+
+
+def test_mimic_fingers_open_and_close_symmetrically(model):
+    from rubikbot.backends.pybullet.robot import ArmRobot, robot_description
+    from rubikbot.backends.pybullet.world import World
+
+    with World() as w:
+        robot = ArmRobot(w, robot_description(model.profile))
+        arm = robot.arms["left"]
+        p = w.p
+        assert len(arm.fingers) == 4
+        spans = []
+        for opening in (0.040, 0.0285, 0.010):
+            arm.set_fingers(robot.finger_angle(opening))
+            w.step(360)
+            q = [p.getJointState(robot.body, j)[0] for j in arm.fingers]
+            ratios = [robot.mimic_ratio(j) for j in arm.fingers[1:]]
+            assert all(abs(qj - r * q[0]) < 0.01 for qj, r in zip(q[1:], ratios)), q
+            # the two fingertips stand mirror-symmetric about the gripper's centre plane
+            pos, rot = arm.tool_pose()
+            tips = [rot.T @ (np.array(p.getLinkState(robot.body, j)[4]) - pos) for j in arm.fingers[2:]]
+            assert abs(tips[0][1] + tips[1][1]) < 1e-3 and abs(tips[0][0] - tips[1][0]) < 1e-3
+            spans.append(abs(tips[0][1] - tips[1][1]))
+        assert spans[0] > spans[1] > spans[2]  # they open and close with the command
+        robot.close()
+
+
+def test_video_round_trip(tmp_path):
+    from rubikbot.backends.pybullet.video import VideoWriter, read_frames
+
+    rng = np.random.default_rng(0)
+    for name in ("run.mp4", "run.gif"):
+        writer = VideoWriter(tmp_path / name, size=(64, 48))
+        for k in range(7):
+            frame = np.zeros((48, 64, 3), np.uint8)
+            frame[:, : 8 * (k + 1)] = 200
+            frame[::7] = rng.integers(0, 255, (1, 64, 3))
+            writer.add(frame)
+        writer.close()
+        frames = read_frames(tmp_path / name)
+        assert len(frames) == writer.frames == 7
+        assert frames[0].shape == (48, 64, 3)
+        # the bright band grows frame by frame
+        widths = [int((f[20, :, 0] > 100).sum()) for f in frames]
+        assert widths == sorted(widths) and widths[-1] > widths[0]
+
+
+def _cli(*args, env=None):
+    return CliRunner().invoke(main, ["simulate", *args], env=env)
+
+
+@pytest.mark.parametrize("target, message", [("run.avi", "the video format is given by the suffix"),
+                                             ("missing/run.mp4", "no directory"),
+                                             ("readonly/run.mp4", "not writable")])
+def test_bad_video_path_is_a_one_line_error_before_the_run(tmp_path, target, message, monkeypatch):
+    import os
+
+    (tmp_path / "readonly").mkdir()
+    os.chmod(tmp_path / "readonly", 0o500)
+    if os.access(tmp_path / "readonly", os.W_OK):  # root writes anywhere: emulate the refusal
+        real = os.access
+        monkeypatch.setattr(os, "access", lambda p, m: False if "readonly" in str(p) else real(p, m))
+    t0 = time.perf_counter()
+    r = _cli("R U", "--backend", "pybullet", "--video", str(tmp_path / target))
+    assert r.exit_code == 2, r.output
+    assert message in r.output and len(r.output.strip().splitlines()) == 1
+    assert time.perf_counter() - t0 < 20  # refused before the trials, not after
+
+
+def test_video_without_the_extra_names_it(monkeypatch, tmp_path):
+    import builtins
+
+    real = builtins.__import__
+
+    def no_imageio(name, *a, **k):
+        if name.startswith("imageio"):
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_imageio)
+    r = _cli("R U", "--backend", "pybullet", "--video", str(tmp_path / "run.mp4"))
+    assert r.exit_code == 2 and "pip install 'rubikbot[video]'" in r.output
+    assert len(r.output.strip().splitlines()) == 1
+
+
+def test_video_needs_a_simulator(tmp_path):
+    r = _cli("R U", "--video", str(tmp_path / "run.mp4"))
+    assert r.exit_code == 2 and "--video needs a simulator backend" in r.output
+
+
+def test_record_refuses_a_directory_with_frames_of_an_earlier_run(tmp_path):
+    (tmp_path / "frame_0000.png").write_bytes(b"\x89PNG old")
+    r = _cli("R U", "--backend", "pybullet", "--record", str(tmp_path))
+    assert r.exit_code == 2, r.output
+    assert "already holds frames of an earlier run (frame_0000.png)" in r.output
+    assert (tmp_path / "frame_0000.png").read_bytes() == b"\x89PNG old"  # nothing was removed
+
+
+def test_gui_with_a_display_nobody_answers_is_a_one_line_error(monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":93")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    r = _cli("R U", "--backend", "pybullet", "--gui")
+    assert r.exit_code == 2, r.output
+    assert "no X server answers on DISPLAY=:93" in r.output and len(r.output.strip().splitlines()) == 1
