@@ -297,7 +297,7 @@ class PybulletBackend(Backend):
             for name, arm in self.robot.arms.items():
                 pos, rot = arm.tool_pose()
                 grip = Gripper(w, name, self._urdf, pos, rot, jaw_force=15.0)
-                grip.mount(self.robot.body, arm.tool, arm.grip_offset, arm.grip_axes)
+                grip.mount(self.robot.body, arm.anchor, *arm.anchor_grip)
                 grip.reset_jaws(JAW_OPEN)
                 hands[name] = _Hand(grip, ArmMount(w, grip, arm))
                 arm.set_fingers(self.robot.finger_angle(JAW_OPEN))

@@ -121,6 +121,14 @@ class KinematicModel:
         for j, v in zip(joints, q):
             self.p.resetJointState(self.body, j, float(v))
 
+    def link_pose(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """A link's world frame (-1: the base) in the twin's current configuration."""
+        if link < 0:
+            bp, bq = self.p.getBasePositionAndOrientation(self.body)
+            return np.array(bp), g.matrix_from_quat(bq)
+        ls = self.p.getLinkState(self.body, link, computeForwardKinematics=1)
+        return np.array(ls[4]), g.matrix_from_quat(ls[5])
+
     def fk(self, joints: Sequence[int], q: Sequence[float], link: int) -> tuple[np.ndarray, np.ndarray]:
         self.set(joints, q)
         ls = self.p.getLinkState(self.body, link, computeForwardKinematics=1)
@@ -203,10 +211,12 @@ class Arm:
         missing = [j for j in desc.joints if j not in robot.index]
         if missing:
             raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no joint {missing[0]!r} in the URDF")
-        if desc.tool_link not in robot.links:
+        if desc.tool_link not in robot.kin.links:
             raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no link {desc.tool_link!r} in the URDF")
         self.joints = [robot.index[j] for j in desc.joints]
-        self.tool = robot.links[desc.tool_link]
+        kin = robot.kin
+        self.kin_joints = [kin.index[j] for j in desc.joints]
+        self.kin_tool = kin.links[desc.tool_link]
         info = [p.getJointInfo(robot.body, j) for j in self.joints]
         self.limits = JointLimits(np.array([i[8] for i in info]), np.array([i[9] for i in info]),
                                   np.array([i[10] for i in info]), np.array([i[11] for i in info]))
@@ -214,11 +224,14 @@ class Arm:
         self.command = self.home.copy()
         self.command_velocity = np.zeros(len(self.joints))
         self.tracking = Tracking()
-        missing = [j for j in desc.finger_joints if j not in robot.index]
+        missing = [j for j in desc.finger_joints if j not in robot.index or j not in robot.kin.index]
         if missing:
             raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no joint {missing[0]!r} in the URDF")
         self.fingers = [robot.index[j] for j in desc.finger_joints]
         self.grip_offset, self.grip_axes = desc.grip_in_tool()
+        # the tool link is merged into a moving link of the physics body: the gripper frame in it
+        self.anchor, anchor_pos, anchor_rot = robot.frame(desc.tool_link)
+        self.anchor_grip = (anchor_pos + anchor_rot @ self.grip_offset, anchor_rot @ self.grip_axes)
 
     # -- state ---------------------------------------------------------------------------------------
 
@@ -227,12 +240,11 @@ class Arm:
 
     def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The gripper frame (pad midpoint; axes h, p, t) where the arm's joints put it now."""
-        ls = self.robot.p.getLinkState(self.robot.body, self.tool, computeForwardKinematics=1)
-        return self._grip_of_tool(np.array(ls[4]), g.matrix_from_quat(ls[5]))
+        return self.robot.pose_in(self.anchor, *self.anchor_grip)
 
     def commanded_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The gripper frame where the commanded joints would put it."""
-        return self._grip_of_tool(*self.robot.kin.fk(self.joints, self.command, self.tool))
+        return self._grip_of_tool(*self.robot.kin.fk(self.kin_joints, self.command, self.kin_tool))
 
     def _grip_of_tool(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return pos + rot @ self.grip_offset, rot @ self.grip_axes
@@ -271,7 +283,7 @@ class Arm:
         then random configurations."""
         first = self.command if near is None else np.asarray(near, float)
         tool_pos, tool_rot = self._tool_of_grip(position, rotation)
-        return self.robot.kin.ik(self.joints, self.tool, tool_pos, tool_rot, [first, self.home],
+        return self.robot.kin.ik(self.kin_joints, self.kin_tool, tool_pos, tool_rot, [first, self.home],
                                  self.limits, random_seeds=random_seeds)
 
     def set_fingers(self, angle: float) -> None:
@@ -296,16 +308,15 @@ class ArmRobot:
         self.world = world
         self.p = p = world.p
         self.desc = desc
+        self.kin = KinematicModel(desc)
+        for name in list(desc.fixed_joints) + list(desc.head_joints or ()):
+            if name not in self.kin.index:
+                raise ValueError(f"{desc.urdf.name}: no joint {name!r} in the URDF")
         with quiet_stdout((1, 2)):  # the URDF importer warns about frame links without inertia
-            self.body = _load(p, desc)
+            self.body = _load(p, desc, simplified=True)
         self.index = _joint_index(p, self.body)
         self.links = _link_index(p, self.body)
-        for name in list(desc.fixed_joints) + list(desc.head_joints or ()):
-            if name not in self.index:
-                raise ValueError(f"{desc.urdf.name}: no joint {name!r} in the URDF")
-        self.kin = KinematicModel(desc)
         self.mimics = _mimic_multipliers(desc.urdf)
-        self._lighten_frame_links()
         n = p.getNumJoints(self.body)
         movable = [j for j in range(n) if p.getJointInfo(self.body, j)[2] != p.JOINT_FIXED]
         # no joint friction motors: only the controllers below act
@@ -321,16 +332,34 @@ class ArmRobot:
         self._finger_table = self._finger_openings()
         self.head = self._point_head(np.asarray(desc.cube_position, float)) if desc.head_joints else None
 
-    def _lighten_frame_links(self) -> None:
-        """Links the URDF gives no <inertial> (pure frames: tool, camera, LED frames) get pybullet's
-        default of 1 kg and 1 kg m^2, which would make the PR2's wrist as hard to turn as a flywheel;
-        give them a negligible mass and inertia instead."""
-        import xml.etree.ElementTree as ET
+    def frame(self, link: str) -> tuple[int, np.ndarray, np.ndarray]:
+        """Where a URDF link sits in the physics body, whose fixed links are merged: (the moving link
+        it was merged into, -1 for the base; its pose in that link's frame)."""
+        kin = self.kin
+        k = kin.links.get(link)
+        if k is None:
+            raise ValueError(f"{self.desc.urdf.name}: no link {link!r} in the URDF")
+        anchor = k
+        while anchor >= 0 and kin.p.getJointInfo(kin.body, anchor)[12].decode() not in self.links:
+            anchor = kin.p.getJointInfo(kin.body, anchor)[16]
+        pos, rot = kin.link_pose(k)
+        if anchor < 0:
+            apos, arot = kin.link_pose(-1)
+            index = -1
+        else:
+            apos, arot = kin.link_pose(anchor)
+            index = self.links[kin.p.getJointInfo(kin.body, anchor)[12].decode()]
+        return index, arot.T @ (pos - apos), arot.T @ rot
 
-        bare = {link.get("name") for link in ET.parse(self.desc.urdf).getroot().iter("link")
-                if link.find("inertial") is None}
-        for name in bare & set(self.links):
-            self.p.changeDynamics(self.body, self.links[name], mass=1e-4, localInertiaDiagonal=[1e-8] * 3)
+    def pose_in(self, link: int, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The world pose of a frame given in a physics link's frame."""
+        if link < 0:
+            bp, bq = self.p.getBasePositionAndOrientation(self.body)
+            lpos, lrot = np.array(bp), g.matrix_from_quat(bq)
+        else:
+            ls = self.p.getLinkState(self.body, link, computeForwardKinematics=1)
+            lpos, lrot = np.array(ls[4]), g.matrix_from_quat(ls[5])
+        return lpos + lrot @ pos, lrot @ rot
 
     def _filter_collisions(self) -> None:
         """The arms' links collide with the cube only (never with the table, the mounted jaw model or
@@ -415,13 +444,16 @@ class ArmRobot:
         if arm is None:
             return None
         kin = self.kin
-        lead = arm.fingers[0]
+        names = arm.desc.finger_joints
+        fingers = [kin.index[n] for n in names]
+        lead = fingers[0]
         info = kin.p.getJointInfo(kin.body, lead)
-        tips = [j for j in arm.fingers if not any(kin.p.getJointInfo(kin.body, k)[16] == j for k in arm.fingers)]
+        tips = [j for j in fingers if not any(kin.p.getJointInfo(kin.body, k)[16] == j for k in fingers)]
         angles = np.linspace(max(0.0, info[8]), info[9], 40)
+        ratios = [1.0] + [self.mimics.get(n, ("", 1.0))[1] for n in names[1:]]
         spans = []
         for a in angles:
-            kin.set(arm.fingers, [a * self.mimic_ratio(j) if j != lead else a for j in arm.fingers])
+            kin.set(fingers, [a * r for r in ratios])
             pts = [np.array(kin.p.getLinkState(kin.body, j, computeForwardKinematics=1)[4]) for j in tips]
             spans.append(float(np.linalg.norm(pts[0] - pts[-1])) if len(pts) > 1 else 0.0)
         spans = np.array(spans)
@@ -477,17 +509,60 @@ class ArmRobot:
             raise ValueError(f"{self.desc.name}: the robot description names no camera link")
         if self.desc.head_joints:
             self.head = self._point_head(np.asarray(target, dtype=float))
-        ls = self.p.getLinkState(self.body, self.links[self.desc.camera_link], computeForwardKinematics=1)
-        rot = g.matrix_from_quat(ls[5])
-        return np.array(ls[4]), rot[:, 2], -rot[:, 1]
+        link, pos, rot = self.frame(self.desc.camera_link)
+        eye, rot = self.pose_in(link, pos, rot)
+        return eye, rot[:, 2], -rot[:, 1]
 
     def close(self) -> None:
         self.kin.close()
 
 
-def _load(p, desc: RobotDescription) -> int:
-    return p.loadURDF(str(desc.urdf), list(desc.base_position), list(desc.base_quaternion),
-                      useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
+def _load(p, desc: RobotDescription, simplified: bool = False) -> int:
+    """The robot's body: the URDF as it is (the kinematic twin), or `simplified` for the physics: every
+    joint the simulation does not move made fixed and merged into its parent link (the PR2's casters,
+    wheels, laser and frame links: 81 links become 25, and a physics step costs 2.5 times less)."""
+    flags = p.URDF_USE_INERTIA_FROM_FILE
+    path = desc.urdf
+    if simplified:
+        path = _simplified_urdf(desc)
+        flags |= p.URDF_MERGE_FIXED_LINKS
+    return p.loadURDF(str(path), list(desc.base_position), list(desc.base_quaternion),
+                      useFixedBase=True, flags=flags)
+
+
+_SIMPLIFIED: dict[tuple, Path] = {}
+
+
+def _simplified_urdf(desc: RobotDescription) -> Path:
+    """A copy of the URDF (written once per process) in which only the arms', fingers', head and
+    held joints move; mesh paths made absolute; frame links without <inertial> given a negligible
+    one (pybullet's default, 1 kg and 1 kg m^2, would make the PR2's wrist a flywheel)."""
+    import tempfile
+    import xml.etree.ElementTree as ET
+
+    keep = {j for a in desc.arms.values() for j in (*a.joints, *a.finger_joints)}
+    keep |= set(desc.fixed_joints) | set(desc.head_joints or ())
+    key = (str(desc.urdf), desc.urdf.stat().st_mtime_ns, tuple(sorted(keep)))
+    if key in _SIMPLIFIED and _SIMPLIFIED[key].is_file():
+        return _SIMPLIFIED[key]
+    tree = ET.parse(desc.urdf)
+    root = tree.getroot()
+    for joint in root.iter("joint"):
+        if joint.get("name") not in keep:
+            joint.set("type", "fixed")
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if "://" not in name and not Path(name).is_absolute():
+            mesh.set("filename", str((desc.urdf.parent / name).resolve()))
+    for link in root.iter("link"):
+        if link.find("inertial") is None:
+            inertial = ET.SubElement(link, "inertial")
+            ET.SubElement(inertial, "mass", value="0.0001")
+            ET.SubElement(inertial, "inertia", ixx="1e-8", iyy="1e-8", izz="1e-8", ixy="0", ixz="0", iyz="0")
+    out = Path(tempfile.mkdtemp(prefix="rubikbot-robot-")) / desc.urdf.name
+    tree.write(out)
+    _SIMPLIFIED[key] = out
+    return out
 
 
 def _joint_index(p, body: int) -> dict[str, int]:
