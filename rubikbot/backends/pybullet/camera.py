@@ -61,32 +61,31 @@ class Camera:
         row = (1 - ndc[:, 1]) * 0.5 * self.height
         return np.stack([col, row], axis=1)
 
-    def face_view(self, image: np.ndarray, cube, face: str) -> np.ndarray:
-        """The part of `image` that shows `face` of `cube`, turned upright in the facelet reading order.
+    def face_view(self, image: np.ndarray, cube, face: str, size: int = 60) -> np.ndarray:
+        """The face `face` of `cube` cut out of `image` and rectified: a size x size image of the face
+        seen head on, upright in the facelet reading order (row 0 at the face's "up" edge, column 0
+        at its left).
 
-        The face is located by projecting its corners (where the robot knows the cube to be); the
-        crop is rotated by quarter turns so that the face's reading "up" points to the top of the crop.
+        Each output pixel is a point of the face plane (where the robot knows the cube to be),
+        projected into the image and sampled there: an exact perspective rectification, so an oblique
+        view (the PR2's head camera looks down on the cube) and a cube held slightly turned give the
+        same grid of cells as a straight view.
         """
         pitch = cube.spec.pitch
         n, up, right = g.NORMALS[face], g.UPS[face], g.right_of(face)
         half = 1.5 * pitch
         centre = n * half
-        corners = [centre + half * (a * up + b * right) for a in (-1, 1) for b in (-1, 1)]
-        px = self.project([cube.world_point(c) for c in corners])
-        c0, r0 = np.floor(px.min(axis=0)).astype(int)
-        c1, r1 = np.ceil(px.max(axis=0)).astype(int)
-        c0, r0 = max(c0, 0), max(r0, 0)
-        c1, r1 = min(c1, self.width), min(r1, self.height)
-        if c1 - c0 < 9 or r1 - r0 < 9:
+        u = (np.arange(size) + 0.5) / size * 2.0 - 1.0       # -1 .. 1 across the face
+        rows, cols = np.meshgrid(-u, u, indexing="ij")       # row 0: +up; column 0: -right
+        pts = (centre[None, None, :] + half * (rows[..., None] * up + cols[..., None] * right))
+        cpos, crot = cube.core_pose()
+        world = cpos + pts.reshape(-1, 3) @ crot.T
+        px = self.project(world)
+        col = np.floor(px[:, 0]).astype(int)
+        row = np.floor(px[:, 1]).astype(int)
+        inside = (col >= 0) & (col < self.width) & (row >= 0) & (row < self.height)
+        if inside.mean() < 0.9:
             raise ValueError(f"the {face} face is not in the camera's view")
-        crop = image[r0:r1, c0:c1]
-        # Which way is the face's "up" in the image? Rotate the crop until it points to the top.
-        p0, p1 = self.project([cube.world_point(centre), cube.world_point(centre + up * pitch)])
-        d = p1 - p0  # (column, row) direction of face-up
-        if abs(d[1]) >= abs(d[0]):
-            k = 0 if d[1] < 0 else 2
-        else:
-            k = 1 if d[0] > 0 else 3  # up points right: rotate the crop a quarter turn anticlockwise
-        crop = np.rot90(crop, k)
-        # After rotating, "right" must point right; a mirror means the face is seen from behind.
-        return np.ascontiguousarray(crop)
+        out = np.zeros((size * size, 3), dtype=np.uint8)
+        out[inside] = image[row[inside], col[inside]]
+        return out.reshape(size, size, 3)
