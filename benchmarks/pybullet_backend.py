@@ -1,4 +1,5 @@
-"""Benchmark of the pybullet backend (figures for docs/pybullet.md; not a unit test).
+"""Benchmark of the pybullet backend's floating-gripper scene (figures for docs/pybullet.md; not a
+unit test). The scene with the whole robot is benchmarked by pybullet_arms.py.
 
     python benchmarks/pybullet_backend.py solve   [--trials 3]   # inspection + solve + physical run
     python benchmarks/pybullet_backend.py inspect [--trials 20]  # inspection reads the right state
@@ -23,7 +24,7 @@ from rubikbot.motion.planners import get as planner
 
 def solve(args, model):
     walls, agree = [], []
-    with backends.get("pybullet")(model) as b:
+    with backends.get("pybullet")(model, robot=None) as b:
         for s in range(args.trials):
             cube = Cube.random(1000 + s)
             t0 = time.perf_counter()
@@ -45,7 +46,7 @@ def solve(args, model):
 
 def inspect(args, model):
     right = 0
-    with backends.get("pybullet")(model) as b:
+    with backends.get("pybullet")(model, robot=None) as b:
         for s in range(args.trials):
             cube = Cube.random(2000 + s)
             b.reset(cube, seed=s)
@@ -67,7 +68,7 @@ def _errors_trial(pretouch: bool, s: int, turns: int) -> tuple[int, int, str | N
     key = ("pb", pretouch)
     b = _OPEN.get(key)
     if b is None:
-        b = _OPEN[key] = backends.get("pybullet")(model, pretouch=pretouch)
+        b = _OPEN[key] = backends.get("pybullet")(model, pretouch=pretouch, robot=None)
         b.open()
     report = b.run(plan, cube, seed=s)
     return s, report.turns_completed, None if report.success else report.failure_cause

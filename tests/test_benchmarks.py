@@ -20,6 +20,7 @@ DOCUMENTED = {
     "joint_bounds.py": ["--joint"],
     "pretouch_calibration.py": ["--planners", "--workers"],
     "pybullet_backend.py": ["--trials", "--turns", "--workers", "{solve,inspect,errors}"],
+    "pybullet_arms.py": ["--robot", "--states", "--trials", "--turns", "--workers", "{solve,errors,video}"],
 }
 
 

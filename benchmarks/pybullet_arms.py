@@ -1,0 +1,183 @@
+"""Benchmark of the pybullet backend with the whole robot (figures for docs/pybullet.md and README).
+
+    python benchmarks/pybullet_arms.py solve  [--states 1] [--robot FILE]
+        # `rubikbot simulate FACELETS --backend pybullet --trials 1 --json` on random 20-move states:
+        # read right, solved, wall time of the whole command, simulated vs dry-run estimate
+    python benchmarks/pybullet_arms.py errors [--trials 20 --turns 50 --workers 1] [--robot FILE]
+        # 50-turn FSM plans with / without pre-touch on the arms, and the dry run on the same plans
+    python benchmarks/pybullet_arms.py video  [--turns 20] [--robot FILE]
+        # the same 20-turn plan executed without and with --video: extra wall time, frames read back
+
+Prints one line per run and a summary; also the physics' own errors (arm tracking, the holding arm's
+give, slip in the pads) next to the error model's sigmas. DIRECT mode; wall times are of this machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from rubikbot.cube import Cube, format_moves, invert_moves
+
+
+def _robot_args(args) -> list[str]:
+    return ["--robot", args.robot] if args.robot else []
+
+
+def solve(args) -> None:
+    walls = []
+    for k in range(args.states):
+        cube = Cube.from_scramble(format_moves(_random_moves(20, 7000 + k)))
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "rubikbot.cli", "simulate", cube.facelets, "--backend",
+                              "pybullet", "--trials", "1", "--json", *_robot_args(args)],
+                             capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        if out.returncode != 0:
+            print(f"state {k}: exit {out.returncode}: {out.stderr.strip()[-300:]}", flush=True)
+            continue
+        d = json.loads(out.stdout)
+        walls.append(wall)
+        read_ok = d["inspected_facelets"] == cube.facelets
+        print(f"state {k}: read {'right' if read_ok else 'WRONG'}, {d['plan']['turns']} turns, success "
+              f"{d['success_rate'] == 1.0}, final solved {d['final_facelets'] == Cube.solved().facelets}, "
+              f"inspection {d['inspection_time_s']} s, simulated {d['simulated_time_s']} s vs dry-run estimate "
+              f"{d['estimated_time_s']} s ({100 * (d['simulated_vs_estimate_max'] or 0):.2f} %), wall {wall:.1f} s; "
+              f"robot {d.get('robot_model')}, arm tracking {d.get('arm_tracking_error_mm')} mm, holding "
+              f"{d.get('holding_compliance_mm')}, slip {d.get('slip_in_pads')}", flush=True)
+    if walls:
+        print(f"wall per command: mean {statistics.mean(walls):.1f} s, max {max(walls):.1f} s "
+              f"(target <= 300 s)")
+
+
+def _random_moves(n: int, seed: int) -> str:
+    from rubikbot import montecarlo
+
+    return " ".join(montecarlo.random_turns(n, seed))
+
+
+def _errors_plan(model, pretouch: bool, s: int, turns: int):
+    from rubikbot.motion.planners import get as planner
+
+    seq = _random_moves(turns, s)
+    cube = Cube.from_scramble(format_moves(invert_moves(seq)))
+    return cube, planner("fsm")(model, cube=cube, turns=seq, pretouch=pretouch)
+
+
+_OPEN: dict = {}
+
+
+def _errors_trial(robot: str | None, pretouch: bool, s: int, turns: int):
+    from rubikbot import backends
+    from rubikbot.motion.model import load_model
+
+    model = load_model(robot)
+    cube, plan = _errors_plan(model, pretouch, s, turns)
+    b = _OPEN.get(pretouch)
+    if b is None:
+        b = _OPEN[pretouch] = backends.get("pybullet")(model, pretouch=pretouch)
+        b.open()
+    t0 = time.perf_counter()
+    report = b.run(plan, cube, seed=s)
+    e = report.extras
+    return (s, report.turns_completed, None if report.success else report.failure_cause,
+            time.perf_counter() - t0, e.get("arm_tracking_error_mm"), e.get("holding_compliance_mm"),
+            e.get("slip_in_pads"))
+
+
+def errors(args) -> None:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from rubikbot import montecarlo
+    from rubikbot.motion.model import load_model
+
+    model = load_model(args.robot)
+    summary = []
+    for pretouch in (False, True):
+        t0 = time.perf_counter()
+        rows = []
+        jobs = [(args.robot, pretouch, s, args.turns) for s in range(args.trials)]
+        if args.workers <= 1:
+            results = (_errors_trial(*j) for j in jobs)
+        else:
+            pool = ProcessPoolExecutor(max_workers=args.workers)
+            results = pool.map(_errors_trial, *zip(*jobs))
+        for s, k, cause, wall, tracking, holding, slip in results:
+            rows.append((s, k, cause))
+            print(f"pretouch={pretouch} trial {s}: {k}/{args.turns} turns, {cause or 'success'}, wall {wall:.0f} s, "
+                  f"tracking {tracking}, holding {holding}, slip {slip}", flush=True)
+        done = [k for _s, k, _c in rows]
+        failed = [k for _s, k, c in rows if c is not None]
+        ok = sum(c is None for _s, _k, c in rows)
+        causes: dict[str, int] = {}
+        for _s, _k, c in rows:
+            if c is not None:
+                key = c.split(":")[0]
+                causes[key] = causes.get(key, 0) + 1
+        d_done, d_ok, d_n = [], 0, 0
+        for s in range(args.trials):
+            cube, plan = _errors_plan(model, pretouch, s, args.turns)
+            spec = montecarlo.TrialSpec.make("dryrun", plan, cube.facelets, args.robot, {"errors": True})
+            for r in montecarlo.run_trials(spec, args.dryrun_seeds, s):
+                d_done.append(r.turns_completed)
+                d_ok += r.success
+                d_n += 1
+        line = (f"pretouch={pretouch}: pybullet (arms) {ok}/{args.trials} complete all {args.turns} turns, mean "
+                f"turns completed {statistics.mean(done):.1f}"
+                + (f", mean turns before failure {statistics.mean(failed):.1f} over {len(failed)} failures"
+                   if failed else "")
+                + f", causes {causes or '-'}, wall {time.perf_counter() - t0:.0f} s; dry run on the same plans "
+                f"({args.dryrun_seeds} seeds each): {d_ok}/{d_n} complete, mean turns completed "
+                f"{statistics.mean(d_done):.1f}; paper: about 8 turns without pre-touch")
+        print(line, flush=True)
+        summary.append(line)
+    print("summary:", *summary, sep="\n  ")
+
+
+def video(args) -> None:
+    from rubikbot import backends
+    from rubikbot.backends.pybullet.video import read_frames
+    from rubikbot.motion.model import load_model
+
+    model = load_model(args.robot)
+    cube, plan = _errors_plan(model, True, 3, args.turns)
+    walls = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "run.mp4"
+        for label, options in (("without", {}), ("with", {"video": path})):
+            t0 = time.perf_counter()
+            with backends.get("pybullet")(model, errors=False, **options) as b:
+                report = b.run(plan, cube, seed=0)
+            walls[label] = time.perf_counter() - t0
+            print(f"{args.turns}-turn plan {label} --video: success {report.success}, wall {walls[label]:.1f} s, "
+                  f"simulated {report.extras['simulated_time_s']} s", flush=True)
+        claimed = report.extras["video"]["frames"]
+        frames = read_frames(path)
+        size = path.stat().st_size
+    print(f"video: {claimed} frames claimed, {len(frames)} read back ({frames[0].shape[1]}x{frames[0].shape[0]}), "
+          f"{size / 1e6:.1f} MB; extra wall time {walls['with'] - walls['without']:.1f} s (target <= 30 s)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("what", choices=["solve", "errors", "video"])
+    ap.add_argument("--robot", default=None, help="robot profile (default: the PR2)")
+    ap.add_argument("--states", type=int, default=1, help="random 20-move states (solve)")
+    ap.add_argument("--trials", type=int, default=20, help="trials per condition (errors)")
+    ap.add_argument("--turns", type=int, default=None, help="turns per plan (errors: 50, video: 20)")
+    ap.add_argument("--workers", type=int, default=1, help="processes for the errors trials")
+    ap.add_argument("--dryrun-seeds", type=int, default=50, help="dry-run trials per plan (errors)")
+    args = ap.parse_args()
+    if args.turns is None:
+        args.turns = 20 if args.what == "video" else 50
+    {"solve": solve, "errors": errors, "video": video}[args.what](args)
+
+
+if __name__ == "__main__":
+    main()
