@@ -27,7 +27,7 @@ from rubikbot.cube import Cube, format_moves, invert_moves
 
 
 def _robot_args(args) -> list[str]:
-    return ["--robot", args.robot] if args.robot else []
+    return (["--robot", args.robot] if args.robot else []) + ["--planner", args.planner]
 
 
 def solve(args) -> None:
@@ -62,23 +62,23 @@ def _random_moves(n: int, seed: int) -> str:
     return " ".join(montecarlo.random_turns(n, seed))
 
 
-def _errors_plan(model, pretouch: bool, s: int, turns: int):
+def _errors_plan(model, pretouch: bool, s: int, turns: int, planner_name: str = "fsm"):
     from rubikbot.motion.planners import get as planner
 
     seq = _random_moves(turns, s)
     cube = Cube.from_scramble(format_moves(invert_moves(seq)))
-    return cube, planner("fsm")(model, cube=cube, turns=seq, pretouch=pretouch)
+    return cube, planner(planner_name)(model, cube=None, turns=seq, pretouch=pretouch)
 
 
 _OPEN: dict = {}
 
 
-def _errors_trial(robot: str | None, pretouch: bool, s: int, turns: int):
+def _errors_trial(robot: str | None, pretouch: bool, s: int, turns: int, planner_name: str):
     from rubikbot import backends
     from rubikbot.motion.model import load_model
 
     model = load_model(robot)
-    cube, plan = _errors_plan(model, pretouch, s, turns)
+    cube, plan = _errors_plan(model, pretouch, s, turns, planner_name)
     b = _OPEN.get(pretouch)
     if b is None:
         b = _OPEN[pretouch] = backends.get("pybullet")(model, pretouch=pretouch)
@@ -102,7 +102,7 @@ def errors(args) -> None:
     for pretouch in (False, True):
         t0 = time.perf_counter()
         rows = []
-        jobs = [(args.robot, pretouch, s, args.turns) for s in range(args.trials)]
+        jobs = [(args.robot, pretouch, s, args.turns, args.planner) for s in range(args.trials)]
         if args.workers <= 1:
             results = (_errors_trial(*j) for j in jobs)
         else:
@@ -122,7 +122,7 @@ def errors(args) -> None:
                 causes[key] = causes.get(key, 0) + 1
         d_done, d_ok, d_n = [], 0, 0
         for s in range(args.trials):
-            cube, plan = _errors_plan(model, pretouch, s, args.turns)
+            cube, plan = _errors_plan(model, pretouch, s, args.turns, args.planner)
             spec = montecarlo.TrialSpec.make("dryrun", plan, cube.facelets, args.robot, {"errors": True})
             for r in montecarlo.run_trials(spec, args.dryrun_seeds, s):
                 d_done.append(r.turns_completed)
@@ -146,7 +146,7 @@ def video(args) -> None:
     from rubikbot.motion.model import load_model
 
     model = load_model(args.robot)
-    cube, plan = _errors_plan(model, True, 3, args.turns)
+    cube, plan = _errors_plan(model, True, 3, args.turns, args.planner)
     walls = {}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "run.mp4"
@@ -168,6 +168,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("what", choices=["solve", "errors", "video"])
     ap.add_argument("--robot", default=None, help="robot profile (default: the PR2)")
+    ap.add_argument("--planner", default="fsm", help="motion planner (default fsm)")
     ap.add_argument("--states", type=int, default=1, help="random 20-move states (solve)")
     ap.add_argument("--trials", type=int, default=20, help="trials per condition (errors)")
     ap.add_argument("--turns", type=int, default=None, help="turns per plan (errors: 50, video: 20)")
