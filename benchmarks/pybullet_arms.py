@@ -46,7 +46,7 @@ def solve(args) -> None:
         walls.append(wall)
         read_ok = d["inspected_facelets"] == cube.facelets
         print(f"state {k}: read {'right' if read_ok else 'WRONG'}, {d['plan']['turns']} turns, success "
-              f"{d['success_rate'] == 1.0}, final solved {d['final_facelets'] == Cube.solved().facelets}, "
+              f"{d['success_rate'] == 1.0} {d['failure_causes'] or ''}, final solved {d['final_facelets'] == Cube.solved().facelets}, "
               f"inspection {d['inspection_time_s']} s, simulated {d['simulated_time_s']} s vs dry-run estimate "
               f"{d['estimated_time_s']} s ({100 * (d['simulated_vs_estimate_max'] or 0):.2f} %), wall {wall:.1f} s; "
               f"robot {d.get('robot_model')}, arm tracking {d.get('arm_tracking_error_mm')} mm, holding "

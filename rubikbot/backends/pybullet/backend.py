@@ -119,6 +119,8 @@ class _Run:
     measured: Measurements = field(default_factory=Measurements)
     recorded_at: float = -1.0
     """Simulated time of the last video frame."""
+    failure_detail: str | None = None
+    """What exactly failed, when the cause alone does not say (which pose an arm could not reach)."""
 
 
 class PybulletBackend(Backend):
@@ -373,7 +375,8 @@ class PybulletBackend(Backend):
             elif kind == "retreat":
                 self._retreat(hand, action.duration_s)
         except Unreachable as exc:
-            cause = f"{UNREACHABLE}: {exc}"
+            cause = UNREACHABLE
+            run.failure_detail = f"{action}: {exc}"
         if cause is None:
             cause = self._check_dropped()
         if cause:
@@ -763,6 +766,8 @@ class PybulletBackend(Backend):
             extra["contact_sheet"] = str(sheet)
         if problem:
             extra["final_state_problem"] = problem
+        if run.failure_detail:
+            extra["failure_detail"] = run.failure_detail
         extra.update({"final_facelets": final,
                       "simulated_time_s": round(self.world.sim_time - run.sim_t0, 3),
                       "wall_time_s": round(time.perf_counter() - run.wall_t0, 3),
