@@ -25,6 +25,9 @@ from pathlib import Path
 
 from rubikbot.cube import Cube, format_moves, invert_moves
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pybullet_backend import summary_line  # noqa: E402  (the floating benchmark's summary format)
+
 
 def _robot_args(args) -> list[str]:
     return (["--robot", args.robot] if args.robot else []) + ["--planner", args.planner]
@@ -109,17 +112,9 @@ def errors(args) -> None:
             pool = ProcessPoolExecutor(max_workers=args.workers)
             results = pool.map(_errors_trial, *zip(*jobs))
         for s, k, cause, wall, tracking, holding, slip in results:
-            rows.append((s, k, cause))
+            rows.append((s, k, cause.split(":")[0] if cause else None))
             print(f"pretouch={pretouch} trial {s}: {k}/{args.turns} turns, {cause or 'success'}, wall {wall:.0f} s, "
                   f"tracking {tracking}, holding {holding}, slip {slip}", flush=True)
-        done = [k for _s, k, _c in rows]
-        failed = [k for _s, k, c in rows if c is not None]
-        ok = sum(c is None for _s, _k, c in rows)
-        causes: dict[str, int] = {}
-        for _s, _k, c in rows:
-            if c is not None:
-                key = c.split(":")[0]
-                causes[key] = causes.get(key, 0) + 1
         d_done, d_ok, d_n = [], 0, 0
         for s in range(args.trials):
             cube, plan = _errors_plan(model, pretouch, s, args.turns, args.planner)
@@ -128,13 +123,9 @@ def errors(args) -> None:
                 d_done.append(r.turns_completed)
                 d_ok += r.success
                 d_n += 1
-        line = (f"pretouch={pretouch}: pybullet (arms) {ok}/{args.trials} complete all {args.turns} turns, mean "
-                f"turns completed {statistics.mean(done):.1f}"
-                + (f", mean turns before failure {statistics.mean(failed):.1f} over {len(failed)} failures"
-                   if failed else "")
-                + f", causes {causes or '-'}, wall {time.perf_counter() - t0:.0f} s; dry run on the same plans "
-                f"({args.dryrun_seeds} seeds each): {d_ok}/{d_n} complete, mean turns completed "
-                f"{statistics.mean(d_done):.1f}; paper: about 8 turns without pre-touch")
+        line = summary_line(f"pretouch={pretouch}: pybullet (arms, {args.planner})", rows, args.trials,
+                            time.perf_counter() - t0, (d_ok, d_n, statistics.mean(d_done), args.dryrun_seeds))
+        line += "; paper: about 8 turns before failure without pre-touch"
         print(line, flush=True)
         summary.append(line)
     print("summary:", *summary, sep="\n  ")

@@ -120,24 +120,33 @@ def errors(args, model):
                     print(f"pretouch={pretouch} trial {s}: {k}/{args.turns} turns, {cause or 'success'}",
                           flush=True)
         wall = time.perf_counter() - t0
-        done = [k for _, k, _ in results]
-        ok = sum(c is None for _, _, c in results)
-        failed = [k for _, k, c in results if c is not None]
-        causes: dict[str, int] = {}
-        for _, _, c in results:
-            if c is not None:
-                causes[c] = causes.get(c, 0) + 1
         d_ok, d_n, d_mean = _dryrun_figures(model, pretouch, args.trials, args.turns, args.dryrun_seeds)
-        line = (f"pretouch={pretouch}: pybullet success {ok}/{args.trials} ({100 * ok / args.trials:.0f} %), "
-                f"mean turns completed {statistics.mean(done):.1f}"
-                + (f", mean turns before failure {statistics.mean(failed):.1f} over {len(failed)} failures"
-                   if failed else "")
-                + f", causes {causes or '-'}, wall {wall:.0f} s; "
-                f"dry run on the same plans ({args.dryrun_seeds} seeds each): success {d_ok}/{d_n} "
-                f"({100 * d_ok / d_n:.1f} %), mean turns completed {d_mean:.1f}")
+        line = summary_line(f"pretouch={pretouch}: pybullet", results, args.trials, wall,
+                            (d_ok, d_n, d_mean, args.dryrun_seeds))
         print(line, flush=True)
         lines.append(line)
     print("summary:", *lines, sep="\n  ", flush=True)
+
+
+def summary_line(label: str, results, trials: int, wall: float, dryrun) -> str:
+    """One line: trials complete, mean turns completed and before failure, causes, and the dry run's
+    figures (ok, n, mean turns completed, seeds per plan) on the same plans. `results` are
+    (seed, turns completed, failure cause or None)."""
+    done = [k for _, k, _ in results]
+    ok = sum(c is None for _, _, c in results)
+    failed = [k for _, k, c in results if c is not None]
+    causes: dict[str, int] = {}
+    for _, _, c in results:
+        if c is not None:
+            causes[c] = causes.get(c, 0) + 1
+    d_ok, d_n, d_mean, seeds = dryrun
+    return (f"{label} success {ok}/{trials} ({100 * ok / trials:.0f} %), "
+            f"mean turns completed {statistics.mean(done):.1f}"
+            + (f", mean turns before failure {statistics.mean(failed):.1f} over {len(failed)} failures"
+               if failed else "")
+            + f", causes {causes or '-'}, wall {wall:.0f} s; "
+            f"dry run on the same plans ({seeds} seeds each): success {d_ok}/{d_n} "
+            f"({100 * d_ok / d_n:.1f} %), mean turns completed {d_mean:.1f}")
 
 
 def main() -> None:

@@ -40,11 +40,15 @@ class TrialSpec:
     """A directory for recorded frames (a backend `record=` option); trial i records into
     DIR/trial_iiii when there is more than one trial."""
     trials: int = 1
+    table: str = "rules"
+    """The transition table the plans are made on (`rules` or `validated`): the backend's model uses
+    the same one (the pybullet backend plans its inspection tour and, with `inspect`, the trial's plan
+    on it)."""
 
     @classmethod
     def make(cls, backend: str, plan: Any, facelets: str, robot: str | None = None,
              options: Mapping[str, Any] | None = None, *, inspect: Mapping[str, Any] | None = None,
-             record: str | None = None, trials: int = 1) -> "TrialSpec":
+             record: str | None = None, trials: int = 1, table: str = "rules") -> "TrialSpec":
         import hashlib
         import json
 
@@ -54,7 +58,7 @@ class TrialSpec:
             doc = plan.to_dict() if hasattr(plan, "to_dict") else dict(plan)
         key = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
         return cls(backend, doc, facelets, robot, dict(options or {}), key,
-                   dict(inspect) if inspect else None, record, trials)
+                   dict(inspect) if inspect else None, record, trials, table)
 
 
 class TrialError(ValueError):
@@ -89,13 +93,13 @@ _CACHE: dict[Any, Any] = {}
 
 def _backend_for(spec: TrialSpec):
     """One open backend and the plan per process and spec (workers run many chunks)."""
-    key = (spec.backend, spec.robot, tuple(sorted(spec.options.items())), spec.record)
+    key = (spec.backend, spec.robot, tuple(sorted(spec.options.items())), spec.record, spec.table)
     entry = _CACHE.get(key)
     if entry is None:
         from rubikbot import backends
         from rubikbot.motion.model import load_model
 
-        model = load_model(spec.robot)
+        model = load_model(spec.robot, table=spec.table)
         options = dict(spec.options)
         if spec.record:
             options["record"] = spec.record
@@ -140,7 +144,7 @@ def _inspect_and_run(spec: TrialSpec, backend: Any, cube: Any, index: int, seed:
                       time_by_kind=MappingProxyType({"inspection": round(done.get("seconds", 0.0), 6)}),
                       motions=0, primitive_moves=0, sensing_time_s=0.0, steps_executed=0, solved=None,
                       extras=MappingProxyType(extras)).to_dict()
-    pkey = ("plan-of", planner_name, pretouch, spec.robot, facelets)
+    pkey = ("plan-of", planner_name, pretouch, spec.robot, spec.table, facelets)
     plan = _CACHE.get(pkey)
     if plan is None:
         try:
@@ -148,6 +152,10 @@ def _inspect_and_run(spec: TrialSpec, backend: Any, cube: Any, index: int, seed:
                                               pretouch=pretouch)
         except (ValueError, AssertionError) as exc:  # no plan, or the planner's own check failed
             raise TrialError(f"trial {index}: planner {planner_name} on the inspected cube: {exc}") from None
+        if spec.table == "validated":  # the arms execute the table's own joint trajectories
+            from rubikbot.kinematics.table import attach_trajectories
+
+            plan = attach_trajectories(plan, backend.model.table)
         _CACHE[pkey] = plan
     report = backend.run(plan, cube, seed=seed)
     sensing = sum(a.duration_s for a in actions if a.kind == "pretouch")

@@ -171,3 +171,47 @@ def test_gui_with_a_display_nobody_answers_is_a_one_line_error(monkeypatch):
     r = _cli("R U", "--backend", "pybullet", "--gui")
     assert r.exit_code == 2, r.output
     assert "no X server answers on DISPLAY=:93" in r.output and len(r.output.strip().splitlines()) == 1
+
+
+def test_a_transit_follows_the_plans_joint_trajectory(model):
+    """The arm follows the action's trajectory (here one bending the shoulder 0.3 rad off the straight
+    joint line half way) and ends on the IK solution of its actual target."""
+    import dataclasses
+
+    from rubikbot import backends
+    from rubikbot.motion.plan import Trajectory
+
+    cube, plan = _plan(model, "R")
+    transit = next(a for a in plan.actions if a.kind == "transit" and a.grasp)
+    with backends.get("pybullet")(model, errors=False) as b:
+        b.reset(cube, seed=0)
+        hand = b.arms[transit.gripper]
+        arm = hand.mount.arm
+        start = arm.command.copy()
+        # where the transit will go: the pre-grasp of its grasp, solved by IK
+        from rubikbot.motion.grasps import Grasp
+
+        hand.grasp = Grasp.parse(transit.grasp)
+        pos, frame = b._target_pose(hand)
+        goal = arm.ik(pos - frame[:, 0] * 0.05, frame).q
+        mid = (start + goal) / 2
+        mid[0] += 0.3
+        times = (0.0, transit.duration_s / 2, transit.duration_s)
+        traj = Trajectory(transit.gripper, tuple(arm.desc.joints), times,
+                          (tuple(start), tuple(mid), tuple(goal)))
+        seen = []
+        steps = [0]
+        half = int(round(transit.duration_s / 2 / b.settings.time_step))
+
+        def watch():
+            steps[0] += 1
+            if steps[0] == half:
+                seen.append(arm.q())
+
+        b.world.before_step.append(watch)
+        result = b.execute(dataclasses.replace(transit, trajectory=traj))
+        b.world.before_step.remove(watch)
+        assert result.ok, result.cause
+        assert abs(seen[0][0] - mid[0]) < 0.05          # it bent with the trajectory
+        # and arrived where the target is (the 7-joint arm may sit elsewhere in its null space)
+        assert np.linalg.norm(arm.tool_pose()[0] - (pos - frame[:, 0] * 0.05)) < 1e-3

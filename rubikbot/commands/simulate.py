@@ -109,12 +109,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     if video_file is not None:
         from rubikbot.backends.pybullet.video import VideoPathError, VideoUnavailable, check_video_path
 
-        try:
-            check_video_path(video_file)
-        except VideoUnavailable as exc:
-            die(str(exc))
-        except VideoPathError as exc:
-            die(f"--video: {exc}")
+        _check_output("--video", check_video_path, video_file, VideoUnavailable, VideoPathError)
         if workers > 1:
             die(f"--video writes one file from one process: use --workers 1 (got {workers})")
     if record_dir is not None:
@@ -157,12 +152,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     if plot is not None:  # before the trials: a bad file name must not cost the results
         from rubikbot.plots import PlotPathError, PlotUnavailable, image_format
 
-        try:
-            image_format(plot)
-        except PlotUnavailable as exc:
-            die(str(exc))
-        except PlotPathError as exc:
-            die(f"--plot: {exc}")
+        _check_output("--plot", image_format, plot, PlotUnavailable, PlotPathError)
 
     model = _model(robot, table)
     _check_sensing(model, no_errors)
@@ -225,7 +215,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         except OSError as exc:
             die(f"--record: cannot create directory {record_dir}: {exc.strerror or exc}")
     spec = montecarlo.TrialSpec.make(backend_name, None if inspect else plan, start.facelets, robot,
-                                     options, inspect=inspect, record=record_dir, trials=trials)
+                                     options, inspect=inspect, record=record_dir, trials=trials,
+                                     table=model.table_kind)
     unavailable: tuple = ()
     if physical:
         from rubikbot.backends.pybullet.world import BackendUnavailable
@@ -319,6 +310,17 @@ def _physical_figures(reports, plan) -> dict:
     if videos:
         doc["video"] = {"path": videos[-1]["path"], "frames": videos[-1]["frames"]}
     return doc
+
+
+def _check_output(flag: str, check, value: str, unavailable: type, bad_path: type) -> None:
+    """An output file option checked before any work: the library missing (its message names the
+    extra) or a path that cannot be written is a one-line error."""
+    try:
+        check(value)
+    except unavailable as exc:
+        die(str(exc))
+    except bad_path as exc:
+        die(f"{flag}: {exc}")
 
 
 def _earlier_frames(folder) -> str | None:

@@ -126,7 +126,7 @@ class ArmMount:
         goal = self.arm.home if pose is None else self.solve(pose)
         start = self.arm.command.copy()
         if trajectory is not None:
-            path = _blended(trajectory, start, goal)
+            path = _blended(trajectory, self.arm.desc.joints, start, goal)
         else:
             path = joint_path(start, goal)
         self._run(path, seconds)
@@ -177,13 +177,15 @@ class ArmMount:
         arm.tracking.add(arm.tracking_error())
 
 
-def _blended(trajectory, start: np.ndarray, goal: np.ndarray):
-    """q(a) of a plan trajectory (times, positions) rescaled to [0, 1], started from where the arm
-    is and ended at `goal`: the differences at both ends are blended in with minimum-jerk weights."""
+def _blended(trajectory, joints, start: np.ndarray, goal: np.ndarray):
+    """q(a) of a plan trajectory (times, positions; its joints put in the arm's order) rescaled to
+    [0, 1], started from where the arm is and ended at `goal`: the differences at both ends are
+    blended in with minimum-jerk weights."""
     from rubikbot.backends.pybullet.robot import smooth
 
     times = np.asarray(trajectory.times, dtype=float)
-    qs = np.asarray(trajectory.positions, dtype=float)
+    order = [list(trajectory.joints).index(j) for j in joints]
+    qs = np.asarray(trajectory.positions, dtype=float)[:, order]
     span = times[-1] - times[0] if times[-1] > times[0] else 1.0
     u = (times - times[0]) / span
     d_start = start - qs[0]
