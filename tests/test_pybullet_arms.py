@@ -214,4 +214,5 @@ def test_a_transit_follows_the_plans_joint_trajectory(model):
         assert result.ok, result.cause
         assert abs(seen[0][0] - mid[0]) < 0.05          # it bent with the trajectory
         # and arrived where the target is (the 7-joint arm may sit elsewhere in its null space)
-        assert np.linalg.norm(arm.tool_pose()[0] - (pos - frame[:, 0] * 0.05)) < 1e-3
+        # within 3 mm at the last step (the arm is still settling: the pre-touch pause follows)
+        assert np.linalg.norm(arm.tool_pose()[0] - (pos - frame[:, 0] * 0.05)) < 3e-3
