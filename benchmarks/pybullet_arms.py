@@ -141,18 +141,22 @@ def video(args) -> None:
     walls = {}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "run.mp4"
+        cpu = {}
         for label, options in (("without", {}), ("with", {"video": path})):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             with backends.get("pybullet")(model, errors=False, **options) as b:
                 report = b.run(plan, cube, seed=0)
             walls[label] = time.perf_counter() - t0
+            cpu[label] = time.process_time() - c0
             print(f"{args.turns}-turn plan {label} --video: success {report.success}, wall {walls[label]:.1f} s, "
-                  f"simulated {report.extras['simulated_time_s']} s", flush=True)
+                  f"CPU {cpu[label]:.1f} s, simulated {report.extras['simulated_time_s']} s", flush=True)
         claimed = report.extras["video"]["frames"]
         frames = read_frames(path)
         size = path.stat().st_size
     print(f"video: {claimed} frames claimed, {len(frames)} read back ({frames[0].shape[1]}x{frames[0].shape[0]}), "
-          f"{size / 1e6:.1f} MB; extra wall time {walls['with'] - walls['without']:.1f} s (target <= 30 s)")
+          f"{size / 1e6:.1f} MB; extra wall time {walls['with'] - walls['without']:.1f} s, extra CPU time "
+          f"{cpu['with'] - cpu['without']:.1f} s (target <= 30 s; on a shared machine the CPU figure is the "
+          "steadier one)")
 
 
 def main() -> None:
