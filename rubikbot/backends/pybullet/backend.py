@@ -400,7 +400,7 @@ class PybulletBackend(Backend):
         else:
             grip.set_jaws(JAW_OPEN)
         self._set_fingers(hand, JAW_OPEN)
-        trajectory = getattr(action, "trajectory", None)
+        trajectory = action.trajectory
         if grasp is None:
             hand.grasp = None
             hand.mount.transit(None, action.duration_s, trajectory)

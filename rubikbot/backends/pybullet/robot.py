@@ -606,7 +606,7 @@ def robot_description(profile) -> RobotDescription | None:
     """The robot of a profile's `kinematics` section, or None (the floating-gripper scene)."""
     from rubikbot.motion.orientation import DIRECTIONS
 
-    kin = getattr(profile, "kinematics", None)
+    kin = profile.kinematics
     if kin is None:
         return None
     if kin.urdf is None or any(a.urdf is not None for a in kin.arms):
@@ -620,7 +620,7 @@ def robot_description(profile) -> RobotDescription | None:
         arms[a.name] = ArmDescription(joints=a.joints, tool_link=a.tool_link, home=a.home,
                                       finger_joints=a.gripper.joints, tool_offset=a.tool_offset,
                                       tool_axes=axes)
-    camera = getattr(kin, "camera", None)
+    camera = kin.camera
     return RobotDescription(
         name=profile.name, urdf=kin.urdf, base_position=kin.base.position,
         base_quaternion=kin.base.quaternion, arms=arms, fixed_joints=dict(kin.fixed_joints),
