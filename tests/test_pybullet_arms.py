@@ -216,3 +216,25 @@ def test_a_transit_follows_the_plans_joint_trajectory(model):
         # and arrived where the target is (the 7-joint arm may sit elsewhere in its null space)
         # within 3 mm at the last step (the arm is still settling: the pre-touch pause follows)
         assert np.linalg.norm(arm.tool_pose()[0] - (pos - frame[:, 0] * 0.05)) < 3e-3
+
+
+def test_the_head_camera_sees_the_face_shown_to_it(model):
+    """The PR2's head camera (pointed by its pan and tilt joints) looks down on the held cube; the
+    face turned to it, rectified, shows the stickers the cube state says, cell by cell."""
+    from rubikbot import backends
+    from rubikbot.backends.pybullet.cube import STICKER_RGBA
+    from rubikbot.sensing.vision import sample_face
+
+    cube = Cube.random(5)
+    with backends.get("pybullet")(model, errors=False) as b:
+        b.reset(cube, seed=0)
+        camera = b.head_camera()
+        eye = camera.eye
+        assert eye[2] > b.workspace[2] + 0.3  # from the head, above the cube
+        view = camera.face_view(camera.render(), b.cube, "F")
+    samples = sample_face(view)
+    names = list(STICKER_RGBA)
+    refs = np.array([np.array(STICKER_RGBA[f][:3]) / sum(STICKER_RGBA[f][:3]) for f in names])
+    chroma = samples / samples.sum(axis=1, keepdims=True)
+    seen = "".join(names[int(np.argmin(np.linalg.norm(refs - c, axis=1)))] for c in chroma)
+    assert seen == cube.facelets[18:27]
