@@ -141,8 +141,9 @@ def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: 
     from rubikbot.motion.compiler import table_version
 
     profile = table.profile
-    version = definition_hash(table_version(profile), bool(pretouch), max_nodes,
-                              Path(__file__).read_bytes())
+    # the rules table and the validated one of a profile differ (the validated keeps fewer edges)
+    version = definition_hash(table_version(profile), type(table).__name__, table.n_edges, bool(pretouch),
+                              max_nodes, Path(__file__).read_bytes())
     key = (version,)
     steps = _TOURS.get(key)
     if steps is not None:
@@ -155,7 +156,8 @@ def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: 
     steps = None
     if use_disk:
         safe = "".join(ch if ch.isalnum() else "_" for ch in profile.name)
-        arrays = load_or_build(f"inspection-{safe}-{'pretouch' if pretouch else 'blind'}", version, build,
+        kind = "" if type(table) is TransitionTable else "-validated"
+        arrays = load_or_build(f"inspection-{safe}{kind}-{'pretouch' if pretouch else 'blind'}", version, build,
                                versions=PROFILE_VERSIONS)
         try:
             steps = _decode(json.loads(bytes(np.asarray(arrays["tour"], dtype=np.uint8)).decode()))
