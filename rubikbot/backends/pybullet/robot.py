@@ -195,10 +195,6 @@ class Tracking:
         self.total_m += error_m
         self.max_m = max(self.max_m, error_m)
 
-    @property
-    def mean_m(self) -> float:
-        return self.total_m / self.samples if self.samples else 0.0
-
 
 class Arm:
     """One arm of the simulated robot: joints, limits, its tool link, and the commanded trajectory."""
