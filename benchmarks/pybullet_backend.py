@@ -1,4 +1,5 @@
-"""Benchmark of the pybullet backend (figures for docs/pybullet.md; not a unit test).
+"""Benchmark of the pybullet backend's floating-gripper scene (figures for docs/pybullet.md; not a
+unit test). The scene with the whole robot is benchmarked by pybullet_arms.py.
 
     python benchmarks/pybullet_backend.py solve   [--trials 3]   # inspection + solve + physical run
     python benchmarks/pybullet_backend.py inspect [--trials 20]  # inspection reads the right state
@@ -23,7 +24,7 @@ from rubikbot.motion.planners import get as planner
 
 def solve(args, model):
     walls, agree = [], []
-    with backends.get("pybullet")(model) as b:
+    with backends.get("pybullet")(model, robot=None) as b:
         for s in range(args.trials):
             cube = Cube.random(1000 + s)
             t0 = time.perf_counter()
@@ -45,7 +46,7 @@ def solve(args, model):
 
 def inspect(args, model):
     right = 0
-    with backends.get("pybullet")(model) as b:
+    with backends.get("pybullet")(model, robot=None) as b:
         for s in range(args.trials):
             cube = Cube.random(2000 + s)
             b.reset(cube, seed=s)
@@ -67,7 +68,7 @@ def _errors_trial(pretouch: bool, s: int, turns: int) -> tuple[int, int, str | N
     key = ("pb", pretouch)
     b = _OPEN.get(key)
     if b is None:
-        b = _OPEN[key] = backends.get("pybullet")(model, pretouch=pretouch)
+        b = _OPEN[key] = backends.get("pybullet")(model, pretouch=pretouch, robot=None)
         b.open()
     report = b.run(plan, cube, seed=s)
     return s, report.turns_completed, None if report.success else report.failure_cause
@@ -119,24 +120,33 @@ def errors(args, model):
                     print(f"pretouch={pretouch} trial {s}: {k}/{args.turns} turns, {cause or 'success'}",
                           flush=True)
         wall = time.perf_counter() - t0
-        done = [k for _, k, _ in results]
-        ok = sum(c is None for _, _, c in results)
-        failed = [k for _, k, c in results if c is not None]
-        causes: dict[str, int] = {}
-        for _, _, c in results:
-            if c is not None:
-                causes[c] = causes.get(c, 0) + 1
         d_ok, d_n, d_mean = _dryrun_figures(model, pretouch, args.trials, args.turns, args.dryrun_seeds)
-        line = (f"pretouch={pretouch}: pybullet success {ok}/{args.trials} ({100 * ok / args.trials:.0f} %), "
-                f"mean turns completed {statistics.mean(done):.1f}"
-                + (f", mean turns before failure {statistics.mean(failed):.1f} over {len(failed)} failures"
-                   if failed else "")
-                + f", causes {causes or '-'}, wall {wall:.0f} s; "
-                f"dry run on the same plans ({args.dryrun_seeds} seeds each): success {d_ok}/{d_n} "
-                f"({100 * d_ok / d_n:.1f} %), mean turns completed {d_mean:.1f}")
+        line = summary_line(f"pretouch={pretouch}: pybullet", results, args.trials, wall,
+                            (d_ok, d_n, d_mean, args.dryrun_seeds))
         print(line, flush=True)
         lines.append(line)
     print("summary:", *lines, sep="\n  ", flush=True)
+
+
+def summary_line(label: str, results, trials: int, wall: float, dryrun) -> str:
+    """One line: trials complete, mean turns completed and before failure, causes, and the dry run's
+    figures (ok, n, mean turns completed, seeds per plan) on the same plans. `results` are
+    (seed, turns completed, failure cause or None)."""
+    done = [k for _, k, _ in results]
+    ok = sum(c is None for _, _, c in results)
+    failed = [k for _, k, c in results if c is not None]
+    causes: dict[str, int] = {}
+    for _, _, c in results:
+        if c is not None:
+            causes[c] = causes.get(c, 0) + 1
+    d_ok, d_n, d_mean, seeds = dryrun
+    return (f"{label} success {ok}/{trials} ({100 * ok / trials:.0f} %), "
+            f"mean turns completed {statistics.mean(done):.1f}"
+            + (f", mean turns before failure {statistics.mean(failed):.1f} over {len(failed)} failures"
+               if failed else "")
+            + f", causes {causes or '-'}, wall {wall:.0f} s; "
+            f"dry run on the same plans ({seeds} seeds each): success {d_ok}/{d_n} "
+            f"({100 * d_ok / d_n:.1f} %), mean turns completed {d_mean:.1f}")
 
 
 def main() -> None:
