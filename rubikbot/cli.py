@@ -18,6 +18,7 @@ COMMANDS: dict[str, str] = {
     "plan": "rubikbot.commands.plan:plan",
     "simulate": "rubikbot.commands.simulate:simulate",
     "inspect": "rubikbot.commands.inspect:inspect",
+    "render": "rubikbot.commands.render:render",
 }
 
 SHORT_HELP: dict[str, str] = {
@@ -27,7 +28,8 @@ SHORT_HELP: dict[str, str] = {
     "grasps": "Count single- and two-hand grasps under each constraint.",
     "plan": "Plan face turns and gripper motions for a cube.",
     "simulate": "Execute plans on a backend and report timing statistics.",
-    "inspect": "Read a cube's facelets from six face images.",
+    "inspect": "Read a cube's facelets from six face photos.",
+    "render": "Write the six face images of a cube (clean, or as phone photos).",
 }
 
 

@@ -87,7 +87,7 @@ def test_inspect_bad_input(tmp_path):
     bad = tmp_path / "x.png"
     bad.write_bytes(b"not an image")
     res = runner.invoke(main, ["inspect", *[f"{f}={bad}" for f in FACES]])
-    assert res.exit_code == 2 and "not a PNG" in res.output
+    assert res.exit_code == 2 and "x.png: not an image file" in res.output
     assert "Traceback" not in res.output
 
 

@@ -1,35 +1,38 @@
-"""Reading a cube's stickers from face images: lighting-normalised colour classification.
+"""Reading a cube's stickers from six face images (photos or simulator crops).
 
-Each face image shows one face, upright in the facelet format's reading orientation (U seen from above
-with B at the top, D from below with F at the top, the side faces with U at the top). The reader
+docs/inspect.md describes the method and its limits. In short:
 
-1. finds the face in the image (the bounding box of the pixels that differ from the image border),
-2. samples the middle of each of the 3×3 cells (a trimmed mean, so sticker edges and specks do not
-   matter),
-3. maps every sample into a lighting-normalised colour space: chromaticity (r, g, b)/(r+g+b), which
-   removes the shading that differs from face to face, plus a small weight on saturation so that white
-   is kept apart from pale colours,
-4. clusters the 54 samples into six classes seeded by the six centre stickers (the centre of a face names
-   its colour, so the references come from the scene's own lighting), re-estimating the class means,
-5. refuses to guess: a sample that is too dark (shadowed or hidden), too far from every class, or nearly
-   as close to a second class as to its own is an `UnreadableFaceletError` naming the facelet(s); a
-   class that does not come out with nine members names its least certain stickers,
-6. validates the result with `Cube.from_facelets` (impossible cubes are an `InvalidCubeError`).
+1. each image is searched for the face's 3×3 sticker lattice and its nine stickers are sampled
+   (`rubikbot.sensing.photo`);
+2. every photo gets its own white balance and exposure, estimated with the other photos: the
+   sticker colours are shared by all six, so each photo's gain is the median ratio of its stickers
+   to the colour of their class, and the white class (the least saturated centre) is made neutral;
+3. colours are compared in CIELAB with a model of each class (mean and spread);
+4. each face's reading orientation is the one of its four quarter turns that makes the most real
+   pieces with the other faces; ties go to the orientation nearest the image's own up;
+5. the stickers are assigned jointly, piece by piece: each corner and edge position gets the cube's
+   real piece and twist that fits its stickers best, every piece used once (so each colour appears
+   nine times), with corner twist, edge flip and permutation parity made consistent;
+6. each sticker's confidence is how much better the chosen reading fits than the best one with that
+   sticker changed; a sticker under `min_confidence`, one too dark to see, or a face that can be
+   read in two orientations is an error naming the face and sticker, never a guess.
 
-Images are numpy arrays H×W×3 (or ×4) of uint8. `load_image`/`save_png` read and write PNG (8-bit,
-non-interlaced; no imaging library needed), binary PPM (P6) and `.npy` arrays.
+Images are numpy arrays H×W×3 (or ×4) of uint8. `load_image` reads any file Pillow reads (JPEG,
+PNG, WebP, TIFF, BMP, PPM …, with the EXIF orientation applied) and `.npy` arrays; `save_png` writes
+a PNG through Pillow.
 """
 
 from __future__ import annotations
 
-import struct
-import zlib
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from rubikbot.cube import FACES, Cube, InvalidCubeError
+from rubikbot.cube import CENTRE_FACELETS, CORNER_FACELETS, CORNERS, EDGE_FACELETS, EDGES, FACES, Cube, \
+    InvalidCubeError, permutation_parity
+from rubikbot.sensing import photo
 
 
 class UnreadableFaceletError(InvalidCubeError):
@@ -40,6 +43,7 @@ class UnreadableFaceletError(InvalidCubeError):
     def __init__(self, message: str, facelets: list[str]) -> None:
         super().__init__(message)
         self.facelets = facelets
+        self.turns: dict[str, int] = {}
 
 
 class ImageError(ValueError):
@@ -49,16 +53,24 @@ class ImageError(ValueError):
     face: str | None = None
 
 
+class FaceNotFoundError(ValueError):
+    """No cube face was found in an image; `face` names the face whose image it is."""
+
+    def __init__(self, message: str, face: str | None = None) -> None:
+        super().__init__(message)
+        self.face = face
+
+
 @dataclass(frozen=True)
 class VisionSettings:
-    """Thresholds of the reader (fractions are of the brightest sticker of the image set)."""
+    """Thresholds of the reader."""
 
-    cell_margin: float = 0.28        # part of each cell's width skipped at its borders when sampling
-    min_brightness: float = 0.18     # a sample darker than this (relative) is unreadable
-    max_distance: float = 0.16       # chromaticity distance beyond which a sample matches no class
-    min_margin: float = 1.35         # second-nearest / nearest distance ratio below which it is ambiguous
-    saturation_weight: float = 0.35  # weight of saturation next to chromaticity
-    face_threshold: float = 40.0     # colour distance (0..441) from the border colour that is "face"
+    min_brightness: float = 0.05     # a sticker darker than this (linear, after exposure) is hidden
+    min_confidence: float = 0.9      # a sticker read with less confidence is an error
+    max_spread: float = 0.6         # a sticker whose points vary more than this (relative) is mixed
+    lightness_weight: float = 0.4    # weight of L* next to a*, b*
+    min_sigma: float = 2.5           # floor of a class's spread in CIELAB units
+    finder: photo.FinderSettings = field(default_factory=photo.FinderSettings)
 
 
 DEFAULT = VisionSettings()
@@ -69,295 +81,515 @@ class Reading:
     """The result of reading six faces."""
 
     facelets: str                    # in face letters URFDLB, validated
-    samples: np.ndarray              # 54×3 mean RGB of each sticker (0..255)
-    distances: np.ndarray            # 54: distance of each sample to its class mean
+    samples: np.ndarray              # 54×3 sRGB (0..255) of each sticker after white balance
+    distances: np.ndarray            # 54: CIELAB distance of each sticker to its class, in class spreads
     margins: np.ndarray              # 54: second-nearest / nearest distance
+    confidence: np.ndarray = field(default_factory=lambda: np.ones(54))  # 54: 0..1 per sticker
+    grids: dict = field(default_factory=dict)        # face → photo.Grid where the stickers were found
+    turns: dict = field(default_factory=dict)        # face → quarter turns applied to the grid's reading
 
 
 def facelet_name(k: int) -> str:
     return f"{FACES[k // 9]}{k % 9 + 1}"
 
 
+def _names(ks) -> str:
+    return ", ".join(facelet_name(k) for k in ks)
+
+
 # ------------------------------------------------------------------------------------------------
-# Sampling
+# Colour
 
 
-def _rgb(image) -> np.ndarray:
-    a = np.asarray(image)
-    if a.ndim != 3 or a.shape[2] not in (3, 4):
-        raise ImageError(f"expected an H×W×3 colour image, got shape {a.shape}")
-    return a[:, :, :3].astype(float)
+_RGB_TO_XYZ = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
 
 
-def face_box(image, settings: VisionSettings = DEFAULT) -> tuple[int, int, int, int]:
-    """(top, bottom, left, right) of the face: pixels that differ from the border colour."""
-    a = _rgb(image)
-    h, w, _ = a.shape
-    if h < 9 or w < 9:
-        raise ImageError(f"image of {w}×{h} pixels is too small to show 3×3 stickers")
-    border = np.concatenate([a[0], a[-1], a[:, 0], a[:, -1]])
-    bg = np.median(border, axis=0)
-    diff = np.linalg.norm(a - bg, axis=2) > settings.face_threshold
-    rows = np.where(diff.mean(axis=1) > 0.15)[0]
-    cols = np.where(diff.mean(axis=0) > 0.15)[0]
-    if len(rows) < 3 or len(cols) < 3:
-        return 0, h, 0, w  # the face fills the image (or nothing stands out): use it all
-    top, bottom, left, right = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
-    # The detected box must be roughly square (a face seen head on); otherwise use the whole image.
-    bh, bw = bottom - top, right - left
-    if min(bh, bw) < 0.5 * max(bh, bw):
-        return 0, h, 0, w
-    return int(top), int(bottom), int(left), int(right)
+def lab(linear_rgb: np.ndarray) -> np.ndarray:
+    """CIELAB (D65) of linear sRGB values (n×3)."""
+    xyz = np.asarray(linear_rgb, float) @ _RGB_TO_XYZ.T / np.array([0.9505, 1.0, 1.089])
+    f = np.where(xyz > (6 / 29) ** 3, np.cbrt(np.maximum(xyz, 0)), xyz / (3 * (6 / 29) ** 2) + 4 / 29)
+    return np.stack([116 * f[:, 1] - 16, 500 * (f[:, 0] - f[:, 1]), 200 * (f[:, 1] - f[:, 2])], axis=1)
 
 
-def sample_face(image, settings: VisionSettings = DEFAULT, box=None) -> np.ndarray:
-    """9×3 mean RGB of the middle of each cell, in reading order."""
-    a = _rgb(image)
-    top, bottom, left, right = box if box is not None else face_box(image, settings)
-    out = np.zeros((9, 3))
-    ch, cw = (bottom - top) / 3.0, (right - left) / 3.0
-    m = settings.cell_margin
-    for i in range(9):
-        r, c = divmod(i, 3)
-        y0, y1 = int(round(top + (r + m) * ch)), int(round(top + (r + 1 - m) * ch))
-        x0, x1 = int(round(left + (c + m) * cw)), int(round(left + (c + 1 - m) * cw))
-        y1, x1 = max(y1, y0 + 1), max(x1, x0 + 1)
-        patch = a[y0:y1, x0:x1].reshape(-1, 3)
-        # Trimmed mean: drop the darkest and brightest fifth (edges, highlights).
-        lum = patch.sum(axis=1)
-        lo, hi = np.percentile(lum, [20, 80])
-        keep = patch[(lum >= lo) & (lum <= hi)]
-        out[i] = (keep if len(keep) else patch).mean(axis=0)
+def _linear_to_srgb(linear: np.ndarray) -> np.ndarray:
+    c = np.clip(linear, 0, 1)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055) * 255
+
+
+def _chromaticity(rgb: np.ndarray) -> np.ndarray:
+    """Exposure-free features: (r, g, b) / (r + g + b) and a third of the saturation."""
+    total = rgb.sum(axis=1, keepdims=True)
+    sat = (rgb.max(axis=1) - rgb.min(axis=1)) / np.maximum(rgb.max(axis=1), 1e-9)
+    return np.hstack([rgb / np.maximum(total, 1e-9), 0.35 * sat[:, None]])
+
+
+@dataclass(frozen=True)
+class _ColourModel:
+    balanced: np.ndarray   # 54×3 linear RGB after each photo's gain
+    costs: np.ndarray      # 54×6: squared distance to each class in class spreads, halved (−log likelihood)
+    distance: np.ndarray   # 54×6: distance in class spreads
+
+
+def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSettings) -> _ColourModel:
+    """Per-photo gains, white balance and the six class models, estimated together."""
+    x = np.maximum(np.asarray(samples, float), 1e-4)
+    n_photos = int(photo_of.max()) + 1
+    gains = np.ones((n_photos, 3))
+    centres = np.array(CENTRE_FACELETS)
+    labels = None
+    for _round in range(5):
+        y = x / gains[photo_of]
+        if labels is None:
+            # The white class: the centre whose colour is least saturated. The first labels come from
+            # chromaticity and saturation alone, which do not change with a photo's exposure.
+            c = y[centres]
+            white = int(np.argmax(c.min(axis=1) / c.max(axis=1)))
+            f = _chromaticity(y / y[centres[white]])
+            d = np.linalg.norm(f[:, None, :] - f[centres][None], axis=2)
+        else:
+            wb = np.median(y[labels == white], axis=0)
+            f = lab(y / wb * 0.85) * np.array([settings.lightness_weight, 1.0, 1.0])
+            means = np.array([f[labels == c].mean(axis=0) for c in range(6)])
+            resid = np.array([np.sqrt(((f[labels == c] - means[c]) ** 2).sum(axis=1).mean()) for c in range(6)])
+            sigma = np.maximum(resid, settings.min_sigma)
+            d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
+        new = d.argmin(axis=1)
+        new[centres] = np.arange(6)
+        labels = new
+        # Each photo's gain: the median ratio of its stickers to their class's colour (linear RGB).
+        ref = np.array([np.median(y[labels == c], axis=0) for c in range(6)])
+        ratio = np.log(y / np.maximum(ref[labels], 1e-4))
+        for p in range(n_photos):
+            gains[p] *= np.exp(np.median(ratio[photo_of == p], axis=0))
+        gains /= np.exp(np.log(gains).mean(axis=0))
+    y = x / gains[photo_of]
+    wb = np.median(y[labels == white], axis=0)
+    y = y / wb * 0.85
+    f = lab(y) * np.array([settings.lightness_weight, 1.0, 1.0])
+    means = np.array([f[labels == c].mean(axis=0) for c in range(6)])
+    resid = np.array([np.sqrt(((f[labels == c] - means[c]) ** 2).sum(axis=1).mean()) for c in range(6)])
+    sigma = np.maximum(resid, settings.min_sigma)
+    d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
+    costs = 0.5 * d ** 2 + 3 * np.log(sigma)[None]  # Gaussian −log likelihood (3 dimensions)
+    costs[centres] = np.where(np.eye(6, dtype=bool), 0.0, np.inf)
+    return _ColourModel(y, costs, d)
+
+
+# ------------------------------------------------------------------------------------------------
+# Joint assignment of pieces
+
+
+def _hungarian(cost: np.ndarray) -> np.ndarray:
+    """The column assigned to each row of a square cost matrix, minimising the total (O(n³))."""
+    n = cost.shape[0]
+    big = 1e18
+    c = np.where(np.isfinite(cost), cost, big)
+    u, v = np.zeros(n + 1), np.zeros(n + 1)
+    match = np.zeros(n + 1, dtype=int)  # match[column] = row (1-based), 0 = free
+    for i in range(1, n + 1):
+        match[0] = i
+        j0 = 0
+        minv = np.full(n + 1, np.inf)
+        used = np.zeros(n + 1, dtype=bool)
+        way = np.zeros(n + 1, dtype=int)
+        while True:
+            used[j0] = True
+            i0 = match[j0]
+            cur = c[i0 - 1] - u[i0] - v[1:]
+            free = ~used[1:]
+            better = free & (cur < minv[1:])
+            minv[1:][better] = cur[better]
+            way[1:][better] = j0
+            cand = np.where(free, minv[1:], np.inf)
+            j1 = int(np.argmin(cand)) + 1
+            delta = cand[j1 - 1]
+            u[match[used]] += delta
+            v[used] -= delta
+            minv[1:][free] -= delta
+            j0 = j1
+            if match[j0] == 0:
+                break
+        while j0:
+            j1 = way[j0]
+            match[j0] = match[j1]
+            j0 = j1
+    out = np.zeros(n, dtype=int)
+    for j in range(1, n + 1):
+        out[match[j] - 1] = j - 1
     return out
 
 
-def features(samples: np.ndarray, settings: VisionSettings = DEFAULT) -> np.ndarray:
-    """Lighting-normalised features: chromaticity (3) and weighted saturation (1)."""
-    s = np.asarray(samples, dtype=float)
-    total = s.sum(axis=1, keepdims=True)
-    chroma = s / np.maximum(total, 1e-9)
-    mx, mn = s.max(axis=1), s.min(axis=1)
-    sat = (mx - mn) / np.maximum(mx, 1e-9)
-    return np.hstack([chroma, settings.saturation_weight * sat[:, None]])
+def _piece_costs(costs: np.ndarray, facelet_sets, names, turns: int) -> np.ndarray:
+    """cost[i, j, o]: position i holding piece j with orientation o (colour n on facelet (n+o) mod k)."""
+    classes = [[FACES.index(ch) for ch in name] for name in names]
+    n = len(names)
+    out = np.zeros((n, n, turns))
+    for i, pos in enumerate(facelet_sets):
+        for j in range(n):
+            for o in range(turns):
+                out[i, j, o] = sum(costs[pos[(m + o) % turns], classes[j][m]] for m in range(turns))
+    return out
 
 
-# ------------------------------------------------------------------------------------------------
-# Classification
+@dataclass(frozen=True)
+class _Pieces:
+    perm: np.ndarray
+    orient: np.ndarray
+    total: float
 
 
-def classify(samples: np.ndarray, settings: VisionSettings = DEFAULT) -> Reading:
-    """Classify 54 sticker samples (Kociemba order) into faces; raise rather than guess."""
+def _assign(pc: np.ndarray, modulus: int, forbid: tuple[int, int, int] | None = None) -> _Pieces:
+    """Cheapest assignment of pieces to positions with orientations summing to 0 mod `modulus`.
+
+    `forbid` = (position, piece, orientation) excluded (for the second-best reading)."""
+    pc = pc.copy()
+    if forbid is not None:
+        pc[forbid] = np.inf
+    best_o = pc.argmin(axis=2)
+    best = pc.min(axis=2)
+    perm = _hungarian(best)
+    n = len(perm)
+    orient = best_o[np.arange(n), perm]
+    total = float(best[np.arange(n), perm].sum())
+    excess = int(orient.sum()) % modulus
+    if excess:
+        # Re-orient the one position where that costs least (orientation summing right).
+        options = []
+        for i in range(n):
+            o = (orient[i] - excess) % modulus
+            options.append(pc[i, perm[i], o] - pc[i, perm[i], orient[i]])
+        i = int(np.argmin(options))
+        total += options[i]
+        orient = orient.copy()
+        orient[i] = (orient[i] - excess) % modulus
+    return _Pieces(perm, orient, total)
+
+
+def _swap_cheapest(pc: np.ndarray, pieces: _Pieces, modulus: int) -> _Pieces:
+    """The cheapest reading that exchanges the pieces of two positions (flips permutation parity)."""
+    best = None
+    n = len(pieces.perm)
+    for a in range(n):
+        for b in range(a + 1, n):
+            ja, jb = pieces.perm[b], pieces.perm[a]
+            for oa in range(modulus):
+                ob = (pieces.orient[a] + pieces.orient[b] - oa) % modulus  # keep the orientation sum
+                delta = (pc[a, ja, oa] + pc[b, jb, ob] - pc[a, pieces.perm[a], pieces.orient[a]]
+                         - pc[b, pieces.perm[b], pieces.orient[b]])
+                if best is None or delta < best[0]:
+                    best = (delta, a, b, oa, ob)
+    delta, a, b, oa, ob = best
+    perm, orient = pieces.perm.copy(), pieces.orient.copy()
+    perm[a], perm[b] = perm[b], perm[a]
+    orient[a], orient[b] = oa, ob
+    return _Pieces(perm, orient, pieces.total + delta)
+
+
+def _solve_pieces(costs: np.ndarray) -> tuple[_Pieces, _Pieces, float]:
+    """The cheapest valid cube (corners, edges, total cost) for a 54×6 sticker cost matrix."""
+    cc = _piece_costs(costs, CORNER_FACELETS, CORNERS, 3)
+    ec = _piece_costs(costs, EDGE_FACELETS, EDGES, 2)
+    corners, edges = _assign(cc, 3), _assign(ec, 2)
+    if permutation_parity(corners.perm.tolist()) != permutation_parity(edges.perm.tolist()):
+        fix_c, fix_e = _swap_cheapest(cc, corners, 3), _swap_cheapest(ec, edges, 2)
+        if fix_c.total - corners.total <= fix_e.total - edges.total:
+            corners = fix_c
+        else:
+            edges = fix_e
+    return corners, edges, corners.total + edges.total
+
+
+def _facelets_of(corners: _Pieces, edges: _Pieces) -> str:
+    cube = Cube.from_cubies(corners.perm.tolist(), corners.orient.tolist(), edges.perm.tolist(),
+                            edges.orient.tolist())
+    return cube.facelets
+
+
+def _forced_deltas(cost: np.ndarray, perm: np.ndarray) -> np.ndarray:
+    """delta[i, r]: extra cost of the best assignment in which row i takes row r's column, given the
+    optimal assignment `perm` of a square cost matrix (an alternating cycle through the rows:
+    its cheapest completion is a shortest path, found by Floyd–Warshall)."""
+    n = len(perm)
+    own = cost[np.arange(n), perm]
+    w = cost[:, perm] - own[:, None]            # w[r, r2]: row r takes row r2's column
+    dist = w.copy()
+    np.fill_diagonal(dist, 0.0)
+    for k in range(n):
+        dist = np.minimum(dist, dist[:, k:k + 1] + dist[k:k + 1, :])
+    # Row i takes r's column; r then needs a path of takings back to i's column: dist[r, i].
+    out = w + dist.T
+    np.fill_diagonal(out, 0.0)
+    return out
+
+
+def _sticker_alternatives(costs: np.ndarray, facelets: str) -> np.ndarray:
+    """For each sticker, the cost of the best reading in which it has another colour, minus the cost
+    of the best reading (both without the twist, flip and parity rules, so the gap is a lower bound)."""
+    out = np.full(54, np.inf)
+    for sets, names, turns in ((CORNER_FACELETS, CORNERS, 3), (EDGE_FACELETS, EDGES, 2)):
+        pc = _piece_costs(costs, sets, names, turns)
+        best = pc.min(axis=2)
+        perm = _hungarian(np.where(np.isfinite(best), best, 1e9))
+        deltas = _forced_deltas(np.where(np.isfinite(best), best, 1e9), perm)
+        holder = np.argsort(perm)                  # holder[j]: the row that holds piece j
+        for i, pos in enumerate(sets):
+            for j in range(len(names)):
+                for o in range(turns):
+                    colours = _piece_colours(names, j, o, turns)
+                    changed = [pos[m] for m in range(turns) if colours[m] != facelets[pos[m]]]
+                    if not changed or not np.isfinite(pc[i, j, o]):
+                        continue
+                    alt = deltas[i, holder[j]] + pc[i, j, o] - best[i, j]
+                    for k in changed:
+                        out[k] = min(out[k], alt)
+    return out
+
+
+def _spread_axes(table: np.ndarray, faces: list[int]) -> np.ndarray:
+    """A table over the quarter turns of `faces` as an array over all six faces' turns."""
+    order = np.argsort(faces)
+    shape = [1] * 6
+    for f in faces:
+        shape[f] = 4
+    return table.transpose(order).reshape(shape)
+
+
+def _piece_colours(names, j: int, o: int, turns: int) -> list[str]:
+    """The colour on each facelet of a position holding piece j with orientation o."""
+    return [names[j][(m - o) % turns] for m in range(turns)]
+
+
+def _orientation_scores(labels: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For all 4⁶ combinations of face quarter turns: (number of real pieces, total deviation).
+
+    `labels` is 6×9 class per cell in each grid's own order; `deviations` 6×4."""
+    orders = [photo.rotation_order(q) for q in range(4)]
+    oriented = np.array([[labels[f][orders[q]] for q in range(4)] for f in range(6)])  # 6×4×9
+    corner_set = {frozenset(FACES.index(ch) for ch in name): [FACES.index(ch) for ch in name] for name in CORNERS}
+    edge_set = {frozenset(FACES.index(ch) for ch in name) for name in EDGES}
+    valid = np.zeros((4,) * 6)
+
+    for pos in CORNER_FACELETS:
+        faces = [k // 9 for k in pos]
+        ok = np.zeros((4, 4, 4))
+        for qa in range(4):
+            for qb in range(4):
+                for qc in range(4):
+                    cols = [oriented[faces[0], qa, pos[0] % 9], oriented[faces[1], qb, pos[1] % 9],
+                            oriented[faces[2], qc, pos[2] % 9]]
+                    real = corner_set.get(frozenset(cols))
+                    if real is not None and len(set(cols)) == 3:
+                        start = cols.index(real[0])
+                        ok[qa, qb, qc] = [cols[start], cols[(start + 1) % 3], cols[(start + 2) % 3]] == real
+        valid = valid + _spread_axes(ok, faces)
+    for pos in EDGE_FACELETS:
+        faces = [k // 9 for k in pos]
+        ok = np.zeros((4, 4))
+        for qa in range(4):
+            for qb in range(4):
+                cols = {oriented[faces[0], qa, pos[0] % 9], oriented[faces[1], qb, pos[1] % 9]}
+                ok[qa, qb] = len(cols) == 2 and frozenset(cols) in edge_set
+        valid = valid + _spread_axes(ok, faces)
+    dev = np.zeros((4,) * 6)
+    for f in range(6):
+        shape = [1] * 6
+        shape[f] = 4
+        dev = dev + np.asarray(deviations[f]).reshape(shape)
+    return valid, dev
+
+
+def classify(samples: np.ndarray, settings: VisionSettings = DEFAULT, spread: np.ndarray | None = None) -> Reading:
+    """Classify 54 sticker samples (Kociemba order, linear or 0..255 RGB) into faces jointly; raise
+    rather than guess. The faces' orientations are taken as given."""
     samples = np.asarray(samples, dtype=float)
     if samples.shape != (54, 3):
         raise ValueError(f"expected 54×3 samples, got {samples.shape}")
-    bright = samples.max(axis=1)
-    ref = float(np.percentile(bright, 90))
-    dark = [k for k in range(54) if bright[k] < settings.min_brightness * ref]
+    if samples.max() > 1.0:
+        samples = photo.srgb_to_linear(samples)
+    return _classify_linear(samples, np.zeros(54) if spread is None else spread, settings)
+
+
+def _check_visible(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings) -> None:
+    photo_of = np.arange(54) // 9
+    outside = [k for k in range(54) if np.isinf(spread[k])]
+    if outside:
+        raise UnreadableFaceletError(f"facelet{'s' if len(outside) > 1 else ''} {_names(outside)} "
+                                     f"{'are' if len(outside) > 1 else 'is'} outside the picture: "
+                                     "photograph the whole face", [facelet_name(k) for k in outside])
+    # Brightness relative to the photo's own brightest sticker (exposure differs between photos).
+    peak = np.array([samples[photo_of == p].max() for p in range(6)])
+    bright = samples.max(axis=1) / peak[photo_of]
+    dark = [k for k in range(54) if bright[k] < settings.min_brightness]
     if dark:
-        names = [facelet_name(k) for k in dark]
-        raise UnreadableFaceletError(f"cannot read facelet{'s' if len(names) > 1 else ''} "
-                                     f"{', '.join(names)}: too dark (hidden or shadowed)", names)
-    feats = features(samples, settings)
-    centres = [4 + 9 * f for f in range(6)]
-    means = feats[centres].copy()
-    cd = np.linalg.norm(means[:, None] - means[None], axis=2) + np.eye(6) * 9
-    if cd.min() < settings.max_distance * 0.5:
-        i, j = np.unravel_index(np.argmin(cd), cd.shape)
-        names = [facelet_name(centres[i]), facelet_name(centres[j])]
-        raise UnreadableFaceletError(f"centre stickers {names[0]} and {names[1]} look the same colour", names)
-    labels = np.zeros(54, dtype=int)
-    for _ in range(10):
-        d = np.linalg.norm(feats[:, None] - means[None], axis=2)
-        new = d.argmin(axis=1)
-        new[centres] = np.arange(6)
-        if np.array_equal(new, labels) and _ > 0:
-            break
-        labels = new
-        for f in range(6):
-            means[f] = feats[labels == f].mean(axis=0)
-    d = np.linalg.norm(feats[:, None] - means[None], axis=2)
-    own = d[np.arange(54), labels]
-    other = np.where(np.eye(6, dtype=bool)[labels], np.inf, d).min(axis=1)
-    margin = other / np.maximum(own, 1e-9)
-    bad = [k for k in range(54) if k not in centres
-           and (own[k] > settings.max_distance or margin[k] < settings.min_margin)]
-    if bad:
-        names = [facelet_name(k) for k in bad]
-        detail = ", ".join(f"{facelet_name(k)} (between {FACES[labels[k]]} and "
-                           f"{FACES[int(np.argsort(d[k])[1])]})" for k in bad)
-        raise UnreadableFaceletError(f"cannot read facelet{'s' if len(names) > 1 else ''} {detail}", names)
-    counts = np.bincount(labels, minlength=6)
-    if (counts != 9).any():
-        over = [f for f in range(6) if counts[f] > 9]
-        suspects = []
-        for f in over:
-            members = [k for k in range(54) if labels[k] == f and k not in centres]
-            members.sort(key=lambda k: -own[k] / margin[k])
-            suspects += members[: counts[f] - 9]
-        names = [facelet_name(k) for k in sorted(suspects)]
-        summary = ", ".join(f"{FACES[f]} x{counts[f]}" for f in range(6) if counts[f] != 9)
-        raise UnreadableFaceletError(f"colour counts are not nine each ({summary}); least certain: "
-                                     f"{', '.join(names)}", names)
-    facelets = "".join(FACES[f] for f in labels)
-    Cube.from_facelets(facelets)  # raises InvalidCubeError for an impossible cube
-    return Reading(facelets, samples, own, margin)
+        raise UnreadableFaceletError(f"cannot read facelet{'s' if len(dark) > 1 else ''} {_names(dark)}: "
+                                     "too dark (hidden or shadowed)", [facelet_name(k) for k in dark])
+    mixed = [k for k in range(54) if spread[k] > settings.max_spread]
+    if mixed:
+        raise UnreadableFaceletError(f"cannot read facelet{'s' if len(mixed) > 1 else ''} {_names(mixed)}: "
+                                     "not one colour (covered, or glare)", [facelet_name(k) for k in mixed])
+
+
+def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings,
+                     grids: dict | None = None, turns: dict | None = None) -> Reading:
+    _check_visible(samples, spread, settings)
+    model = _colour_model(samples, np.arange(54) // 9, settings)
+    centres = list(CENTRE_FACELETS)
+    d = model.distance
+    cd = np.array([[d[centres[a], b] for b in range(6)] for a in range(6)]) + np.eye(6) * 99
+    if cd.min() < 1.5:
+        a, b = np.unravel_index(np.argmin(cd), cd.shape)
+        names = [facelet_name(centres[a]), facelet_name(centres[b])]
+        raise UnreadableFaceletError(f"centre stickers {names[0]} and {names[1]} look the same colour "
+                                     "(is one photo of the wrong face?)", names)
+    corners, edges, _total = _solve_pieces(model.costs)
+    facelets = _facelets_of(corners, edges)
+    assigned = np.array([FACES.index(ch) for ch in facelets])
+    gap = _sticker_alternatives(model.costs, facelets)
+    confidence = 1.0 / (1.0 + np.exp(-np.minimum(gap, 50)))
+    confidence[centres] = 1.0
+    own = d[np.arange(54), assigned]
+    other = np.where(np.eye(6, dtype=bool)[assigned], np.inf, d).min(axis=1)
+    margins = other / np.maximum(own, 1e-9)
+    unsure = [k for k in range(54) if confidence[k] < settings.min_confidence]
+    if unsure:
+        detail = ", ".join(f"{facelet_name(k)} ({FACES[assigned[k]]}, confidence {confidence[k]:.2f})"
+                           for k in unsure)
+        raise UnreadableFaceletError(f"unsure of facelet{'s' if len(unsure) > 1 else ''} {detail}",
+                                     [facelet_name(k) for k in unsure])
+    Cube.from_facelets(facelets)
+    srgb = _linear_to_srgb(model.balanced)
+    return Reading(facelets, srgb, own, margins, confidence, grids or {}, turns or {})
 
 
 def read_faces(images: dict[str, np.ndarray], settings: VisionSettings = DEFAULT) -> Reading:
-    """Read six face images (keys U R F D L B) into a validated facelet string."""
+    """Read six face images (keys U R F D L B) into a validated facelet string.
+
+    Raises FaceNotFoundError (no face in an image; `face` says which), ImageError (an image that is
+    not a colour image), UnreadableFaceletError (a sticker it is unsure of, named) or
+    InvalidCubeError (the stickers make no real cube)."""
     missing = [f for f in FACES if f not in images]
     if missing:
         raise ValueError(f"missing face image{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
-    rows = []
+    found: dict[str, photo.FaceSamples] = {}
     for f in FACES:
         try:
-            rows.append(sample_face(images[f], settings))
+            image = checked_rgb(images[f])
+            found[f] = photo.read_face_photo(image, settings.finder)
         except ImageError as exc:
             err = ImageError(f"face {f}: {exc}")
             err.face = f
             raise err from None
-    return classify(np.vstack(rows), settings)
+        except photo.NoFaceFoundError as exc:
+            raise FaceNotFoundError(f"face {f}: {exc}", f) from None
+    return read_samples(found, settings)
+
+
+def read_samples(found: dict[str, "photo.FaceSamples"], settings: VisionSettings = DEFAULT) -> Reading:
+    """Orient and classify six faces' samples (see the module docstring)."""
+    raw = np.vstack([found[f].colours for f in FACES])
+    model = _colour_model(raw, np.arange(54) // 9, settings)
+    labels = model.distance.argmin(axis=1).reshape(6, 9)
+    labels[:, 4] = np.arange(6)
+    deviations = np.array([found[f].deviations for f in FACES])
+    valid, dev = _orientation_scores(labels, deviations)
+    best = valid.max()
+    candidates = np.argwhere(valid == best)
+    order = np.argsort(dev[tuple(candidates.T)])
+    choice = tuple(int(q) for q in candidates[order[0]])
+    if len(candidates) > 1:
+        chosen = _oriented_labels(labels, choice)
+        for other in candidates[order[1:]]:
+            other = tuple(int(q) for q in other)
+            if np.array_equal(_oriented_labels(labels, other), chosen):
+                continue
+            faces = [FACES[f] for f in range(6) if other[f] != choice[f]]
+            if dev[other] - dev[choice] < 60:
+                names = [f"{f}5" for f in faces]
+                raise UnreadableFaceletError(
+                    f"face{'s' if len(faces) > 1 else ''} {', '.join(faces)} can be read turned by a quarter "
+                    "turn as well: take the photo with the face's top edge at the top of the picture", names)
+    samples = np.vstack([found[f].oriented(choice[i])[0] for i, f in enumerate(FACES)])
+    spread = np.concatenate([found[f].oriented(choice[i])[1] for i, f in enumerate(FACES)])
+    turns = {f: choice[i] for i, f in enumerate(FACES)}
+    try:
+        return _classify_linear(samples, spread, settings, {f: found[f].grid for f in FACES}, turns)
+    except UnreadableFaceletError as exc:
+        exc.turns = turns  # where the named stickers are in each image (for drawing them)
+        raise
+
+
+def _oriented_labels(labels: np.ndarray, turns) -> np.ndarray:
+    return np.concatenate([labels[f][photo.rotation_order(q)] for f, q in enumerate(turns)])
 
 
 # ------------------------------------------------------------------------------------------------
 # Image files
 
 
-def save_png(path, image) -> None:
-    """Write an H×W×3 (or ×4) uint8 array as a PNG file."""
-    a = np.ascontiguousarray(np.asarray(image, dtype=np.uint8))
-    if a.ndim == 2:
-        a = np.repeat(a[:, :, None], 3, axis=2)
-    h, w, c = a.shape
-    colour_type = {3: 2, 4: 6}[c]
-    raw = b"".join(b"\x00" + a[y].tobytes() for y in range(h))
-
-    def chunk(tag: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
-
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0))
-    png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
-    Path(path).write_bytes(png)
-
-
 MAX_PIXELS = 40_000_000
-"""Largest image read (a face photo needs far fewer; a bigger header is damage, not a picture)."""
+"""Largest image read (a face photo needs far fewer; a bigger header is damage or a decompression bomb)."""
 
 
-def _read_png(data: bytes, name: str) -> np.ndarray:
-    pos = 8
-    header = None
-    idat = []
-    palette = None
-    while pos + 8 <= len(data):
-        (length,) = struct.unpack(">I", data[pos:pos + 4])
-        tag = data[pos + 4:pos + 8]
-        body = data[pos + 8:pos + 8 + length]
-        pos += 12 + length
-        if tag == b"IHDR":
-            header = struct.unpack(">IIBBBBB", body)
-        elif tag == b"PLTE":
-            palette = np.frombuffer(body, dtype=np.uint8).reshape(-1, 3)
-        elif tag == b"IDAT":
-            idat.append(body)
-        elif tag == b"IEND":
-            break
-    if header is None:
-        raise ImageError(f"{name}: not a PNG file (no IHDR)")
-    w, h, depth, colour_type, _c, _f, interlace = header
-    channels = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}.get(colour_type)
-    if depth != 8 or interlace != 0 or channels is None:
-        raise ImageError(f"{name}: only 8-bit non-interlaced PNG is supported "
-                         f"(bit depth {depth}, colour type {colour_type}, interlace {interlace})")
-    if w * h > MAX_PIXELS:
-        raise ImageError(f"{name}: {w}×{h} pixels is too large for a face image "
-                         f"(at most {MAX_PIXELS // 1_000_000} megapixels)")
-    stride = w * channels
-    raw = zlib.decompressobj().decompress(b"".join(idat), h * (stride + 1))  # no more than the pixels
-    if len(raw) < h * (stride + 1):
-        raise ImageError(f"{name}: truncated PNG ({len(raw)} bytes of pixel data for {w}×{h} pixels)")
-    out = np.zeros((h, stride), dtype=np.uint8)
-    prev = np.zeros(stride, dtype=np.int32)
-    bpp = channels
-    for y in range(h):
-        f = raw[y * (stride + 1)]
-        line = np.frombuffer(raw, dtype=np.uint8, count=stride, offset=y * (stride + 1) + 1).astype(np.int32)
-        if f == 0:
-            cur = line
-        elif f == 1:  # Sub: a running sum along each channel
-            cur = np.cumsum(line.reshape(w, bpp), axis=0).reshape(-1) & 0xFF
-        elif f == 2:
-            cur = (line + prev) & 0xFF
-        elif f in (3, 4):
-            cur = np.zeros(stride, dtype=np.int32)
-            zero = np.zeros(bpp, dtype=np.int32)
-            for x in range(0, stride, bpp):
-                a = cur[x - bpp:x] if x else zero
-                b = prev[x:x + bpp]
-                if f == 3:
-                    pred = (a + b) // 2
-                else:
-                    c = prev[x - bpp:x] if x else zero
-                    pa, pb, pc = np.abs(b - c), np.abs(a - c), np.abs(a + b - 2 * c)
-                    pred = np.where((pa <= pb) & (pa <= pc), a, np.where(pb <= pc, b, c))
-                cur[x:x + bpp] = (line[x:x + bpp] + pred) & 0xFF
-        else:
-            raise ImageError(f"{name}: bad PNG filter type {f} on row {y}")
-        out[y] = cur
-        prev = cur
-    img = out.reshape(h, w, channels)
-    if colour_type == 3:
-        if palette is None:
-            raise ImageError(f"{name}: palette PNG without a palette")
-        return palette[img[:, :, 0]]
-    if channels in (1, 2):
-        return np.repeat(img[:, :, :1], 3, axis=2)
-    return img[:, :, :3]
+def checked_rgb(image) -> np.ndarray:
+    """The image as a contiguous H×W×3 uint8 array; ImageError if it is no colour image of 9×9 or more."""
+    a = np.asarray(image)
+    if a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise ImageError(f"expected an H×W×3 colour image, got shape {a.shape}")
+    if a.shape[0] < 9 or a.shape[1] < 9:
+        raise ImageError(f"image of {a.shape[1]}×{a.shape[0]} pixels is too small to show 3×3 stickers")
+    return np.ascontiguousarray(a[:, :, :3]).astype(np.uint8)
 
 
-def _read_ppm(data: bytes, name: str) -> np.ndarray:
-    tokens = []
-    pos = 0
-    while len(tokens) < 4:
-        while pos < len(data) and data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            while pos < len(data) and data[pos:pos + 1] != b"\n":
-                pos += 1
-            continue
-        start = pos
-        while pos < len(data) and not data[pos:pos + 1].isspace():
-            pos += 1
-        tokens.append(data[start:pos])
-    if tokens[0] != b"P6" or int(tokens[3]) != 255:
-        raise ImageError(f"{name}: only binary 8-bit PPM (P6) is supported")
-    w, h = int(tokens[1]), int(tokens[2])
-    pixels = np.frombuffer(data, dtype=np.uint8, count=w * h * 3, offset=pos + 1)
-    return pixels.reshape(h, w, 3)
+def save_png(path, image) -> None:
+    """Write an H×W×3 (or ×4, or H×W grey) uint8 array as a PNG file, atomically."""
+    from PIL import Image
+
+    from rubikbot.files import atomic_path
+
+    a = np.ascontiguousarray(np.asarray(image, dtype=np.uint8))
+    with atomic_path(path) as tmp:
+        Image.fromarray(a).save(tmp, format="PNG")
 
 
 def load_image(path) -> np.ndarray:
-    """An H×W×3 uint8 array from a PNG, binary PPM or .npy file."""
+    """An H×W×3 uint8 array from an image file Pillow reads (EXIF orientation applied) or a .npy
+    array. ImageError with the file name and the reason for anything else."""
+    from PIL import Image, ImageOps, UnidentifiedImageError
+
     path = Path(path)
     try:
-        data = path.read_bytes()
+        with open(path, "rb") as fh:
+            head = fh.read(8)
     except OSError as exc:
         raise ImageError(f"{path}: cannot read ({exc.strerror or exc})") from exc
-    try:
-        if data.startswith(b"\x89PNG\r\n\x1a\n"):
-            return _read_png(data, str(path))
-        if data.startswith(b"P6"):
-            return _read_ppm(data, str(path))
-        if data.startswith(b"\x93NUMPY"):
+    too_large = (f"{path}: %d×%d pixels is too large for a face image "
+                 f"(at most {MAX_PIXELS // 1_000_000} megapixels)")
+    if head.startswith(b"\x93NUMPY"):
+        try:
             arr = np.load(path, mmap_mode="r")  # a header that claims more than the file holds fails here
-            if arr.ndim != 3 or arr.shape[2] not in (3, 4):
-                raise ImageError(f"{path}: expected an H×W×3 colour image, got shape {arr.shape}")
-            if arr.shape[0] * arr.shape[1] > MAX_PIXELS:
-                raise ImageError(f"{path}: {arr.shape[1]}×{arr.shape[0]} pixels is too large for a face "
-                                 f"image (at most {MAX_PIXELS // 1_000_000} megapixels)")
-            return np.asarray(arr)[:, :, :3].astype(np.uint8)
-    except (zlib.error, struct.error, ValueError, IndexError) as exc:
-        if isinstance(exc, ImageError):
-            raise
-        raise ImageError(f"{path}: corrupt image ({exc})") from exc
-    raise ImageError(f"{path}: not a PNG, PPM (P6) or .npy image")
+        except (ValueError, OSError) as exc:
+            raise ImageError(f"{path}: corrupt .npy array ({exc})") from exc
+        if arr.ndim != 3 or arr.shape[2] not in (3, 4):
+            raise ImageError(f"{path}: expected an H×W×3 colour image, got shape {arr.shape}")
+        if arr.shape[0] * arr.shape[1] > MAX_PIXELS:
+            raise ImageError(too_large % (arr.shape[1], arr.shape[0]))
+        return np.asarray(arr)[:, :, :3].astype(np.uint8)
+    import warnings
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            with Image.open(path) as im:
+                w, h = im.size  # from the header: nothing decoded yet
+                if w * h > MAX_PIXELS:
+                    raise ImageError(too_large % (w, h))
+                im = ImageOps.exif_transpose(im)
+                return np.asarray(im.convert("RGB"))
+    except ImageError:
+        raise
+    except UnidentifiedImageError:
+        raise ImageError(f"{path}: not an image file (JPEG, PNG, WebP, TIFF, BMP, PPM …) or .npy array") from None
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise ImageError(f"{path}: refused as a decompression bomb ({exc})") from None
+    except (OSError, ValueError, SyntaxError, EOFError) as exc:
+        raise ImageError(f"{path}: damaged or truncated image ({exc})") from None

@@ -1,0 +1,169 @@
+"""How well `rubikbot inspect` reads phone photos: a seeded synthetic photo set, read through files.
+
+Each cube is a random state photographed six times (`rubikbot.sensing.photoshoot.photo_set`): one
+room per cube (light colour 2700–6500 K, white balance that removes only part of the cast, sticker
+scheme of one of three brands), and per photo its own framing (face 15–90 % of the shorter side, up
+to 35° off head on, any in-plane rotation), clutter, fingers at the face's edges, shadows, glare,
+exposure, noise, blur, JPEG quality 60–95 and EXIF orientation. Every photo is written to a file
+and read back by `load_image` + `read_faces`, as `rubikbot inspect` does.
+
+    python benchmarks/inspect_photos.py --cubes 100 --seed 1
+    python benchmarks/inspect_photos.py --cubes 5 --save photos/      # keep the photos to look at
+    python benchmarks/inspect_photos.py --libraries                  # numpy against OpenCV / scikit-image
+
+Prints the fraction of cubes read exactly, the refusals (exit 1: the reader named a face and sticker
+it was unsure of), any wrong answer given without a warning (the target is none), and the time
+per face image.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from rubikbot.cube import FACES, Cube, InvalidCubeError  # noqa: E402
+from rubikbot.sensing import photo, photoshoot, vision  # noqa: E402
+
+
+def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
+    rng = np.random.default_rng(seed)
+    exact = refused = wrong = 0
+    reasons: collections.Counter[str] = collections.Counter()
+    image_times: list[float] = []
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = save or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        for n in range(cubes):
+            cube = Cube.random(int(rng.integers(1 << 62)))
+            shots = photoshoot.photo_set(cube, rng)
+            if save:
+                (folder / f"cube{n:03d}.txt").write_text(cube.facelets + "\n")
+            paths = {}
+            for f, (image, conditions) in shots.items():
+                data = photoshoot.encode(image, conditions)
+                path = folder / f"cube{n:03d}_{f}.{'jpg' if conditions.jpeg_quality else 'png'}"
+                path.write_bytes(data)
+                paths[f] = path
+            try:
+                found = {}
+                for f in FACES:
+                    t0 = time.perf_counter()
+                    img = vision.load_image(paths[f])
+                    found[f] = photo.read_face_photo(img)
+                    image_times.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                reading = vision.read_samples(found)
+                image_times[-1] += time.perf_counter() - t0  # the joint step, charged to the last image
+            except photo.NoFaceFoundError as exc:
+                refused += 1
+                reasons[f"no face found ({exc})"] += 1
+                continue
+            except InvalidCubeError as exc:
+                refused += 1
+                if verbose:
+                    print(f"  cube {n}: {exc}", flush=True)
+                kind = str(exc).split(":")[0].split(" (")[0][:60]
+                reasons[kind if isinstance(exc, vision.UnreadableFaceletError) else f"invalid cube: {kind}"] += 1
+                continue
+            if reading.facelets == cube.facelets:
+                exact += 1
+            else:
+                wrong += 1
+                diff = [vision.facelet_name(k) for k in range(54) if reading.facelets[k] != cube.facelets[k]]
+                print(f"  WRONG without warning: cube {n}: {', '.join(diff)}", flush=True)
+            if (n + 1) % 10 == 0:
+                print(f"  {n + 1} cubes: {exact} exact, {refused} refused, {wrong} wrong", flush=True)
+    total = time.perf_counter() - started
+    t = np.array(image_times)
+    print(f"\n{cubes} cubes ({6 * cubes} photos), seed {seed}, {total:.0f} s in all")
+    print(f"read exactly: {exact}/{cubes} = {100 * exact / cubes:.1f} %")
+    print(f"refused with a named face and sticker (exit 1): {refused}")
+    for reason, count in reasons.most_common():
+        print(f"    {count} × {reason}")
+    print(f"wrong without a warning: {wrong}")
+    if len(t):
+        print(f"time per face image (load + find + sample, joint step on the last): median {np.median(t):.3f} s, "
+              f"p95 {np.percentile(t, 95):.3f} s, max {t.max():.3f} s")
+    return 0
+
+
+def libraries(seed: int) -> int:
+    """The image operations the reader needs, in numpy and in OpenCV / scikit-image, on the working
+    copies of benchmark photos."""
+    rng = np.random.default_rng(seed)
+    cube = Cube.random(seed)
+    works = []
+    for _ in range(6):
+        image, _c = photoshoot.photo_set(cube, rng)["F"]
+        works.append(photo.working_copy(np.asarray(image))[0])
+    s = photo.DEFAULT_FINDER
+
+    def mask_of(work):
+        value = work.max(axis=2).astype(np.float32)
+        local = photo.max_filter(value, int(s.window * min(work.shape[:2])))
+        return (value >= s.gap_ratio * local) & (photo.colour_gradient(work) < s.edge)
+
+    masks = [mask_of(w) for w in works]
+
+    def timed(fn, items, repeat=3):
+        best = np.inf
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            for it in items:
+                fn(it)
+            best = min(best, (time.perf_counter() - t0) / len(items))
+        return best
+
+    rows = [("numpy: label_regions", timed(photo.label_regions, masks)),
+            ("numpy: max_filter + colour_gradient",
+             timed(lambda w: (photo.max_filter(w.max(axis=2).astype(np.float32), 36), photo.colour_gradient(w)), works)),
+            ("numpy: whole find_grid", timed(photo.find_grid, works))]
+    try:
+        import cv2
+
+        rows += [("opencv: connectedComponentsWithStats",
+                  timed(lambda m: cv2.connectedComponentsWithStats(m.astype(np.uint8), connectivity=4), masks)),
+                 ("opencv: dilate + Sobel", timed(lambda w: (cv2.dilate(w.max(axis=2), np.ones((36, 36), np.uint8)),
+                                                             cv2.Sobel(w, cv2.CV_16S, 1, 0)), works))]
+    except ImportError:
+        rows.append(("opencv-python-headless", "not installed"))
+    try:
+        from skimage import filters, measure, morphology
+
+        rows += [("scikit-image: measure.label + regionprops",
+                  timed(lambda m: measure.regionprops(measure.label(m, connectivity=1)), masks)),
+                 ("scikit-image: dilation + sobel",
+                  timed(lambda w: (morphology.dilation(w.max(axis=2), np.ones((36, 36), bool)),
+                                   filters.sobel(w[:, :, 0])), works))]
+    except ImportError:
+        rows.append(("scikit-image", "not installed"))
+    print(f"per working copy ({works[0].shape[1]}×{works[0].shape[0]} px), best of 3:")
+    for name, t in rows:
+        print(f"  {name:45s} {t if isinstance(t, str) else f'{1000 * t:7.1f} ms'}")
+    return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cubes", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--save", type=Path, help="keep the photos in this folder")
+    ap.add_argument("--verbose", action="store_true", help="print every refusal")
+    ap.add_argument("--libraries", action="store_true", help="time numpy against OpenCV and scikit-image")
+    args = ap.parse_args()
+    if args.libraries:
+        return libraries(args.seed)
+    return run(args.cubes, args.seed, args.save, args.verbose)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,525 @@
+"""Finding a cube face in a photo: the 3×3 sticker lattice, its homography and the nine samples.
+
+The reader (docs/inspect.md) works on a copy of the photo scaled so that its shorter side is
+`WORK_SIDE` pixels:
+
+1. **Sticker candidates.** Stickers are bright next to the dark plastic around them, whatever the
+   light: a pixel belongs to a candidate when its brightness (largest channel) is at least
+   `gap_ratio` of the brightest pixel within a window around it. Connected regions of such pixels
+   are kept when their size and shape are those of a square seen in perspective: the ratio of area
+   to the second moments is that of a parallelogram, and the moments' aspect is moderate.
+2. **Lattice.** Each candidate's second moments give the affine map that makes it a unit square; in
+   that frame its neighbours sit on a square lattice at one pitch. The lattice angle and pitch are
+   estimated from the nearest neighbours, every candidate nearby is given integer lattice
+   coordinates, and the 3×3 window with the most stickers is kept. A homography from lattice to image
+   is fitted to the stickers found (at least `min_stickers`) and refined twice.
+3. **Choice.** Of all lattices found, the one with the most stickers wins, then the largest (a face
+   seen head on is larger than the cube's other faces in the same photo).
+4. **Samples.** The homography maps a grid of points within each cell's middle to the full-size
+   photo; the sample is the per-channel median of those points after dropping highlights (glare),
+   and the spread of the points is kept as a measure of how uniform the sticker is.
+
+Only numpy and Pillow (for resizing) are used; docs/inspect.md gives the measurement behind that.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+WORK_SIDE = 600
+"""Shorter side of the working copy, pixels (small images are scaled up, large ones down)."""
+WORK_MAX = 1000
+"""Longest side of the working copy, pixels."""
+
+
+class NoFaceFoundError(ValueError):
+    """No 3×3 sticker lattice was found in the image."""
+
+
+@dataclass(frozen=True)
+class FinderSettings:
+    gap_ratio: float = 0.5        # a sticker pixel is at least this bright relative to its window's brightest
+    window: float = 0.06          # that window's side, as a fraction of the working copy's shorter side
+    min_sticker: float = 0.018    # smallest sticker side, fraction of the shorter side
+    max_sticker: float = 0.45     # largest sticker side
+    min_fill: float = 0.80        # area / (12·sqrt(det of second moments)): 1 for a parallelogram
+    max_fill: float = 1.12
+    max_aspect: float = 1.8       # ratio of the second moments' principal axes
+    edge: float = 28.0            # colour gradient (sRGB units per pixel) that separates regions
+    tolerance: float = 0.3        # distance from a lattice point, in pitches, that counts as on it
+    min_stickers: int = 4         # stickers a lattice needs
+    min_gaps: float = 0.5         # fraction of the 12 gaps between neighbouring cells that must be dark
+    sample_half: float = 0.27     # half-side of each cell's sampled middle, in pitches
+
+
+DEFAULT_FINDER = FinderSettings()
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A face found in an image: the homography from lattice to image coordinates.
+
+    Lattice coordinates (a, b) put the nine sticker centres at a, b ∈ {−1, 0, 1}, a to the right and
+    b downwards as the face is read when `quarter_turns` is 0; the face's outline is a, b = ±1.5.
+    Image coordinates are (column, row) of the full-size image.
+    """
+
+    homography: np.ndarray          # 3×3, lattice (a, b, 1) → image (x, y, w)
+    found: tuple[tuple[int, int], ...]  # lattice cells (a, b) where a sticker candidate was detected
+
+    def to_image(self, points) -> np.ndarray:
+        p = np.atleast_2d(np.asarray(points, float))
+        q = np.hstack([p, np.ones((len(p), 1))]) @ self.homography.T
+        w = q[:, 2:3]
+        w = np.where(np.abs(w) < 1e-12, 1e-12, w)  # a point on the horizon: far away, not a warning
+        return q[:, :2] / w
+
+    def cell_centres(self) -> np.ndarray:
+        """9×2 image points of the cells in reading order (row by row, as the lattice lies)."""
+        return self.to_image([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)])
+
+    def outline(self) -> np.ndarray:
+        return self.to_image([(-1.5, -1.5), (1.5, -1.5), (1.5, 1.5), (-1.5, 1.5)])
+
+    def up_angle(self) -> float:
+        """Angle in degrees from the image's up direction to the lattice's up (−b), clockwise."""
+        c, t = self.to_image([(0, 0), (0, -1)])
+        d = t - c
+        return math.degrees(math.atan2(d[0], -d[1]))
+
+    def size(self) -> float:
+        """Square root of the outline's area in pixels."""
+        o = self.outline()
+        x, y = o[:, 0], o[:, 1]
+        return math.sqrt(abs(0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))))
+
+
+@dataclass(frozen=True)
+class FaceSamples:
+    """What was read from one face image, for each of the face's four possible orientations."""
+
+    grid: Grid
+    colours: np.ndarray            # 9×3 linear RGB (0..1) per cell in the grid's own reading order
+    spread: np.ndarray             # 9: median absolute deviation of each cell's points (linear units)
+    deviations: tuple[float, ...]  # 4: angle of the face's up from the image's up, per quarter turn
+
+    def oriented(self, quarter_turns: int) -> tuple[np.ndarray, np.ndarray]:
+        """(colours, spread) in reading order when the face's up is the grid's up turned
+        clockwise `quarter_turns` times (0 = the grid as found)."""
+        order = rotation_order(quarter_turns)
+        return self.colours[order], self.spread[order]
+
+
+def rotation_order(quarter_turns: int) -> np.ndarray:
+    """Indices such that cells[order] reads the face turned `quarter_turns` × 90° clockwise."""
+    grid = np.arange(9).reshape(3, 3)
+    return np.rot90(grid, quarter_turns % 4).reshape(-1)
+
+
+# ------------------------------------------------------------------------------------------------
+# Image operations (numpy)
+
+
+def srgb_to_linear(values: np.ndarray) -> np.ndarray:
+    s = np.asarray(values, float) / 255.0
+    return np.where(s <= 0.04045, s / 12.92, ((s + 0.055) / 1.055) ** 2.4)
+
+
+def max_filter(image: np.ndarray, size: int) -> np.ndarray:
+    """About the largest value in a size×size window around each pixel: the maxima of blocks of
+    about size/6 pixels, a separable maximum over 7 blocks, repeated back to full size."""
+    h, w = image.shape
+    block = max(1, int(size) // 6)
+    hb, wb = -(-h // block), -(-w // block)
+    padded = np.pad(image, ((0, hb * block - h), (0, wb * block - w)), mode="edge")
+    coarse = padded.reshape(hb, block, wb, block).max(axis=(1, 3))
+    for axis in (0, 1):
+        n = coarse.shape[axis]
+        p = np.pad(coarse, [(3, 3) if a == axis else (0, 0) for a in range(2)], mode="edge")
+        acc = np.take(p, range(0, n), axis=axis)
+        for k in range(1, 7):
+            acc = np.maximum(acc, np.take(p, range(k, k + n), axis=axis))
+        coarse = acc
+    return np.repeat(np.repeat(coarse, block, axis=0), block, axis=1)[:h, :w]
+
+
+def colour_gradient(image: np.ndarray) -> np.ndarray:
+    """Per pixel, the largest over channels of |∂x| + |∂y| of a 3×3 box-smoothed copy (central
+    differences, sRGB units per pixel)."""
+    from PIL import Image, ImageFilter
+
+    box = np.asarray(Image.fromarray(image).filter(ImageFilter.BoxBlur(1))).astype(np.int16)
+    q = np.pad(box, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    g = np.abs(q[1:-1, 2:] - q[1:-1, :-2]) + np.abs(q[2:, 1:-1] - q[:-2, 1:-1])
+    return g.max(axis=2) / 2.0
+
+
+def label_regions(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """4-connected regions of a boolean mask: (labels with −1 for background, count).
+
+    The mask is cut into runs of set pixels along each row; a run is joined to the runs of the row
+    above that overlap it; the graph of runs is reduced to its components by rounds of taking the
+    smallest label along each edge followed by pointer jumping.
+    """
+    h, w = mask.shape
+    padded = np.zeros((h, w + 1), dtype=np.int8)
+    padded[:, :w] = mask
+    flat = np.concatenate([[0], padded.ravel()])
+    step = np.diff(flat)
+    starts = np.nonzero(step == 1)[0]          # flat index (row·(w+1) + col) where a run starts
+    ends = np.nonzero(step == -1)[0]           # one past its end
+    n = len(starts)
+    if n == 0:
+        return np.full((h, w), -1, dtype=np.int32), 0
+    rows = starts // (w + 1)
+    stride = w + 1
+    # Runs of the row above overlapping run j: start < end_j − stride and end > start_j − stride.
+    lo = np.searchsorted(ends, starts - stride, side="right")
+    hi = np.searchsorted(starts, ends - stride, side="left")
+    lo = np.maximum(lo, np.searchsorted(rows, rows - 1, side="left"))
+    hi = np.minimum(hi, np.searchsorted(rows, rows, side="left"))
+    counts = np.maximum(hi - lo, 0)
+    a = np.repeat(np.arange(n), counts)
+    b = np.repeat(lo, counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
+    label = np.arange(n)
+    while True:
+        before = label.copy()
+        m = np.minimum(label[a], label[b])
+        np.minimum.at(label, a, m)
+        np.minimum.at(label, b, m)
+        for _ in range(4):
+            label = label[label]
+        if np.array_equal(label, before):
+            break
+    roots, run_label = np.unique(label, return_inverse=True)
+    out = np.full(h * (w + 1), -1, dtype=np.int32)
+    lengths = ends - starts
+    idx = np.repeat(starts, lengths) + (np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths))
+    out[idx] = np.repeat(run_label.astype(np.int32), lengths)
+    return out.reshape(h, w + 1)[:, :w], len(roots)
+
+
+def fit_homography(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Least-squares homography mapping src (n×2) to dst (n×2), n ≥ 4, by normalised DLT."""
+    def normaliser(p):
+        m = p.mean(axis=0)
+        s = math.sqrt(2) / max(np.sqrt(((p - m) ** 2).sum(axis=1)).mean(), 1e-9)
+        return np.array([[s, 0, -s * m[0]], [0, s, -s * m[1]], [0, 0, 1]])
+
+    ts, td = normaliser(src), normaliser(dst)
+    s = np.hstack([src, np.ones((len(src), 1))]) @ ts.T
+    d = np.hstack([dst, np.ones((len(dst), 1))]) @ td.T
+    rows = []
+    for (x, y, _), (u, v, _) in zip(s, d):
+        rows.append([-x, -y, -1, 0, 0, 0, u * x, u * y, u])
+        rows.append([0, 0, 0, -x, -y, -1, v * x, v * y, v])
+    _, _, vt = np.linalg.svd(np.asarray(rows))
+    h = vt[-1].reshape(3, 3)
+    h = np.linalg.inv(td) @ h @ ts
+    return h / h[2, 2]
+
+
+# ------------------------------------------------------------------------------------------------
+# Finding the lattice
+
+
+@dataclass(frozen=True)
+class _Candidates:
+    centres: np.ndarray   # n×2 (x, y) in working pixels
+    areas: np.ndarray     # n
+    shapes: np.ndarray    # n×2×2 whitening maps (image offset → unit-square frame)
+
+
+def _candidates(work: np.ndarray, settings: FinderSettings) -> _Candidates:
+    """Sticker candidates from a few segmentations (glare and shadows defeat different ones),
+    with those found twice kept once."""
+    value = work.max(axis=2).astype(np.float32)
+    local = max_filter(value, int(settings.window * min(work.shape[:2])))
+    gradient = colour_gradient(work)
+    found = [_regions((value >= ratio * local) & (value > 12) & (gradient < edge), settings, min(work.shape[:2]))
+             for ratio, edge in ((settings.gap_ratio, settings.edge), (settings.gap_ratio + 0.2, settings.edge),
+                                 (settings.gap_ratio, settings.edge / 2))]
+    centres = np.vstack([c.centres for c in found])
+    areas = np.concatenate([c.areas for c in found])
+    shapes = np.concatenate([c.shapes for c in found])
+    keep: list[int] = []
+    for k in range(len(areas)):
+        if not keep or (np.linalg.norm(centres[keep] - centres[k], axis=1) > 0.25 * np.sqrt(areas[keep])).all():
+            keep.append(k)
+    return _Candidates(centres[keep].reshape(-1, 2), areas[keep], shapes[keep].reshape(-1, 2, 2))
+
+
+def _regions(mask: np.ndarray, settings: FinderSettings, short: int) -> _Candidates:
+    """The regions of a mask that have the size and shape of a sticker."""
+    labels, count = label_regions(mask)
+    fg = labels >= 0
+    ids = labels[fg]
+    ys, xs = np.nonzero(fg)
+    area = np.bincount(ids, minlength=count).astype(float)
+    sx, sy = np.bincount(ids, xs, count), np.bincount(ids, ys, count)
+    sxx, syy, sxy = (np.bincount(ids, xs * xs.astype(float), count), np.bincount(ids, ys * ys.astype(float), count),
+                     np.bincount(ids, xs * ys.astype(float), count))
+    lo, hi = (settings.min_sticker * short) ** 2, (settings.max_sticker * short) ** 2
+    keep = (area >= lo) & (area <= hi)
+    a = area[keep]
+    mx, my = sx[keep] / a, sy[keep] / a
+    cxx = sxx[keep] / a - mx * mx + 1 / 12
+    cyy = syy[keep] / a - my * my + 1 / 12
+    cxy = sxy[keep] / a - mx * my
+    det = np.maximum(cxx * cyy - cxy * cxy, 1e-9)
+    fill = a / (12 * np.sqrt(det))
+    tr = cxx + cyy
+    disc = np.sqrt(np.maximum(tr * tr / 4 - det, 0))
+    aspect = np.sqrt((tr / 2 + disc) / np.maximum(tr / 2 - disc, 1e-9))
+    good = (fill >= settings.min_fill) & (fill <= settings.max_fill) & (aspect <= settings.max_aspect)
+    cov = np.stack([np.stack([cxx, cxy], -1), np.stack([cxy, cyy], -1)], -2)[good]
+    # Whitening: W = (12·Σ)^(−1/2) maps the sticker to a unit square (up to a rotation).
+    vals, vecs = np.linalg.eigh(12 * cov)
+    white = vecs @ (np.eye(2)[None] / np.sqrt(vals)[:, :, None]) @ np.transpose(vecs, (0, 2, 1))
+    return _Candidates(np.stack([mx[good], my[good]], axis=1), a[good], white)
+
+
+def _lattice_from(seed: int, cand: _Candidates, settings: FinderSettings):
+    """The best 3×3 lattice through candidate `seed`: (homography lattice→working image, cells)."""
+    c0, wm = cand.centres[seed], cand.shapes[seed]
+    side = math.sqrt(cand.areas[seed])
+    near = np.nonzero((np.abs(cand.centres - c0).max(axis=1) < 4.0 * side)
+                      & (cand.areas > 0.35 * cand.areas[seed]) & (cand.areas < 2.8 * cand.areas[seed]))[0]
+    offsets = (cand.centres[near] - c0) @ wm.T
+    dist = np.linalg.norm(offsets, axis=1)
+    direct = (dist > 0.85) & (dist < 1.6)
+    if not direct.any():
+        return None
+    angles = np.arctan2(offsets[direct, 1], offsets[direct, 0])
+    theta = np.angle(np.exp(4j * angles).sum()) / 4
+    rot = np.array([[math.cos(theta), math.sin(theta)], [-math.sin(theta), math.cos(theta)]])
+    local = offsets @ rot.T
+    pitch = float(np.median(np.abs(local[direct]).max(axis=1)))
+    g = local / pitch
+    cells = np.round(g)
+    on = (np.abs(g - cells).max(axis=1) < settings.tolerance) & (np.abs(cells).max(axis=1) <= 2)
+    best = None
+    for oa in (-2, -1, 0):
+        for ob in (-2, -1, 0):
+            inside = on & (cells[:, 0] >= oa) & (cells[:, 0] <= oa + 2) & (cells[:, 1] >= ob) & (cells[:, 1] <= ob + 2)
+            if best is None or inside.sum() > best[0].sum():
+                best = (inside, oa, ob)
+    inside, oa, ob = best
+    if inside.sum() < settings.min_stickers:
+        return None
+    members = near[inside]
+    lattice = cells[inside] - np.array([oa + 1, ob + 1])
+    return _refine(members, lattice, cand, settings)
+
+
+def _refine(members, lattice, cand: _Candidates, settings: FinderSettings):
+    cells_found = None
+    for _round in range(3):
+        if len({int(a) for a, _ in lattice}) < 2 or len({int(b) for _, b in lattice}) < 2:
+            return None  # all in one row or column: no homography
+        hom = fit_homography(np.asarray(lattice, float), cand.centres[members])
+        grid = Grid(hom, ())
+        targets = grid.to_image([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)])
+        pitch = np.linalg.norm(grid.to_image([(1, 0)]) - grid.to_image([(0, 0)])) + \
+            np.linalg.norm(grid.to_image([(0, 1)]) - grid.to_image([(0, 0)]))
+        pitch /= 2
+        d = np.linalg.norm(cand.centres[None, :, :] - targets[:, None, :], axis=2)
+        nearest = d.argmin(axis=1)
+        ok = d[np.arange(9), nearest] < settings.tolerance * pitch
+        new_members = nearest[ok]
+        new_lattice = np.array([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)], float)[ok]
+        if len(new_members) < settings.min_stickers or len(set(new_members.tolist())) < len(new_members):
+            return None
+        members, lattice = new_members, new_lattice
+        cells_found = tuple((int(a), int(b)) for a, b in lattice)
+    hom = fit_homography(np.asarray(lattice, float), cand.centres[members])
+    return hom, cells_found
+
+
+def working_copy(image: np.ndarray) -> tuple[np.ndarray, float]:
+    """The image scaled for finding the lattice, and the scale (working pixels per image pixel)."""
+    from PIL import Image
+
+    h, w = image.shape[:2]
+    scale = WORK_SIDE / min(h, w)
+    scale = min(scale, WORK_MAX / max(h, w))
+    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+    resample = Image.Resampling.BILINEAR if scale > 1 else Image.Resampling.BOX
+    work = np.asarray(Image.fromarray(np.ascontiguousarray(image[:, :, :3])).resize(size, resample))
+    return work, size[0] / w
+
+
+def gap_darkness(value: np.ndarray, grid: Grid) -> float:
+    """Fraction of the 12 gaps between neighbouring cells that are darker than half the cells
+    beside them (a cube's stickers sit on dark plastic). Each gap is probed along a short segment
+    across it; its darkest point counts."""
+    h, w = value.shape
+
+    def at(points):
+        p = grid.to_image(points)
+        xs = np.clip(np.round(p[:, 0]).astype(int), 0, w - 1)
+        ys = np.clip(np.round(p[:, 1]).astype(int), 0, h - 1)
+        return value[ys, xs]
+
+    across = np.linspace(-0.1, 0.1, 9)
+    dark = 0
+    for b in (-1, 0, 1):
+        for a in (-0.5, 0.5):
+            gap = at([(a + t, b) for t in across]).min()
+            cells = at([(a - 0.5, b), (a + 0.5, b)]).min()
+            dark += gap < 0.5 * cells
+            gap = at([(b, a + t) for t in across]).min()
+            cells = at([(b, a - 0.5), (b, a + 0.5)]).min()
+            dark += gap < 0.5 * cells
+    return dark / 12
+
+
+def _sizes_fit(grid: Grid, cand: _Candidates, nearest: np.ndarray, distance: np.ndarray) -> bool:
+    """Whether the stickers on the lattice are the size its cells say: a sticker covers 55–100 % of
+    its cell (its area against the homography's local scale at the cell), not a quarter of it (a
+    lattice two stickers wide) or more than all of it."""
+    ratios = []
+    for k, (a, b) in enumerate((a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)):
+        if distance[k] > 0.2 * math.sqrt(cand.areas[nearest[k]]):
+            continue
+        p = grid.to_image([(a - 0.5, b - 0.5), (a + 0.5, b - 0.5), (a + 0.5, b + 0.5), (a - 0.5, b + 0.5)])
+        x, y = p[:, 0], p[:, 1]
+        cell = abs(0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+        ratios.append(cand.areas[nearest[k]] / max(cell, 1e-9))
+    return bool(ratios) and 0.55 <= float(np.median(ratios)) <= 1.05
+
+
+def _continues(grid: Grid, cand: _Candidates, members: np.ndarray, settings: FinderSettings) -> bool:
+    """Whether the lattice goes on beyond the 3×3 (a tiled wall or a chequered cloth, not a cube
+    face): stickers of the same size at three or more of the 16 lattice points around it."""
+    ring = [(a, b) for a in range(-2, 3) for b in range(-2, 3) if max(abs(a), abs(b)) == 2]
+    points = grid.to_image(ring)
+    pitch = 0.5 * (np.linalg.norm(grid.to_image([(1, 0)]) - grid.to_image([(0, 0)]))
+                   + np.linalg.norm(grid.to_image([(0, 1)]) - grid.to_image([(0, 0)])))
+    size = float(np.median(cand.areas[members]))
+    similar = (cand.areas > 0.7 * size) & (cand.areas < 1.45 * size)
+    if not similar.any():
+        return False
+    d = np.linalg.norm(cand.centres[similar][None] - points[:, None], axis=2)
+    return int((d.min(axis=1) < settings.tolerance * pitch).sum()) >= 3
+
+
+def find_grid(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER) -> Grid:
+    """The face's lattice in an H×W×3 uint8 image; NoFaceFoundError when there is none."""
+    work, scale = working_copy(image)
+    value = work.max(axis=2).astype(np.float32)
+    cand = _candidates(work, settings)
+    order = np.argsort(-cand.areas)
+    best = None
+    tried: set[int] = set()
+    for seed in order:
+        if int(seed) in tried:
+            continue
+        found = _lattice_from(int(seed), cand, settings)
+        if found is None:
+            continue
+        hom, cells = found
+        grid = Grid(np.diag([1 / scale, 1 / scale, 1.0]) @ hom, cells)
+        dark = gap_darkness(value, Grid(hom, cells))
+        targets = Grid(hom, cells).cell_centres()
+        d = np.linalg.norm(cand.centres[None] - targets[:, None], axis=2)
+        tried.update(int(k) for k in np.nonzero(d.min(axis=0) < 0.1 * math.sqrt(cand.areas[seed]) + 2)[0])
+        if (dark < settings.min_gaps or _continues(Grid(hom, cells), cand, d.argmin(axis=1), settings)
+                or not _sizes_fit(Grid(hom, cells), cand, d.argmin(axis=1), d.min(axis=1))):
+            continue
+        key = (dark >= 0.75, len(cells), grid.size())
+        if best is None or key > best[0]:
+            best = (key, grid)
+    if best is None:
+        raise NoFaceFoundError("no 3×3 sticker grid found")
+    grid = best[1]
+    # Lattice handedness: a view from the front keeps (a right, b down) as (x right, y down).
+    jac = grid.to_image([(1, 0), (0, 1), (0, 0)])
+    e1, e2 = jac[0] - jac[2], jac[1] - jac[2]
+    if e1[0] * e2[1] - e1[1] * e2[0] < 0:
+        swap = np.array([[0, 1, 0], [1, 0, 0], [0, 0, 1]], float)
+        grid = Grid(grid.homography @ swap, tuple((b, a) for a, b in grid.found))
+    return grid
+
+
+def sample_grid(image: np.ndarray, grid: Grid, settings: FinderSettings = DEFAULT_FINDER) -> FaceSamples:
+    """Linear RGB of the middle of each of the nine cells, with highlights dropped."""
+    h, w = image.shape[:2]
+    steps = np.linspace(-settings.sample_half, settings.sample_half, 9)
+    du, dv = np.meshgrid(steps, steps)
+    offsets = np.stack([du.ravel(), dv.ravel()], axis=1)
+    colours = np.zeros((9, 3))
+    spread = np.zeros(9)
+    for k, (b, a) in enumerate((b, a) for b in (-1, 0, 1) for a in (-1, 0, 1)):
+        pts = grid.to_image(offsets + np.array([a, b]))
+        xs = np.clip(np.round(pts[:, 0]).astype(int), 0, w - 1)
+        ys = np.clip(np.round(pts[:, 1]).astype(int), 0, h - 1)
+        inside = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
+        px = srgb_to_linear(image[ys, xs, :3])
+        if inside.mean() < 0.5:  # the cell is outside the picture
+            colours[k] = 0.0
+            spread[k] = np.inf
+            continue
+        px = px[inside]
+        lum = px.sum(axis=1)
+        med = np.median(lum)
+        keep = px[lum <= 1.25 * med + 1e-3]  # glare: far brighter than the sticker's middle
+        if len(keep) < 0.4 * len(px):
+            keep = px
+        colours[k] = np.median(keep, axis=0)
+        spread[k] = float(np.median(np.abs(keep - colours[k]).sum(axis=1)) / max(colours[k].sum(), 1e-3))
+    deviations = []
+    up = grid.up_angle()
+    for q in range(4):
+        # The face turned q quarter turns clockwise in the grid has its up at up_angle + 90·q.
+        deviations.append(abs((up + 90 * q + 180) % 360 - 180))
+    return FaceSamples(grid, colours, spread, tuple(deviations))
+
+
+def read_face_photo(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER) -> FaceSamples:
+    """Find the face in a photo and sample its stickers."""
+    return sample_grid(image, find_grid(image, settings), settings)
+
+
+def overlay(image: np.ndarray, grid: Grid | None, quarter_turns: int = 0, letters: str | None = None,
+            confidence=None, doubtful=()) -> np.ndarray:
+    """The image with what the reader saw drawn on it: the face's outline and cells (green where a
+    sticker was detected, yellow where the cell was only inferred), the letter read on each sticker
+    with its confidence, and a red ring on each sticker in doubt. `letters`, `confidence` and
+    `doubtful` (indices 0..8) are in the face's reading order after `quarter_turns`."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    picture = Image.fromarray(np.ascontiguousarray(image[:, :, :3]))
+    draw = ImageDraw.Draw(picture)
+    width = max(2, round(min(picture.size) / 250))
+    font = ImageFont.load_default(size=max(12, round(min(picture.size) / 30)))
+    if grid is None:
+        draw.rectangle([0, 0, picture.size[0] - 1, picture.size[1] - 1], outline=(255, 0, 0), width=3 * width)
+        draw.text((10, 10), "no face found", fill=(255, 0, 0), font=font)
+        return np.asarray(picture)
+    draw.polygon([tuple(p) for p in grid.outline()], outline=(0, 255, 255), width=width)
+    order = rotation_order(quarter_turns)   # reading index i sits in grid cell order[i]
+    cells = grid.cell_centres()
+    pitch = float(np.linalg.norm(cells[1] - cells[0]))
+    found = set(grid.found)
+    for i in range(9):
+        cell = int(order[i])
+        x, y = cells[cell]
+        a, b = cell % 3 - 1, cell // 3 - 1
+        colour = (0, 255, 0) if (a, b) in found else (255, 255, 0)
+        r = 0.12 * pitch
+        draw.ellipse([x - r, y - r, x + r, y + r], outline=colour, width=width)
+        if i in doubtful:
+            R = 0.4 * pitch
+            draw.ellipse([x - R, y - R, x + R, y + R], outline=(255, 0, 0), width=2 * width)
+        if letters is not None:
+            label = letters[i] + ("" if confidence is None else f" {float(confidence[i]):.2f}")
+            draw.text((x + r + 2, y - r), label, fill=(255, 255, 255), stroke_width=2, stroke_fill=(0, 0, 0),
+                      font=font)
+    top = grid.to_image([tuple(np.array([[0, -1.5]]) @ np.linalg.matrix_power(np.array([[0, -1], [1, 0]]),
+                                                                               quarter_turns % 4).T)[0]])[0]
+    draw.text(tuple(top), "top", fill=(0, 255, 255), stroke_width=2, stroke_fill=(0, 0, 0), font=font)
+    return np.asarray(picture)
