@@ -58,7 +58,7 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
                 for f in FACES:
                     t0 = time.perf_counter()
                     img = vision.load_image(paths[f])
-                    found[f] = photo.read_face_photo(img)
+                    found[f] = photo.read_face_candidates(img)
                     image_times.append(time.perf_counter() - t0)
                 t0 = time.perf_counter()
                 reading = vision.read_samples(found)

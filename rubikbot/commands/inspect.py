@@ -89,11 +89,11 @@ def inspect(images: tuple[str, ...], as_json: bool, debug_dir: str | None) -> No
             loaded[face] = vision.load_image(files[face])
         except vision.ImageError as exc:
             die(str(exc))
-    found: dict[str, photo.FaceSamples] = {}
+    found: dict[str, list[photo.FaceSamples]] = {}
     failure: tuple[str, int] | None = None
     for face in FACES:
         try:
-            found[face] = photo.read_face_photo(vision.checked_rgb(loaded[face]))
+            found[face] = photo.read_face_candidates(vision.checked_rgb(loaded[face]))
         except vision.ImageError as exc:
             die(f"{files[face]}: {exc}")
         except photo.NoFaceFoundError:
@@ -149,7 +149,8 @@ def _write_debug(folder: Path, loaded, found, reading, flagged) -> None:
         problem = output_problem(target)
         if problem is not None or (target.exists() and not target.is_file()):
             die(f"--debug: {problem or f'{target} is not a regular file'}")
-        samples = found.get(face)
+        candidates = found.get(face)
+        grid = candidates[0].grid if candidates else None
         letters = confidence = None
         turns = 0
         if reading is not None:
@@ -157,9 +158,9 @@ def _write_debug(folder: Path, loaded, found, reading, flagged) -> None:
             letters = reading.facelets[9 * k:9 * k + 9]
             confidence = reading.confidence[9 * k:9 * k + 9]
             turns = reading.turns.get(face, 0)
+            grid = reading.grids.get(face, grid)
         elif flagged is not None:
             turns = getattr(flagged, "turns", {}).get(face, 0)
         doubtful = [int(n[1:]) - 1 for n in (flagged.facelets if flagged is not None else []) if n[0] == face]
-        picture = photo.overlay(loaded[face], samples.grid if samples else None, turns, letters, confidence,
-                                doubtful)
+        picture = photo.overlay(loaded[face], grid, turns, letters, confidence, doubtful)
         vision.save_png(target, picture)

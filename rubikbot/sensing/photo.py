@@ -51,7 +51,7 @@ class FinderSettings:
     edge: float = 28.0            # colour gradient (sRGB units per pixel) that separates regions
     tolerance: float = 0.3        # distance from a lattice point, in pitches, that counts as on it
     min_stickers: int = 4         # stickers a lattice needs
-    min_gaps: float = 0.5         # fraction of the 12 gaps between neighbouring cells that must be dark
+    min_gaps: float = 0.6         # fraction of the gaps and rim stretches around the cells that must be dark
     sample_half: float = 0.27     # half-side of each cell's sampled middle, in pitches
 
 
@@ -301,18 +301,20 @@ def _lattice_from(seed: int, cand: _Candidates, settings: FinderSettings):
     g = local / pitch
     cells = np.round(g)
     on = (np.abs(g - cells).max(axis=1) < settings.tolerance) & (np.abs(cells).max(axis=1) <= 2)
-    best = None
+    windows = []
     for oa in (-2, -1, 0):
         for ob in (-2, -1, 0):
             inside = on & (cells[:, 0] >= oa) & (cells[:, 0] <= oa + 2) & (cells[:, 1] >= ob) & (cells[:, 1] <= ob + 2)
-            if best is None or inside.sum() > best[0].sum():
-                best = (inside, oa, ob)
-    inside, oa, ob = best
-    if inside.sum() < settings.min_stickers:
-        return None
-    members = near[inside]
-    lattice = cells[inside] - np.array([oa + 1, ob + 1])
-    return _refine(members, lattice, cand, settings)
+            windows.append((int(inside.sum()), inside, oa, ob))
+    most = max(w[0] for w in windows)
+    out = []
+    for count, inside, oa, ob in windows:  # a covered sticker can make the wrong window look as good
+        if count < max(settings.min_stickers, most - 1):
+            continue
+        refined = _refine(near[inside], cells[inside] - np.array([oa + 1, ob + 1]), cand, settings)
+        if refined is not None:
+            out.append(refined)
+    return out
 
 
 def _refine(members, lattice, cand: _Candidates, settings: FinderSettings):
@@ -352,9 +354,10 @@ def working_copy(image: np.ndarray) -> tuple[np.ndarray, float]:
     return work, size[0] / w
 
 
-def gap_darkness(value: np.ndarray, grid: Grid) -> float:
-    """Fraction of the 12 gaps between neighbouring cells that are darker than half the cells
-    beside them (a cube's stickers sit on dark plastic). Each gap is probed along a short segment
+def gap_darkness(value: np.ndarray, grid: Grid, settings_gap: float = 0.8) -> float:
+    """Fraction of the 12 gaps between neighbouring cells and the 12 stretches of the face's rim
+    that are darker than `settings_gap` of the (darker) cell beside them (a cube's stickers sit on
+    dark plastic; thin gaps blur). Each gap is probed along a short segment
     across it; its darkest point counts."""
     h, w = value.shape
 
@@ -370,11 +373,17 @@ def gap_darkness(value: np.ndarray, grid: Grid) -> float:
         for a in (-0.5, 0.5):
             gap = at([(a + t, b) for t in across]).min()
             cells = at([(a - 0.5, b), (a + 0.5, b)]).min()
-            dark += gap < 0.5 * cells
+            dark += gap < settings_gap * cells
             gap = at([(b, a + t) for t in across]).min()
             cells = at([(b, a - 0.5), (b, a + 0.5)]).min()
-            dark += gap < 0.5 * cells
-    return dark / 12
+            dark += gap < settings_gap * cells
+        for a in (-1.5, 1.5):  # the rim of plastic around the face
+            inner = a - 0.5 * np.sign(a)
+            gap = at([(a + t, b) for t in across]).min()
+            dark += gap < settings_gap * at([(inner, b)])[0]
+            gap = at([(b, a + t) for t in across]).min()
+            dark += gap < settings_gap * at([(b, inner)])[0]
+    return dark / 24
 
 
 def _sizes_fit(grid: Grid, cand: _Candidates, nearest: np.ndarray, distance: np.ndarray) -> bool:
@@ -394,7 +403,7 @@ def _sizes_fit(grid: Grid, cand: _Candidates, nearest: np.ndarray, distance: np.
 
 def _continues(grid: Grid, cand: _Candidates, members: np.ndarray, settings: FinderSettings) -> bool:
     """Whether the lattice goes on beyond the 3×3 (a tiled wall or a chequered cloth, not a cube
-    face): stickers of the same size at three or more of the 16 lattice points around it."""
+    face): stickers of the same size right on three or more of the 16 lattice points around it."""
     ring = [(a, b) for a in range(-2, 3) for b in range(-2, 3) if max(abs(a), abs(b)) == 2]
     points = grid.to_image(ring)
     pitch = 0.5 * (np.linalg.norm(grid.to_image([(1, 0)]) - grid.to_image([(0, 0)]))
@@ -404,49 +413,68 @@ def _continues(grid: Grid, cand: _Candidates, members: np.ndarray, settings: Fin
     if not similar.any():
         return False
     d = np.linalg.norm(cand.centres[similar][None] - points[:, None], axis=2)
-    return int((d.min(axis=1) < settings.tolerance * pitch).sum()) >= 3
+    return int((d.min(axis=1) < 0.4 * settings.tolerance * pitch).sum()) >= 3
 
 
-def find_grid(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER) -> Grid:
-    """The face's lattice in an H×W×3 uint8 image; NoFaceFoundError when there is none."""
+def find_grids(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER, limit: int = 3) -> list[Grid]:
+    """The lattices in an H×W×3 uint8 image that pass every test, best first (most stickers, then
+    darkest gaps, then largest), at most `limit` of them that share no sticker; NoFaceFoundError
+    when there is none."""
     work, scale = working_copy(image)
     value = work.max(axis=2).astype(np.float32)
     cand = _candidates(work, settings)
     order = np.argsort(-cand.areas)
-    best = None
+    kept: list[tuple[tuple, Grid, set[int]]] = []
     tried: set[int] = set()
     for seed in order:
         if int(seed) in tried:
             continue
-        found = _lattice_from(int(seed), cand, settings)
-        if found is None:
-            continue
-        hom, cells = found
-        grid = Grid(np.diag([1 / scale, 1 / scale, 1.0]) @ hom, cells)
-        dark = gap_darkness(value, Grid(hom, cells))
-        targets = Grid(hom, cells).cell_centres()
-        d = np.linalg.norm(cand.centres[None] - targets[:, None], axis=2)
-        tried.update(int(k) for k in np.nonzero(d.min(axis=0) < 0.1 * math.sqrt(cand.areas[seed]) + 2)[0])
-        if (dark < settings.min_gaps or _continues(Grid(hom, cells), cand, d.argmin(axis=1), settings)
-                or not _sizes_fit(Grid(hom, cells), cand, d.argmin(axis=1), d.min(axis=1))):
-            continue
-        key = (dark >= 0.75, len(cells), grid.size())
-        if best is None or key > best[0]:
-            best = (key, grid)
-    if best is None:
+        for hom, cells in _lattice_from(int(seed), cand, settings) or ():
+            _consider(hom, cells, seed, scale, value, cand, settings, kept, tried)
+    if not kept:
         raise NoFaceFoundError("no 3×3 sticker grid found")
-    grid = best[1]
-    # Lattice handedness: a view from the front keeps (a right, b down) as (x right, y down).
+    kept.sort(key=lambda item: item[0], reverse=True)
+    out: list[tuple[Grid, set[int]]] = []
+    for _key, grid, on in kept:
+        if all(not (on & other) for _g, other in out):
+            out.append((grid, on))
+    return [g for g, _on in out[:limit]]
+
+
+def _consider(hom, cells, seed, scale, value, cand, settings, kept, tried) -> None:
+    """Test one lattice; keep it with its rank when it passes."""
+    local = Grid(hom, cells)
+    targets = local.cell_centres()
+    d = np.linalg.norm(cand.centres[None] - targets[:, None], axis=2)
+    on = {int(k) for k in np.nonzero(d.min(axis=0) < 0.1 * math.sqrt(cand.areas[seed]) + 2)[0]}
+    tried.update(on)
+    dark = gap_darkness(value, local)
+    if (dark < settings.min_gaps or _continues(local, cand, d.argmin(axis=1), settings)
+            or not _sizes_fit(local, cand, d.argmin(axis=1), d.min(axis=1))):
+        return
+    grid = _upright(Grid(np.diag([1 / scale, 1 / scale, 1.0]) @ hom, cells))
+    kept.append(((len(cells), dark, grid.size()), grid, on))
+
+
+def find_grid(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER) -> Grid:
+    """The best lattice in an H×W×3 uint8 image; NoFaceFoundError when there is none."""
+    return find_grids(image, settings, limit=1)[0]
+
+
+def _upright(grid: Grid) -> Grid:
+    """The grid with its lattice's handedness that of the image: a face seen from the front keeps
+    (a right, b down) as (x right, y down)."""
     jac = grid.to_image([(1, 0), (0, 1), (0, 0)])
     e1, e2 = jac[0] - jac[2], jac[1] - jac[2]
     if e1[0] * e2[1] - e1[1] * e2[0] < 0:
         swap = np.array([[0, 1, 0], [1, 0, 0], [0, 0, 1]], float)
-        grid = Grid(grid.homography @ swap, tuple((b, a) for a, b in grid.found))
+        return Grid(grid.homography @ swap, tuple((b, a) for a, b in grid.found))
     return grid
 
 
 def sample_grid(image: np.ndarray, grid: Grid, settings: FinderSettings = DEFAULT_FINDER) -> FaceSamples:
-    """Linear RGB of the middle of each of the nine cells, with highlights dropped."""
+    """Linear RGB of the middle of each of the nine cells: the median of the darkest third of 81
+    points, which glare (added white light) does not reach unless it covers two thirds of them."""
     h, w = image.shape[:2]
     steps = np.linspace(-settings.sample_half, settings.sample_half, 9)
     du, dv = np.meshgrid(steps, steps)
@@ -464,11 +492,9 @@ def sample_grid(image: np.ndarray, grid: Grid, settings: FinderSettings = DEFAUL
             spread[k] = np.inf
             continue
         px = px[inside]
+        # Glare adds white light to part of a sticker: its true colour is in its darker points.
         lum = px.sum(axis=1)
-        med = np.median(lum)
-        keep = px[lum <= 1.25 * med + 1e-3]  # glare: far brighter than the sticker's middle
-        if len(keep) < 0.4 * len(px):
-            keep = px
+        keep = px[lum <= np.percentile(lum, 35)]
         colours[k] = np.median(keep, axis=0)
         spread[k] = float(np.median(np.abs(keep - colours[k]).sum(axis=1)) / max(colours[k].sum(), 1e-3))
     deviations = []
@@ -482,6 +508,13 @@ def sample_grid(image: np.ndarray, grid: Grid, settings: FinderSettings = DEFAUL
 def read_face_photo(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER) -> FaceSamples:
     """Find the face in a photo and sample its stickers."""
     return sample_grid(image, find_grid(image, settings), settings)
+
+
+def read_face_candidates(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER,
+                         limit: int = 3) -> list[FaceSamples]:
+    """The samples of every lattice `find_grids` keeps, best first (the reader falls back on the
+    others when the best makes no consistent cube: a chequered cloth can pass for a face)."""
+    return [sample_grid(image, g, settings) for g in find_grids(image, settings, limit)]
 
 
 def overlay(image: np.ndarray, grid: Grid | None, quarter_turns: int = 0, letters: str | None = None,

@@ -70,6 +70,7 @@ class VisionSettings:
     max_spread: float = 0.6         # a sticker whose points vary more than this (relative) is mixed
     lightness_weight: float = 0.4    # weight of L* next to a*, b*
     min_sigma: float = 2.5           # floor of a class's spread in CIELAB units
+    max_cast_drift: float = 0.15     # how far one photo's colour balance may differ from the others'
     finder: photo.FinderSettings = field(default_factory=photo.FinderSettings)
 
 
@@ -156,11 +157,18 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
         new = d.argmin(axis=1)
         new[centres] = np.arange(6)
         labels = new
-        # Each photo's gain: the median ratio of its stickers to their class's colour (linear RGB).
+        # Each photo's gain: the median ratio of its stickers to their class's colour (linear RGB):
+        # exposure freely, colour within ±max_cast_drift of the other photos (one room, one light).
         ref = np.array([np.median(y[labels == c], axis=0) for c in range(6)])
         ratio = np.log(y / np.maximum(ref[labels], 1e-4))
         for p in range(n_photos):
             gains[p] *= np.exp(np.median(ratio[photo_of == p], axis=0))
+        log_gains = np.log(gains)
+        exposure = log_gains.mean(axis=1, keepdims=True)
+        cast = log_gains - exposure
+        cast = cast - cast.mean(axis=0)
+        limit = math.log(1 + settings.max_cast_drift)
+        gains = np.exp(exposure + np.clip(cast, -limit, limit) + (log_gains - exposure - cast).mean(axis=0))
         gains /= np.exp(np.log(gains).mean(axis=0))
     y = x / gains[photo_of]
     wb = np.median(y[labels == white], axis=0)
@@ -436,7 +444,7 @@ def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSe
     centres = list(CENTRE_FACELETS)
     d = model.distance
     cd = np.array([[d[centres[a], b] for b in range(6)] for a in range(6)]) + np.eye(6) * 99
-    if cd.min() < 1.5:
+    if cd.min() < 0.75:
         a, b = np.unravel_index(np.argmin(cd), cd.shape)
         names = [facelet_name(centres[a]), facelet_name(centres[b])]
         raise UnreadableFaceletError(f"centre stickers {names[0]} and {names[1]} look the same colour "
@@ -470,11 +478,11 @@ def read_faces(images: dict[str, np.ndarray], settings: VisionSettings = DEFAULT
     missing = [f for f in FACES if f not in images]
     if missing:
         raise ValueError(f"missing face image{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
-    found: dict[str, photo.FaceSamples] = {}
+    found: dict[str, list[photo.FaceSamples]] = {}
     for f in FACES:
         try:
             image = checked_rgb(images[f])
-            found[f] = photo.read_face_photo(image, settings.finder)
+            found[f] = photo.read_face_candidates(image, settings.finder)
         except ImageError as exc:
             err = ImageError(f"face {f}: {exc}")
             err.face = f
@@ -484,8 +492,32 @@ def read_faces(images: dict[str, np.ndarray], settings: VisionSettings = DEFAULT
     return read_samples(found, settings)
 
 
-def read_samples(found: dict[str, "photo.FaceSamples"], settings: VisionSettings = DEFAULT) -> Reading:
-    """Orient and classify six faces' samples (see the module docstring)."""
+def read_samples(found: dict, settings: VisionSettings = DEFAULT) -> Reading:
+    """Orient and classify six faces' samples (see the module docstring).
+
+    `found[face]` is one `photo.FaceSamples` or a list of them, best first (the lattices found in
+    that photo). The best of each is read first; when that makes no confident, valid cube, each
+    other lattice is tried in its photo's place, and the readings that succeed compete on their
+    lowest confidence. If none succeeds, the first error stands."""
+    options = {f: (v if isinstance(v, list) else [v]) for f, v in found.items()}
+    first = {f: options[f][0] for f in FACES}
+    try:
+        return _read_oriented(first, settings)
+    except InvalidCubeError as exc:
+        error = exc
+    readings = []
+    for f in FACES:
+        for alternative in options[f][1:]:
+            try:
+                readings.append(_read_oriented({**first, f: alternative}, settings))
+            except InvalidCubeError:
+                continue
+    if not readings:
+        raise error
+    return max(readings, key=lambda r: float(r.confidence.min()))
+
+
+def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettings) -> Reading:
     raw = np.vstack([found[f].colours for f in FACES])
     model = _colour_model(raw, np.arange(54) // 9, settings)
     labels = model.distance.argmin(axis=1).reshape(6, 9)

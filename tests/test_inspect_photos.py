@@ -1,0 +1,283 @@
+"""`rubikbot inspect` on photos: image files through Pillow, the lattice finder, the joint reading,
+`--json` / `--debug`, bad input, and `rubikbot render`."""
+
+from __future__ import annotations
+
+import io
+import json
+import struct
+import time
+import zlib
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from PIL import Image
+
+from rubikbot.cli import main
+from rubikbot.cube import FACES, Cube
+from rubikbot.sensing import photo, photoshoot, vision
+
+
+def write_set(folder, cube, rng, conditions=None, fmt=None):
+    """Six photos of `cube` as folder/<face>.<ext>; FACE=FILE arguments."""
+    shots = (photoshoot.photo_set(cube, rng) if conditions is None else
+             {f: (photoshoot.photograph(cube, f, rng, conditions), conditions) for f in FACES})
+    args = []
+    for f, (image, c) in shots.items():
+        ext = "png" if (fmt or ("jpeg" if c.jpeg_quality else "png")) == "png" else "jpg"
+        path = folder / f"{f}.{ext}"
+        path.write_bytes(photoshoot.encode(image, c, fmt))
+        args.append(f"{f}={path}")
+    return args
+
+
+HARD = replace(photoshoot.Conditions(), width=800, height=600, tilt=30, tilt_azimuth=40, roll=200, fov=60,
+               fill=0.35, offset=(0.5, -0.3), background="clutter", fingers=3, kelvin=3000,
+               white_balance=0.3, exposure=0.8, shadows=1, glare=1, noise=0.02, blur=0.8,
+               jpeg_quality=65, exif_rotation=90, scheme="speedcube")
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_reads_phone_photos(tmp_path, seed):
+    """Random photo sets (clutter, angles, casts, glare, JPEG, EXIF) read exactly through the CLI."""
+    rng = np.random.default_rng(seed)
+    cube = Cube.random(seed)
+    args = write_set(tmp_path, cube, rng)
+    res = CliRunner().invoke(main, ["inspect", "--json", *args])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    assert doc["facelets"] == cube.facelets
+    assert set(doc["confidence"]) == {vision.facelet_name(k) for k in range(54)}
+    assert doc["min_confidence"] >= vision.DEFAULT.min_confidence
+
+
+def test_reads_one_hard_condition_set(tmp_path):
+    """One fixed hard setting for every face: 30° off head on, rotated 200°, 3000 K with little white
+    balance, fingers, shadow, glare, noise, blur, JPEG 65, stored turned with an EXIF tag."""
+    rng = np.random.default_rng(3)
+    cube = Cube.random(3)
+    args = write_set(tmp_path, cube, rng, HARD)
+    res = CliRunner().invoke(main, ["inspect", *args])
+    assert res.exit_code == 0, res.output
+    assert cube.facelets in res.output
+
+
+def test_exif_orientation_is_applied(tmp_path):
+    rng = np.random.default_rng(0)
+    image = photoshoot.photograph(Cube.random(0), "F", rng, photoshoot.Conditions.clean(120, 80))
+    for turn in (0, 90, 180, 270):
+        path = tmp_path / f"r{turn}.png"
+        path.write_bytes(photoshoot.encode(image, replace(photoshoot.Conditions(), exif_rotation=turn), "png"))
+        stored = Image.open(path)
+        assert stored.size == ((80, 120) if turn in (90, 270) else (120, 80))
+        assert np.array_equal(vision.load_image(path), np.asarray(image))
+
+
+@pytest.mark.parametrize("fmt, mode, options", [
+    ("PNG", "P", {}), ("PNG", "I;16", {}), ("PNG", "LA", {}), ("PNG", "RGBA", {"interlace": 1}),
+    ("JPEG", "RGB", {"quality": 70}), ("JPEG", "L", {}), ("WEBP", "RGB", {}), ("TIFF", "RGB", {}),
+    ("BMP", "RGB", {}), ("PPM", "RGB", {}),
+])
+def test_every_kind_of_image_file(tmp_path, fmt, mode, options):
+    rgb = Image.fromarray(np.random.default_rng(1).integers(0, 255, (30, 40, 3), dtype=np.uint8))
+    im = rgb.convert("I;16") if mode == "I;16" else rgb.convert(mode)
+    path = tmp_path / f"x.{fmt.lower()}"
+    im.save(path, format=fmt, **options)
+    out = vision.load_image(path)
+    assert out.shape == (30, 40, 3) and out.dtype == np.uint8
+
+
+def test_save_png_round_trip(tmp_path):
+    a = np.random.default_rng(2).integers(0, 255, (17, 23, 3), dtype=np.uint8)
+    vision.save_png(tmp_path / "a.png", a)
+    assert np.array_equal(vision.load_image(tmp_path / "a.png"), a)
+    assert not list(tmp_path.glob(".*tmp"))  # written atomically, no temporary left
+
+
+def test_twelve_megapixel_photo_reads_in_two_seconds(tmp_path):
+    """A 4000×3000 photo saved by Pillow (the old pure-Python PNG decoder took ~40 s)."""
+    base = np.asarray(photoshoot.photograph(Cube.random(4), "U", np.random.default_rng(4),
+                                            photoshoot.Conditions.clean(400, 300)))
+    big = np.asarray(Image.fromarray(base).resize((4000, 3000)))
+    path = tmp_path / "big.png"
+    Image.fromarray(big).save(path, compress_level=1)
+    t0 = time.perf_counter()
+    img = vision.load_image(path)
+    assert time.perf_counter() - t0 <= 2.0
+    assert img.shape == (3000, 4000, 3)
+    t0 = time.perf_counter()
+    photo.read_face_photo(img)
+    assert time.perf_counter() - t0 <= 2.0
+
+
+def _png(width: int, height: int, idat: bytes) -> bytes:
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", idat) + chunk(b"IEND", b""))
+
+
+def test_decompression_bomb_is_refused_at_once(tmp_path):
+    """A 40 KB PNG whose rows of zeros would inflate to 60,000×10,000 pixels (1.8 GB)."""
+    z = zlib.compressobj(9)
+    row = b"\x00" * (1 + 3 * 60000)
+    body = b"".join(z.compress(row) for _ in range(200)) + z.flush()
+    bomb = tmp_path / "bomb.png"
+    bomb.write_bytes(_png(60000, 10000, body))
+    assert bomb.stat().st_size < 100_000
+    t0 = time.perf_counter()
+    res = CliRunner().invoke(main, ["inspect", *[f"{f}={bomb}" for f in FACES]])
+    assert time.perf_counter() - t0 < 1.0
+    assert res.exit_code == 2, res.output
+    assert "bomb.png: 60000×10000 pixels is too large" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+
+
+def test_truncated_and_garbage_files_are_one_line_exit_2(tmp_path, ):
+    rng = np.random.default_rng(5)
+    image = photoshoot.photograph(Cube.random(5), "F", rng, photoshoot.Conditions.clean(200, 200))
+    out = io.BytesIO()
+    image.save(out, format="JPEG")
+    cut = tmp_path / "cut.jpg"
+    cut.write_bytes(out.getvalue()[: len(out.getvalue()) // 2])
+    empty = tmp_path / "empty.png"
+    empty.write_bytes(b"")
+    for bad, says in ((cut, "cut.jpg: damaged or truncated image"), (empty, "empty.png: not an image file"),
+                      (tmp_path / "missing.jpg", "missing.jpg: cannot read")):
+        res = CliRunner().invoke(main, ["inspect", *[f"{f}={bad}" for f in FACES]])
+        assert res.exit_code == 2, res.output
+        assert says in res.output and "Traceback" not in res.output
+        assert len(res.output.strip().splitlines()) == 1
+
+
+def test_no_face_found_is_exit_1_naming_the_file(tmp_path):
+    rng = np.random.default_rng(6)
+    args = write_set(tmp_path, Cube.random(6), rng, photoshoot.Conditions.clean(200, 200))
+    noise = tmp_path / "wall.png"
+    Image.fromarray(rng.integers(90, 110, (300, 400, 3), dtype=np.uint8)).save(noise)
+    args[2] = f"F={noise}"
+    res = CliRunner().invoke(main, ["inspect", *args])
+    assert res.exit_code == 1, res.output
+    assert "wall.png: no cube face found" in res.output and "face F" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+
+
+def test_a_sticker_between_two_colours_is_named_not_guessed(tmp_path):
+    """Paint the middle of one sticker half-way between red and orange: exit 1 naming it."""
+    rng = np.random.default_rng(7)
+    cube = Cube.random(7)
+    args = write_set(tmp_path, cube, rng, photoshoot.Conditions.clean(240, 240))
+    k = next(k for k in range(9) if k != 4 and cube.facelets[9 * FACES.index("F") + k] in "RL")
+    path = tmp_path / "F.png"
+    img = vision.load_image(path).copy()
+    grid = photo.find_grid(img)
+    a, b = k % 3 - 1, k // 3 - 1
+    (x0, y0), (x1, y1) = grid.to_image([(a - 0.4, b - 0.4), (a + 0.4, b + 0.4)])
+    mix = (np.array(photoshoot.SCHEMES["classic"]["red"]) + photoshoot.SCHEMES["classic"]["orange"]) // 2
+    img[int(min(y0, y1)):int(max(y0, y1)), int(min(x0, x1)):int(max(x0, x1))] = mix
+    vision.save_png(path, img)
+    res = CliRunner().invoke(main, ["inspect", *args, "--debug", str(tmp_path / "seen")])
+    assert res.exit_code == 1, res.output
+    assert f"F{k + 1}" in res.output and "F.png" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+    assert sorted(p.name for p in (tmp_path / "seen").iterdir()) == sorted(f"{f}.png" for f in FACES)
+
+
+def test_json_and_debug_overlays(tmp_path):
+    rng = np.random.default_rng(8)
+    cube = Cube.random(8)
+    args = write_set(tmp_path, cube, rng, replace(photoshoot.Conditions.clean(320, 240), roll=30, tilt=20))
+    res = CliRunner().invoke(main, ["inspect", "--json", "--debug", str(tmp_path / "dbg"), *args])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    assert doc["facelets"] == cube.facelets
+    assert all(0.0 <= v <= 1.0 for v in doc["confidence"].values())
+    for f in FACES:
+        drawn = vision.load_image(tmp_path / "dbg" / f"{f}.png")
+        assert drawn.shape == (240, 320, 3)
+        assert (np.abs(drawn.astype(int) - vision.load_image(tmp_path / f"{f}.png")).sum(axis=2) > 60).sum() > 100
+
+
+def test_which_way_is_up(tmp_path):
+    """Faces turned by any angle still read as the cube (the quarter turn that makes a real cube),
+    and a face turned by a quarter turn reads the same as upright."""
+    cube = Cube.random(9)
+    rng = np.random.default_rng(9)
+    upright = write_set(tmp_path, cube, rng, photoshoot.Conditions.clean(200, 200))
+    (tmp_path / "turned").mkdir()
+    for arg in upright[:3]:
+        face, path = arg.split("=")
+        Image.open(path).rotate(90 * (FACES.index(face) + 1), expand=True).save(path)
+    res = CliRunner().invoke(main, ["inspect", *upright])
+    assert res.exit_code == 0, res.output
+    assert cube.facelets in res.output
+
+
+def test_render_then_inspect(tmp_path):
+    runner = CliRunner()
+    res = runner.invoke(main, ["render", "R U R' U' F2 D", str(tmp_path / "clean")])
+    assert res.exit_code == 0, res.output
+    files = sorted(str(p) for p in (tmp_path / "clean").iterdir())
+    assert [p[-5] for p in files] == sorted(FACES)
+    res = runner.invoke(main, ["inspect", *files])
+    assert res.exit_code == 0, res.output
+    assert Cube.from_scramble("R U R' U' F2 D").facelets in res.output
+    res = runner.invoke(main, ["render", "R U R' U' F2 D", str(tmp_path / "photo"), "--style", "photo", "--seed", "2"])
+    assert res.exit_code == 0, res.output
+    assert len(list((tmp_path / "photo").glob("*.jpg"))) == 6
+    res = runner.invoke(main, ["render", "R Q", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "bad CUBE" in res.output and len(res.output.strip().splitlines()) == 1
+
+
+def _flood_labels(mask: np.ndarray) -> int:
+    seen = np.zeros_like(mask)
+    count = 0
+    h, w = mask.shape
+    for y in range(h):
+        for x in range(w):
+            if mask[y, x] and not seen[y, x]:
+                count += 1
+                stack = [(y, x)]
+                seen[y, x] = True
+                while stack:
+                    cy, cx = stack.pop()
+                    for ny, nx in ((cy + 1, cx), (cy - 1, cx), (cy, cx + 1), (cy, cx - 1)):
+                        if 0 <= ny < h and 0 <= nx < w and mask[ny, nx] and not seen[ny, nx]:
+                            seen[ny, nx] = True
+                            stack.append((ny, nx))
+    return count
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 25), st.integers(1, 25), st.floats(0.1, 0.9), st.integers(0, 2**32 - 1))
+def test_label_regions_matches_a_flood_fill(h, w, density, seed):
+    mask = np.random.default_rng(seed).uniform(size=(h, w)) < density
+    labels, count = photo.label_regions(mask)
+    assert count == _flood_labels(mask)
+    assert ((labels >= 0) == mask).all()
+    # Neighbouring set pixels share a label; every label is one region.
+    assert (labels[:-1][mask[:-1] & mask[1:]] == labels[1:][mask[:-1] & mask[1:]]).all()
+    assert (labels[:, :-1][mask[:, :-1] & mask[:, 1:]] == labels[:, 1:][mask[:, :-1] & mask[:, 1:]]).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-0.3, 0.3), min_size=8, max_size=8))
+def test_fit_homography_recovers_a_homography(noise):
+    h = np.array([[100 + 40 * noise[0], 20 * noise[1], 300], [20 * noise[2], 100 + 40 * noise[3], 200],
+                  [0.05 * noise[4], 0.05 * noise[5], 1.0]])
+    src = np.array([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)], float)
+    dst = photo.Grid(h, ()).to_image(src)
+    got = photo.fit_homography(src, dst)
+    assert np.allclose(photo.Grid(got, ()).to_image(src), dst, atol=1e-6)
+
+
+def test_rotation_order_turns_the_face_clockwise():
+    grid = np.arange(9).reshape(3, 3)
+    # A face turned a quarter turn clockwise in the image: its top row is the grid's right column.
+    assert photo.rotation_order(1).tolist()[:3] == grid[:, 2].tolist()
+    assert photo.rotation_order(4).tolist() == list(range(9))
