@@ -64,6 +64,8 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
                 reading = vision.read_samples(found)
                 image_times[-1] += time.perf_counter() - t0  # the joint step, charged to the last image
             except photo.NoFaceFoundError as exc:
+                if verbose:
+                    print(f"  cube {n}: face {f}: {exc}", flush=True)
                 refused += 1
                 reasons[f"no face found ({exc})"] += 1
                 continue

@@ -72,10 +72,12 @@ class Grid:
 
     def to_image(self, points) -> np.ndarray:
         p = np.atleast_2d(np.asarray(points, float))
-        q = np.hstack([p, np.ones((len(p), 1))]) @ self.homography.T
-        w = q[:, 2:3]
-        w = np.where(np.abs(w) < 1e-12, 1e-12, w)  # a point on the horizon: far away, not a warning
-        return q[:, :2] / w
+        with np.errstate(all="ignore"):  # a degenerate fit maps points far away: not a warning
+            q = np.hstack([p, np.ones((len(p), 1))]) @ self.homography.T
+            w = q[:, 2:3]
+            w = np.where(np.abs(w) < 1e-12, 1e-12, w)
+            out = q[:, :2] / w
+        return np.nan_to_num(out, nan=1e9, posinf=1e9, neginf=-1e9)
 
     def cell_centres(self) -> np.ndarray:
         """9×2 image points of the cells in reading order (row by row, as the lattice lies)."""
@@ -219,7 +221,7 @@ def fit_homography(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     _, _, vt = np.linalg.svd(np.asarray(rows))
     h = vt[-1].reshape(3, 3)
     h = np.linalg.inv(td) @ h @ ts
-    return h / h[2, 2]
+    return h / (h[2, 2] if abs(h[2, 2]) > 1e-12 else 1e-12)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -387,7 +389,7 @@ def gap_darkness(value: np.ndarray, grid: Grid, settings_gap: float = 0.8) -> fl
 
 
 def _sizes_fit(grid: Grid, cand: _Candidates, nearest: np.ndarray, distance: np.ndarray) -> bool:
-    """Whether the stickers on the lattice are the size its cells say: a sticker covers 55–100 % of
+    """Whether the stickers on the lattice are the size its cells say: a sticker covers 35–100 % of
     its cell (its area against the homography's local scale at the cell), not a quarter of it (a
     lattice two stickers wide) or more than all of it."""
     ratios = []
@@ -398,7 +400,7 @@ def _sizes_fit(grid: Grid, cand: _Candidates, nearest: np.ndarray, distance: np.
         x, y = p[:, 0], p[:, 1]
         cell = abs(0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
         ratios.append(cand.areas[nearest[k]] / max(cell, 1e-9))
-    return bool(ratios) and 0.55 <= float(np.median(ratios)) <= 1.05
+    return bool(ratios) and 0.35 <= float(np.median(ratios)) <= 1.05
 
 
 def _continues(grid: Grid, cand: _Candidates, members: np.ndarray, settings: FinderSettings) -> bool:

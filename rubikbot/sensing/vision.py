@@ -70,6 +70,7 @@ class VisionSettings:
     max_spread: float = 0.6         # a sticker whose points vary more than this (relative) is mixed
     lightness_weight: float = 0.4    # weight of L* next to a*, b*
     min_sigma: float = 2.5           # floor of a class's spread in CIELAB units
+    orientation_margin: float = 3.0  # −log likelihood by which the chosen face turns must beat any other
     max_cast_drift: float = 0.15     # how far one photo's colour balance may differ from the others'
     finder: photo.FinderSettings = field(default_factory=photo.FinderSettings)
 
@@ -367,43 +368,34 @@ def _piece_colours(names, j: int, o: int, turns: int) -> list[str]:
     return [names[j][(m - o) % turns] for m in range(turns)]
 
 
-def _orientation_scores(labels: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For all 4⁶ combinations of face quarter turns: (number of real pieces, total deviation).
+def _orientation_costs(costs: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For all 4⁶ combinations of face quarter turns: (cost of the best piece at every corner and edge
+    position, each chosen on its own; total deviation from the images' up).
 
-    `labels` is 6×9 class per cell in each grid's own order; `deviations` 6×4."""
+    `costs` is 54×6 sticker costs with each face's cells in its grid's own order; `deviations` 6×4."""
     orders = [photo.rotation_order(q) for q in range(4)]
-    oriented = np.array([[labels[f][orders[q]] for q in range(4)] for f in range(6)])  # 6×4×9
-    corner_set = {frozenset(FACES.index(ch) for ch in name): [FACES.index(ch) for ch in name] for name in CORNERS}
-    edge_set = {frozenset(FACES.index(ch) for ch in name) for name in EDGES}
-    valid = np.zeros((4,) * 6)
-
-    for pos in CORNER_FACELETS:
-        faces = [k // 9 for k in pos]
-        ok = np.zeros((4, 4, 4))
-        for qa in range(4):
-            for qb in range(4):
-                for qc in range(4):
-                    cols = [oriented[faces[0], qa, pos[0] % 9], oriented[faces[1], qb, pos[1] % 9],
-                            oriented[faces[2], qc, pos[2] % 9]]
-                    real = corner_set.get(frozenset(cols))
-                    if real is not None and len(set(cols)) == 3:
-                        start = cols.index(real[0])
-                        ok[qa, qb, qc] = [cols[start], cols[(start + 1) % 3], cols[(start + 2) % 3]] == real
-        valid = valid + _spread_axes(ok, faces)
-    for pos in EDGE_FACELETS:
-        faces = [k // 9 for k in pos]
-        ok = np.zeros((4, 4))
-        for qa in range(4):
-            for qb in range(4):
-                cols = {oriented[faces[0], qa, pos[0] % 9], oriented[faces[1], qb, pos[1] % 9]}
-                ok[qa, qb] = len(cols) == 2 and frozenset(cols) in edge_set
-        valid = valid + _spread_axes(ok, faces)
+    oriented = np.array([[costs[9 * f:9 * f + 9][orders[q]] for q in range(4)] for f in range(6)])  # 6×4×9×6
+    total = np.zeros((4,) * 6)
+    for sets, names, turns in ((CORNER_FACELETS, CORNERS, 3), (EDGE_FACELETS, EDGES, 2)):
+        options = [[[FACES.index(ch) for ch in _piece_colours(names, j, o, turns)] for o in range(turns)]
+                   for j in range(len(names))]
+        options = np.array(options).reshape(-1, turns)  # every (piece, orientation): colour per facelet
+        for pos in sets:
+            faces = [k // 9 for k in pos]
+            # per facelet m: cost[q_m, option] of its colour in the option
+            per = [oriented[faces[m], :, pos[m] % 9][:, options[:, m]] for m in range(turns)]  # 4×n each
+            if turns == 3:
+                cube = per[0][:, None, None, :] + per[1][None, :, None, :] + per[2][None, None, :, :]
+                table = cube.min(axis=3)
+            else:
+                table = (per[0][:, None, :] + per[1][None, :, :]).min(axis=2)
+            total = total + _spread_axes(table, faces)
     dev = np.zeros((4,) * 6)
     for f in range(6):
         shape = [1] * 6
         shape[f] = 4
         dev = dev + np.asarray(deviations[f]).reshape(shape)
-    return valid, dev
+    return total, dev
 
 
 def classify(samples: np.ndarray, settings: VisionSettings = DEFAULT, spread: np.ndarray | None = None) -> Reading:
@@ -523,23 +515,22 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
     labels = model.distance.argmin(axis=1).reshape(6, 9)
     labels[:, 4] = np.arange(6)
     deviations = np.array([found[f].deviations for f in FACES])
-    valid, dev = _orientation_scores(labels, deviations)
-    best = valid.max()
-    candidates = np.argwhere(valid == best)
-    order = np.argsort(dev[tuple(candidates.T)])
-    choice = tuple(int(q) for q in candidates[order[0]])
-    if len(candidates) > 1:
-        chosen = _oriented_labels(labels, choice)
-        for other in candidates[order[1:]]:
-            other = tuple(int(q) for q in other)
-            if np.array_equal(_oriented_labels(labels, other), chosen):
-                continue
-            faces = [FACES[f] for f in range(6) if other[f] != choice[f]]
-            if dev[other] - dev[choice] < 60:
-                names = [f"{f}5" for f in faces]
-                raise UnreadableFaceletError(
-                    f"face{'s' if len(faces) > 1 else ''} {', '.join(faces)} can be read turned by a quarter "
-                    "turn as well: take the photo with the face's top edge at the top of the picture", names)
+    cost, dev = _orientation_costs(np.where(np.isfinite(model.costs), model.costs, 1e6), deviations)
+    score = cost + 1e-3 * dev  # equal fits: the orientation nearest each image's up
+    flat = np.argsort(score, axis=None)
+    choice = tuple(int(q) for q in np.unravel_index(flat[0], score.shape))
+    chosen = _oriented_labels(labels, choice)
+    for index in flat[1:64]:
+        other = tuple(int(q) for q in np.unravel_index(index, score.shape))
+        if cost[other] - cost[choice] > settings.orientation_margin:
+            break
+        if np.array_equal(_oriented_labels(labels, other), chosen):
+            continue  # a face whose stickers look the same turned: no difference
+        faces = [FACES[f] for f in range(6) if other[f] != choice[f]]
+        names = [f"{f}5" for f in faces]
+        raise UnreadableFaceletError(
+            f"face{'s' if len(faces) > 1 else ''} {', '.join(faces)} can be read turned by a quarter "
+            "turn as well: take the photo with the face's top edge at the top of the picture", names)
     samples = np.vstack([found[f].oriented(choice[i])[0] for i, f in enumerate(FACES)])
     spread = np.concatenate([found[f].oriented(choice[i])[1] for i, f in enumerate(FACES)])
     turns = {f: choice[i] for i, f in enumerate(FACES)}
@@ -615,8 +606,9 @@ def load_image(path) -> np.ndarray:
                 w, h = im.size  # from the header: nothing decoded yet
                 if w * h > MAX_PIXELS:
                     raise ImageError(too_large % (w, h))
-                im = ImageOps.exif_transpose(im)
-                return np.asarray(im.convert("RGB"))
+                if im.getexif().get(0x0112, 1) != 1:
+                    im = ImageOps.exif_transpose(im)
+                return np.asarray(im if im.mode == "RGB" else im.convert("RGB"))
     except ImageError:
         raise
     except UnidentifiedImageError:
