@@ -19,6 +19,7 @@ per face image.
 from __future__ import annotations
 
 import argparse
+import os
 import collections
 import sys
 import tempfile
@@ -38,6 +39,7 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
     exact = refused = wrong = 0
     reasons: collections.Counter[str] = collections.Counter()
     image_times: list[float] = []
+    cpu_times: list[float] = []
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         folder = save or Path(tmp)
@@ -56,13 +58,15 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
             try:
                 found = {}
                 for f in FACES:
-                    t0 = time.perf_counter()
+                    t0, c0 = time.perf_counter(), time.process_time()
                     img = vision.load_image(paths[f])
                     found[f] = photo.read_face_candidates(img)
                     image_times.append(time.perf_counter() - t0)
-                t0 = time.perf_counter()
+                    cpu_times.append(time.process_time() - c0)
+                t0, c0 = time.perf_counter(), time.process_time()
                 reading = vision.read_samples(found)
                 image_times[-1] += time.perf_counter() - t0  # the joint step, charged to the last image
+                cpu_times[-1] += time.process_time() - c0
             except photo.NoFaceFoundError as exc:
                 if verbose:
                     print(f"  cube {n}: face {f}: {exc}", flush=True)
@@ -93,8 +97,11 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
         print(f"    {count} × {reason}")
     print(f"wrong without a warning: {wrong}")
     if len(t):
+        c = np.array(cpu_times)
         print(f"time per face image (load + find + sample, joint step on the last): median {np.median(t):.3f} s, "
-              f"p95 {np.percentile(t, 95):.3f} s, max {t.max():.3f} s")
+              f"p95 {np.percentile(t, 95):.3f} s, max {t.max():.3f} s wall; CPU median {np.median(c):.3f} s, "
+              f"p95 {np.percentile(c, 95):.3f} s, max {c.max():.3f} s")
+        print(f"load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     return 0
 
 
@@ -110,7 +117,7 @@ def libraries(seed: int) -> int:
     s = photo.DEFAULT_FINDER
 
     def mask_of(work):
-        value = work.max(axis=2).astype(np.float32)
+        value = photo.brightness(work)
         local = photo.max_filter(value, int(s.window * min(work.shape[:2])))
         return (value >= s.gap_ratio * local) & (photo.colour_gradient(work) < s.edge)
 
@@ -127,7 +134,7 @@ def libraries(seed: int) -> int:
 
     rows = [("numpy: label_regions", timed(photo.label_regions, masks)),
             ("numpy: max_filter + colour_gradient",
-             timed(lambda w: (photo.max_filter(w.max(axis=2).astype(np.float32), 36), photo.colour_gradient(w)), works)),
+             timed(lambda w: (photo.max_filter(photo.brightness(w), 36), photo.colour_gradient(w)), works)),
             ("numpy: whole find_grid", timed(photo.find_grid, works))]
     try:
         import cv2

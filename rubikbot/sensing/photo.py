@@ -130,6 +130,11 @@ def srgb_to_linear(values: np.ndarray) -> np.ndarray:
     return np.where(s <= 0.04045, s / 12.92, ((s + 0.055) / 1.055) ** 2.4)
 
 
+def brightness(image: np.ndarray) -> np.ndarray:
+    """The largest of the three channels of each pixel (float32)."""
+    return np.maximum(np.maximum(image[:, :, 0], image[:, :, 1]), image[:, :, 2]).astype(np.float32)
+
+
 def max_filter(image: np.ndarray, size: int) -> np.ndarray:
     """About the largest value in a size×size window around each pixel: the maxima of blocks of
     about size/6 pixels, a separable maximum over 7 blocks, repeated back to full size."""
@@ -137,7 +142,10 @@ def max_filter(image: np.ndarray, size: int) -> np.ndarray:
     block = max(1, int(size) // 6)
     hb, wb = -(-h // block), -(-w // block)
     padded = np.pad(image, ((0, hb * block - h), (0, wb * block - w)), mode="edge")
-    coarse = padded.reshape(hb, block, wb, block).max(axis=(1, 3))
+    coarse = padded[0::block, 0::block].copy()
+    for i in range(block):
+        for j in range(block):
+            np.maximum(coarse, padded[i::block, j::block], out=coarse)
     for axis in (0, 1):
         n = coarse.shape[axis]
         p = np.pad(coarse, [(3, 3) if a == axis else (0, 0) for a in range(2)], mode="edge")
@@ -156,28 +164,36 @@ def colour_gradient(image: np.ndarray) -> np.ndarray:
     box = np.asarray(Image.fromarray(image).filter(ImageFilter.BoxBlur(1))).astype(np.int16)
     q = np.pad(box, ((1, 1), (1, 1), (0, 0)), mode="edge")
     g = np.abs(q[1:-1, 2:] - q[1:-1, :-2]) + np.abs(q[2:, 1:-1] - q[:-2, 1:-1])
-    return g.max(axis=2) / 2.0
+    return np.maximum(np.maximum(g[:, :, 0], g[:, :, 1]), g[:, :, 2]) / 2.0
 
 
-def label_regions(mask: np.ndarray) -> tuple[np.ndarray, int]:
-    """4-connected regions of a boolean mask: (labels with −1 for background, count).
+@dataclass(frozen=True)
+class Runs:
+    """The 4-connected regions of a mask as runs of set pixels along rows."""
 
-    The mask is cut into runs of set pixels along each row; a run is joined to the runs of the row
-    above that overlap it; the graph of runs is reduced to its components by rounds of taking the
-    smallest label along each edge followed by pointer jumping.
-    """
+    row: np.ndarray      # row of each run
+    start: np.ndarray    # first column
+    stop: np.ndarray     # one past the last column
+    label: np.ndarray    # region of each run, 0..count−1
+    count: int
+
+
+def region_runs(mask: np.ndarray) -> Runs:
+    """Cut the mask into runs along each row, join each run to the runs of the row above that overlap
+    it, and reduce the graph of runs to its components by rounds of taking the smallest label along
+    each edge followed by pointer jumping."""
     h, w = mask.shape
-    padded = np.zeros((h, w + 1), dtype=np.int8)
+    stride = w + 1
+    padded = np.zeros((h, stride), dtype=np.int8)
     padded[:, :w] = mask
-    flat = np.concatenate([[0], padded.ravel()])
-    step = np.diff(flat)
+    step = np.diff(np.concatenate([[0], padded.ravel()]))
     starts = np.nonzero(step == 1)[0]          # flat index (row·(w+1) + col) where a run starts
     ends = np.nonzero(step == -1)[0]           # one past its end
     n = len(starts)
+    rows = starts // stride
     if n == 0:
-        return np.full((h, w), -1, dtype=np.int32), 0
-    rows = starts // (w + 1)
-    stride = w + 1
+        empty = np.zeros(0, dtype=np.int64)
+        return Runs(empty, empty, empty, empty, 0)
     # Runs of the row above overlapping run j: start < end_j − stride and end > start_j − stride.
     lo = np.searchsorted(ends, starts - stride, side="right")
     hi = np.searchsorted(starts, ends - stride, side="left")
@@ -197,11 +213,19 @@ def label_regions(mask: np.ndarray) -> tuple[np.ndarray, int]:
         if np.array_equal(label, before):
             break
     roots, run_label = np.unique(label, return_inverse=True)
-    out = np.full(h * (w + 1), -1, dtype=np.int32)
-    lengths = ends - starts
-    idx = np.repeat(starts, lengths) + (np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths))
-    out[idx] = np.repeat(run_label.astype(np.int32), lengths)
-    return out.reshape(h, w + 1)[:, :w], len(roots)
+    return Runs(rows, starts - rows * stride, ends - rows * stride, run_label, len(roots))
+
+
+def label_regions(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """4-connected regions of a boolean mask: (labels with −1 for background, count)."""
+    runs = region_runs(mask)
+    h, w = mask.shape
+    out = np.full((h, w), -1, dtype=np.int32)
+    lengths = runs.stop - runs.start
+    flat = runs.row * w + runs.start
+    idx = np.repeat(flat, lengths) + (np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths))
+    out.ravel()[idx] = np.repeat(runs.label.astype(np.int32), lengths)
+    return out, runs.count
 
 
 def fit_homography(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -238,7 +262,7 @@ class _Candidates:
 def _candidates(work: np.ndarray, settings: FinderSettings) -> _Candidates:
     """Sticker candidates from a few segmentations (glare and shadows defeat different ones),
     with those found twice kept once."""
-    value = work.max(axis=2).astype(np.float32)
+    value = brightness(work)
     local = max_filter(value, int(settings.window * min(work.shape[:2])))
     gradient = colour_gradient(work)
     found = [_regions((value >= ratio * local) & (value > 12) & (gradient < edge), settings, min(work.shape[:2]))
@@ -256,14 +280,19 @@ def _candidates(work: np.ndarray, settings: FinderSettings) -> _Candidates:
 
 def _regions(mask: np.ndarray, settings: FinderSettings, short: int) -> _Candidates:
     """The regions of a mask that have the size and shape of a sticker."""
-    labels, count = label_regions(mask)
-    fg = labels >= 0
-    ids = labels[fg]
-    ys, xs = np.nonzero(fg)
-    area = np.bincount(ids, minlength=count).astype(float)
-    sx, sy = np.bincount(ids, xs, count), np.bincount(ids, ys, count)
-    sxx, syy, sxy = (np.bincount(ids, xs * xs.astype(float), count), np.bincount(ids, ys * ys.astype(float), count),
-                     np.bincount(ids, xs * ys.astype(float), count))
+    runs = region_runs(mask)
+    count = runs.count
+    # Moments of each region summed over its runs: a run covers columns start..stop−1 of one row.
+    length = (runs.stop - runs.start).astype(float)
+    first, last = runs.start.astype(float), (runs.stop - 1).astype(float)
+    sum_x = length * (first + last) / 2
+    sum_xx = (last * (last + 1) * (2 * last + 1) - (first - 1) * first * (2 * first - 1)) / 6
+    y = runs.row.astype(float)
+    ids = runs.label
+    area = np.bincount(ids, length, count)
+    sx, sy = np.bincount(ids, sum_x, count), np.bincount(ids, length * y, count)
+    sxx, syy, sxy = (np.bincount(ids, sum_xx, count), np.bincount(ids, length * y * y, count),
+                     np.bincount(ids, sum_x * y, count))
     lo, hi = (settings.min_sticker * short) ** 2, (settings.max_sticker * short) ** 2
     keep = (area >= lo) & (area <= hi)
     a = area[keep]
@@ -359,33 +388,25 @@ def working_copy(image: np.ndarray) -> tuple[np.ndarray, float]:
 def gap_darkness(value: np.ndarray, grid: Grid, settings_gap: float = 0.8) -> float:
     """Fraction of the 12 gaps between neighbouring cells and the 12 stretches of the face's rim
     that are darker than `settings_gap` of the (darker) cell beside them (a cube's stickers sit on
-    dark plastic; thin gaps blur). Each gap is probed along a short segment
-    across it; its darkest point counts."""
-    h, w = value.shape
-
-    def at(points):
-        p = grid.to_image(points)
-        xs = np.clip(np.round(p[:, 0]).astype(int), 0, w - 1)
-        ys = np.clip(np.round(p[:, 1]).astype(int), 0, h - 1)
-        return value[ys, xs]
-
+    dark plastic; thin gaps blur). Each is probed along a short segment across it; its darkest
+    point counts."""
     across = np.linspace(-0.1, 0.1, 9)
-    dark = 0
+    probes, beside = [], []   # 24 segments (9 points each) and the cells next to each (2 points)
     for b in (-1, 0, 1):
-        for a in (-0.5, 0.5):
-            gap = at([(a + t, b) for t in across]).min()
-            cells = at([(a - 0.5, b), (a + 0.5, b)]).min()
-            dark += gap < settings_gap * cells
-            gap = at([(b, a + t) for t in across]).min()
-            cells = at([(b, a - 0.5), (b, a + 0.5)]).min()
-            dark += gap < settings_gap * cells
-        for a in (-1.5, 1.5):  # the rim of plastic around the face
-            inner = a - 0.5 * np.sign(a)
-            gap = at([(a + t, b) for t in across]).min()
-            dark += gap < settings_gap * at([(inner, b)])[0]
-            gap = at([(b, a + t) for t in across]).min()
-            dark += gap < settings_gap * at([(b, inner)])[0]
-    return dark / 24
+        for a in (-1.5, -0.5, 0.5, 1.5):
+            inner = [a - 0.5, a + 0.5] if abs(a) < 1 else [a - 0.5 * np.sign(a)] * 2
+            probes.append([(a + t, b) for t in across])
+            beside.append([(c, b) for c in inner])
+            probes.append([(b, a + t) for t in across])
+            beside.append([(b, c) for c in inner])
+    h, w = value.shape
+    p = grid.to_image(np.concatenate([np.reshape(probes, (-1, 2)), np.reshape(beside, (-1, 2))]))
+    xs = np.clip(np.round(p[:, 0]), 0, w - 1).astype(int)
+    ys = np.clip(np.round(p[:, 1]), 0, h - 1).astype(int)
+    v = value[ys, xs]
+    gaps = v[:24 * 9].reshape(24, 9).min(axis=1)
+    cells = v[24 * 9:].reshape(24, 2).min(axis=1)
+    return float((gaps < settings_gap * cells).mean())
 
 
 def _sizes_fit(grid: Grid, cand: _Candidates, nearest: np.ndarray, distance: np.ndarray) -> bool:
@@ -423,7 +444,7 @@ def find_grids(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER, lim
     darkest gaps, then largest), at most `limit` of them that share no sticker; NoFaceFoundError
     when there is none."""
     work, scale = working_copy(image)
-    value = work.max(axis=2).astype(np.float32)
+    value = brightness(work)
     cand = _candidates(work, settings)
     order = np.argsort(-cand.areas)
     kept: list[tuple[tuple, Grid, set[int]]] = []
