@@ -63,8 +63,8 @@ def inspect(images: tuple[str, ...], as_json: bool, debug_dir: str | None) -> No
     orientation is applied), taken from up to 35° off head on, with the face filling 15-90 % of the
     picture's shorter side, on any background. Give six files in URFDLB order, files named after their
     face (U.jpg ... B.jpg), or FACE=FILE pairs. Which way is up: each face is read in the quarter turn
-    that makes the six faces a real cube; when two would, the one whose top edge is nearest the top of
-    the picture (see docs/inspect.md). A sticker it is unsure of is an error naming the face and the
+    that makes the six faces a real cube; when two would, the one nearest the picture's up if that is
+    within 35° (else exit 1, asking for an upright photo; see docs/inspect.md). A sticker it is unsure of is an error naming the face and the
     sticker (e.g. F7), exit 1, never a guess; so is a photo in which no face is found.
 
     \b

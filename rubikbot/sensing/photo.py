@@ -126,8 +126,15 @@ def rotation_order(quarter_turns: int) -> np.ndarray:
 
 
 def srgb_to_linear(values: np.ndarray) -> np.ndarray:
+    """Linear RGB (0..1) of sRGB values (0..255)."""
     s = np.asarray(values, float) / 255.0
     return np.where(s <= 0.04045, s / 12.92, ((s + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
+    """sRGB values (0..255, float) of linear RGB, clipped to 0..1 first."""
+    c = np.clip(linear, 0.0, 1.0)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055) * 255.0
 
 
 def brightness(image: np.ndarray) -> np.ndarray:

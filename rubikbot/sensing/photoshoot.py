@@ -22,6 +22,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFilter
 
 from rubikbot.cube import FACES, Cube
+from rubikbot.sensing.photo import linear_to_srgb, srgb_to_linear
 
 # Sticker colour schemes (sRGB albedo) of cube brands, keyed by colour name. The standard colour
 # placement: U white, R red, F green, D yellow, L orange, B blue.
@@ -122,15 +123,11 @@ def kelvin_rgb(kelvin: float) -> np.ndarray:
     return rgb / rgb.max()
 
 
-def _to_linear(srgb: np.ndarray) -> np.ndarray:
-    s = np.asarray(srgb, float) / 255.0
-    return np.where(s <= 0.04045, s / 12.92, ((s + 0.055) / 1.055) ** 2.4)
+_to_linear = srgb_to_linear
 
 
 def _to_srgb(linear: np.ndarray) -> np.ndarray:
-    c = np.clip(linear, 0.0, 1.0)
-    s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
-    return (s * 255.0 + 0.5).astype(np.uint8)
+    return (linear_to_srgb(linear) + 0.5).astype(np.uint8)
 
 
 class _Camera:

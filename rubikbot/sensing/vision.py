@@ -67,9 +67,13 @@ class VisionSettings:
 
     min_brightness: float = 0.05     # a sticker darker than this (linear, after exposure) is hidden
     min_confidence: float = 0.9      # a sticker read with less confidence is an error
+    looks_within: float = 3.0        # a sticker this close (class spreads) to a class looks like it ...
+    max_distance: float = 8.0        # ... and contradicts a reading that puts it this far from its class
+    max_contradicted: int = 3        # this many contradicting stickers refuse the reading
     max_spread: float = 0.6         # a sticker whose points vary more than this (relative) is mixed
     lightness_weight: float = 0.4    # weight of L* next to a*, b*
     min_sigma: float = 2.5           # floor of a class's spread in CIELAB units
+    upright_within: float = 35.0     # a face this close to the picture's up is read as shown when it is ambiguous
     orientation_margin: float = 3.0  # −log likelihood by which the chosen face turns must beat any other
     max_cast_drift: float = 0.15     # how far one photo's colour balance may differ from the others'
     finder: photo.FinderSettings = field(default_factory=photo.FinderSettings)
@@ -111,11 +115,6 @@ def lab(linear_rgb: np.ndarray) -> np.ndarray:
     xyz = np.asarray(linear_rgb, float) @ _RGB_TO_XYZ.T / np.array([0.9505, 1.0, 1.089])
     f = np.where(xyz > (6 / 29) ** 3, np.cbrt(np.maximum(xyz, 0)), xyz / (3 * (6 / 29) ** 2) + 4 / 29)
     return np.stack([116 * f[:, 1] - 16, 500 * (f[:, 0] - f[:, 1]), 200 * (f[:, 1] - f[:, 2])], axis=1)
-
-
-def _linear_to_srgb(linear: np.ndarray) -> np.ndarray:
-    c = np.clip(linear, 0, 1)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055) * 255
 
 
 def _chromaticity(rgb: np.ndarray) -> np.ndarray:
@@ -450,6 +449,17 @@ def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSe
     own = d[np.arange(54), assigned]
     other = np.where(np.eye(6, dtype=bool)[assigned], np.inf, d).min(axis=1)
     margins = other / np.maximum(own, 1e-9)
+    # Stickers that clearly look like another colour than the one the cube needs there: one or two
+    # are the colour model's error that the cube corrects (white under warm light looks yellow);
+    # more contradict the photo (a wrong lattice, covered stickers), however valid the cube.
+    nearest = d.argmin(axis=1)
+    contradicted = [k for k in range(54) if d[k, nearest[k]] < settings.looks_within
+                    and own[k] > settings.max_distance]
+    if len(contradicted) >= settings.max_contradicted:
+        detail = ", ".join(f"{facelet_name(k)} (looks {FACES[nearest[k]]}, the cube needs {FACES[assigned[k]]})"
+                           for k in contradicted)
+        raise UnreadableFaceletError(f"unsure of facelet{'s' if len(contradicted) > 1 else ''} {detail}",
+                                     [facelet_name(k) for k in contradicted])
     unsure = [k for k in range(54) if confidence[k] < settings.min_confidence]
     if unsure:
         detail = ", ".join(f"{facelet_name(k)} ({FACES[assigned[k]]}, confidence {confidence[k]:.2f})"
@@ -457,7 +467,7 @@ def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSe
         raise UnreadableFaceletError(f"unsure of facelet{'s' if len(unsure) > 1 else ''} {detail}",
                                      [facelet_name(k) for k in unsure])
     Cube.from_facelets(facelets)
-    srgb = _linear_to_srgb(model.balanced)
+    srgb = photo.linear_to_srgb(model.balanced)
     return Reading(facelets, srgb, own, margins, confidence, grids or {}, turns or {})
 
 
@@ -518,19 +528,34 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
     cost, dev = _orientation_costs(np.where(np.isfinite(model.costs), model.costs, 1e6), deviations)
     score = cost + 1e-3 * dev  # equal fits: the orientation nearest each image's up
     flat = np.argsort(score, axis=None)
-    choice = tuple(int(q) for q in np.unravel_index(flat[0], score.shape))
-    chosen = _oriented_labels(labels, choice)
-    for index in flat[1:64]:
-        other = tuple(int(q) for q in np.unravel_index(index, score.shape))
-        if cost[other] - cost[choice] > settings.orientation_margin:
+    best = tuple(int(q) for q in np.unravel_index(flat[0], score.shape))
+    # Rivals within the margin are settled by the full joint reading (each piece used once, twist,
+    # flip and parity), which the per-position score above leaves out.
+    rivals: dict[bytes, tuple[float, float, tuple[int, ...]]] = {}
+    for index in flat[:64]:
+        turns = tuple(int(q) for q in np.unravel_index(index, score.shape))
+        if cost[turns] - cost[best] > settings.orientation_margin:
             break
-        if np.array_equal(_oriented_labels(labels, other), chosen):
-            continue  # a face whose stickers look the same turned: no difference
-        faces = [FACES[f] for f in range(6) if other[f] != choice[f]]
-        names = [f"{f}5" for f in faces]
-        raise UnreadableFaceletError(
-            f"face{'s' if len(faces) > 1 else ''} {', '.join(faces)} can be read turned by a quarter "
-            "turn as well: take the photo with the face's top edge at the top of the picture", names)
+        key = _oriented_labels(labels, turns).tobytes()
+        if key in rivals:
+            continue
+        order = np.concatenate([9 * f + photo.rotation_order(q) for f, q in enumerate(turns)])
+        _c, _e, total = _solve_pieces(model.costs[order])
+        rivals[key] = (total, float(dev[turns]), turns)
+    lowest = min(total for total, _d, _t in rivals.values())
+    equal = sorted((d, t) for total, d, t in rivals.values() if total - lowest <= settings.orientation_margin)
+    choice = equal[0][1]
+    # Readings that fit as well (a cube near solved can be a real cube with faces turned): the one
+    # nearest the images' up, if every face where they differ is within `upright_within` of up.
+    for _d, other in equal[1:]:
+        faces = [f for f in range(6) if other[f] != choice[f]]
+        doubtful = [FACES[f] for f in faces if deviations[f][choice[f]] > settings.upright_within]
+        if doubtful:
+            names = [f"{f}5" for f in doubtful]
+            raise UnreadableFaceletError(
+                f"face{'s' if len(doubtful) > 1 else ''} {', '.join(doubtful)} can be read turned by a "
+                "quarter turn as well: take the photo with the face's top edge at the top of the picture",
+                names)
     samples = np.vstack([found[f].oriented(choice[i])[0] for i, f in enumerate(FACES)])
     spread = np.concatenate([found[f].oriented(choice[i])[1] for i, f in enumerate(FACES)])
     turns = {f: choice[i] for i, f in enumerate(FACES)}
