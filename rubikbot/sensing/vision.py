@@ -69,7 +69,7 @@ class VisionSettings:
     min_confidence: float = 0.9      # a sticker read with less confidence is an error
     looks_within: float = 3.0        # a sticker this close (class spreads) to a class looks like it ...
     max_distance: float = 8.0        # ... and contradicts a reading that puts it this far from its class
-    max_contradicted: int = 3        # this many contradicting stickers refuse the reading
+    max_contradicted: int = 5        # this many contradicting stickers refuse the reading
     max_spread: float = 0.6         # a sticker whose points vary more than this (relative) is mixed
     lightness_weight: float = 0.4    # weight of L* next to a*, b*
     min_sigma: float = 2.5           # floor of a class's spread in CIELAB units
@@ -449,9 +449,9 @@ def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSe
     own = d[np.arange(54), assigned]
     other = np.where(np.eye(6, dtype=bool)[assigned], np.inf, d).min(axis=1)
     margins = other / np.maximum(own, 1e-9)
-    # Stickers that clearly look like another colour than the one the cube needs there: one or two
+    # Stickers that clearly look like another colour than the one the cube needs there: up to four
     # are the colour model's error that the cube corrects (white under warm light looks yellow);
-    # more contradict the photo (a wrong lattice, covered stickers), however valid the cube.
+    # more contradict the photos (a wrong lattice: nine stickers of something else), however valid the cube.
     nearest = d.argmin(axis=1)
     contradicted = [k for k in range(54) if d[k, nearest[k]] < settings.looks_within
                     and own[k] > settings.max_distance]
