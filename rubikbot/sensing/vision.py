@@ -574,6 +574,9 @@ def _oriented_labels(labels: np.ndarray, turns) -> np.ndarray:
 # Image files
 
 
+MAX_IMAGE_BYTES = 256 * 1024 * 1024
+"""Largest image file read (a 40-megapixel PNG is well under this; /dev/zero is refused at once)."""
+
 MAX_PIXELS = 40_000_000
 """Largest image read (a face photo needs far fewer; a bigger header is damage or a decompression bomb)."""
 
@@ -602,32 +605,26 @@ def save_png(path, image) -> None:
 def load_image(path) -> np.ndarray:
     """An H×W×3 uint8 array from an image file Pillow reads (EXIF orientation applied) or a .npy
     array. ImageError with the file name and the reason for anything else."""
+    import io
+    import warnings
+
     from PIL import Image, ImageOps, UnidentifiedImageError
+
+    from rubikbot.files import UnreadableFile, read_bytes
 
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            head = fh.read(8)
-    except OSError as exc:
-        raise ImageError(f"{path}: cannot read ({exc.strerror or exc})") from exc
+        data = read_bytes(path, MAX_IMAGE_BYTES)
+    except UnreadableFile as exc:
+        raise ImageError(f"{path}: cannot read ({exc})") from None
     too_large = (f"{path}: %d×%d pixels is too large for a face image "
                  f"(at most {MAX_PIXELS // 1_000_000} megapixels)")
-    if head.startswith(b"\x93NUMPY"):
-        try:
-            arr = np.load(path, mmap_mode="r")  # a header that claims more than the file holds fails here
-        except (ValueError, OSError) as exc:
-            raise ImageError(f"{path}: corrupt .npy array ({exc})") from exc
-        if arr.ndim != 3 or arr.shape[2] not in (3, 4):
-            raise ImageError(f"{path}: expected an H×W×3 colour image, got shape {arr.shape}")
-        if arr.shape[0] * arr.shape[1] > MAX_PIXELS:
-            raise ImageError(too_large % (arr.shape[1], arr.shape[0]))
-        return np.asarray(arr)[:, :, :3].astype(np.uint8)
-    import warnings
-
+    if data.startswith(b"\x93NUMPY"):
+        return _load_npy(data, path, too_large)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", Image.DecompressionBombWarning)
-            with Image.open(path) as im:
+            with Image.open(io.BytesIO(data)) as im:
                 w, h = im.size  # from the header: nothing decoded yet
                 if w * h > MAX_PIXELS:
                     raise ImageError(too_large % (w, h))
@@ -642,3 +639,27 @@ def load_image(path) -> np.ndarray:
         raise ImageError(f"{path}: refused as a decompression bomb ({exc})") from None
     except (OSError, ValueError, SyntaxError, EOFError) as exc:
         raise ImageError(f"{path}: damaged or truncated image ({exc})") from None
+
+
+def _load_npy(data: bytes, path: Path, too_large: str) -> np.ndarray:
+    """A .npy image from its bytes: the header's shape is checked against the pixel limit and the
+    file's length before any array is made."""
+    import io
+
+    from numpy.lib import format as npy
+
+    fh = io.BytesIO(data)
+    try:
+        version = npy.read_magic(fh)
+        shape, _fortran, dtype = (npy.read_array_header_1_0(fh) if version == (1, 0)
+                                  else npy.read_array_header_2_0(fh))
+    except (ValueError, OSError, SyntaxError) as exc:
+        raise ImageError(f"{path}: corrupt .npy array ({exc})") from None
+    if len(shape) != 3 or shape[2] not in (3, 4):
+        raise ImageError(f"{path}: expected an H×W×3 colour image, got shape {shape}")
+    if shape[0] * shape[1] > MAX_PIXELS:
+        raise ImageError(too_large % (shape[1], shape[0]))
+    if dtype.hasobject or len(data) - fh.tell() < shape[0] * shape[1] * shape[2] * dtype.itemsize:
+        raise ImageError(f"{path}: corrupt .npy array (the header claims more than the file holds)")
+    arr = np.load(io.BytesIO(data), allow_pickle=False)
+    return np.asarray(arr)[:, :, :3].astype(np.uint8)

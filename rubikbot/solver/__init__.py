@@ -17,12 +17,19 @@ from dataclasses import dataclass
 from typing import Iterable, Iterator
 
 from rubikbot.cube import Cube, CubeLike, MoveLike, as_cube, format_moves, invert_moves, Move
+from rubikbot.limits import Budget, check_seconds
 
-__all__ = ["Solution", "NoSolutionError", "solve", "solutions", "alternatives", "random_scramble"]
+__all__ = ["Solution", "NoSolutionError", "UnverifiedSolutionError", "solve", "solutions",
+           "alternatives", "random_scramble"]
 
 
 class NoSolutionError(RuntimeError):
     """No solution within the length bound was found in the time allowed."""
+
+
+class UnverifiedSolutionError(NoSolutionError):
+    """The search returned moves that do not solve the cube (damaged tables, or a solver bug):
+    there is no verified solution, so callers that handle NoSolutionError handle this too."""
 
 
 @dataclass(frozen=True)
@@ -47,49 +54,57 @@ def _load_tables():
 
 def _verified(cube: Cube, indices: Iterable[int], started: float) -> Solution:
     moves = tuple(str(Move.from_index(i)) for i in indices)
-    if not cube.apply(moves).is_solved():  # pragma: no cover - would be a solver bug
-        raise AssertionError(f"solver produced a non-solution {' '.join(moves)}")
+    if not cube.apply(moves).is_solved():
+        raise UnverifiedSolutionError(
+            f"the search returned {' '.join(moves) or 'no moves'}, which is not a solution (damaged "
+            "tables? `rubikbot tables build --force` rebuilds them)")
     return Solution(moves, time.perf_counter() - started)
 
 
-def _check_limits(max_length: int, timeout: float) -> None:
-    if not isinstance(max_length, int) or max_length < 0:
+def _check_limits(max_length: int, timeout: float) -> float:
+    """ValueError for a max_length that is not a non-negative integer or a timeout that is not a
+    finite number of seconds > 0; the timeout as a float otherwise."""
+    if isinstance(max_length, bool) or not isinstance(max_length, int) or max_length < 0:
         raise ValueError(f"max_length must be a non-negative integer, got {max_length!r}")
-    if timeout <= 0:
+    seconds = check_seconds(timeout, "timeout")
+    if seconds <= 0:
         raise ValueError(f"timeout must be positive, got {timeout!r}")
+    return seconds
 
 
-def _run(cube, max_length: int, timeout: float, deadline: list[float] | None,
+def _run(c: Cube, max_length: int, timeout: float, budget: Budget | None,
          shorten: bool) -> Iterator[Solution]:
     from rubikbot.solver.search import multi_search
 
-    _check_limits(max_length, timeout)
-    c = as_cube(cube)
     if c.is_solved():
         yield Solution((), 0.0)
         return
     tables = _load_tables()
     started = time.perf_counter()      # a first build of the tables does not count against `timeout`
-    if deadline is None:
-        deadline = [0.0]
-    deadline[:] = [started + timeout]
-    for found in multi_search(tables, c, max_length, deadline, shorten=shorten):
+    if budget is None:
+        budget = Budget(timeout)
+    else:
+        budget.restart(timeout)
+    for found in multi_search(tables, c, max_length, budget, shorten=shorten):
         yield _verified(c, found, started)
 
 
 def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
-              timeout: float = 10.0, deadline: list[float] | None = None) -> Iterator[Solution]:
+              timeout: float = 10.0, budget: Budget | None = None) -> Iterator[Solution]:
     """Successively shorter solutions, each at most `max_length` moves, until `timeout` seconds.
-    `deadline`, if given, is a one-element list holding the `time.perf_counter()` at which to stop;
-    it is set from `timeout` here and may be moved earlier by the caller while iterating."""
-    return _run(cube, max_length, timeout, deadline, shorten=True)
+    `budget`, if given, is restarted at `timeout` when the search starts; the caller may move it
+    earlier while iterating. The arguments are checked when it is called (ValueError,
+    InvalidCubeError, InvalidMoveError), not at the first `next()`."""
+    seconds = _check_limits(max_length, timeout)
+    return _run(as_cube(cube), max_length, seconds, budget, shorten=True)
 
 
 def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
-                 timeout: float = 10.0, deadline: list[float] | None = None) -> Iterator[Solution]:
+                 timeout: float = 10.0, budget: Budget | None = None) -> Iterator[Solution]:
     """Different solutions of at most `max_length` moves, in the order the search meets them
-    (`deadline` as for `solutions`)."""
-    return _run(cube, max_length, timeout, deadline, shorten=False)
+    (`budget` and the argument checks as for `solutions`)."""
+    seconds = _check_limits(max_length, timeout)
+    return _run(as_cube(cube), max_length, seconds, budget, shorten=False)
 
 
 def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: float = 10.0,
@@ -101,18 +116,20 @@ def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: fl
     it keeps looking until one of at most that many moves turns up. Both end at `timeout`; the shortest found is returned.
     Raises NoSolutionError if none is found within the limits.
     """
+    _check_limits(max_length, timeout)
+    check_seconds(improve, "improve")
     best: Solution | None = None
-    deadline = [0.0]
-    for sol in solutions(cube, max_length, timeout, deadline):
+    budget = Budget(timeout)
+    for sol in solutions(cube, max_length, timeout, budget):
         if best is None and target_length is None:
             if improve <= 0:
                 return sol
-            deadline[0] = min(deadline[0], time.perf_counter() + improve)
+            budget.shorten(improve)
         best = sol                       # `solutions` yields strictly shorter ones
         if target_length is not None and len(sol) <= target_length:
             break
     if best is None:
-        if deadline[0] and time.perf_counter() < deadline[0]:
+        if not budget.expired():
             # The search ran to completion, and within one bound it misses no solution.
             raise NoSolutionError(f"no solution of at most {max_length} moves exists "
                                   "(the search within that bound ran to completion)")
