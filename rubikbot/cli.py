@@ -21,6 +21,7 @@ COMMANDS: dict[str, str] = {
     "inspect": "rubikbot.commands.inspect:inspect",
     "view": "rubikbot.commands.view:view",
     "robot": "rubikbot.commands.robot:robot",
+    "render": "rubikbot.commands.render:render",
 }
 
 SHORT_HELP: dict[str, str] = {
@@ -30,9 +31,10 @@ SHORT_HELP: dict[str, str] = {
     "grasps": "Count single- and two-hand grasps under each constraint.",
     "plan": "Plan face turns and gripper motions for a cube.",
     "simulate": "Execute plans on a backend and report timing statistics.",
-    "inspect": "Read a cube's facelets from six face images.",
+    "inspect": "Read a cube's facelets from six face photos.",
     "view": "Write a web page that replays a plan in 3D.",
     "robot": "Show the robot's kinematic model (URDF, arms, cube pose).",
+    "render": "Write the six face images of a cube (clean, or as phone photos).",
 }
 
 
