@@ -12,8 +12,10 @@ planner cannot plan, is a `TrialError` (a ValueError naming it), not a guess.
 
 from __future__ import annotations
 
+import threading
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -84,25 +86,47 @@ def random_turns(n: int, seed: int) -> tuple[str, ...]:
     return tuple(out)
 
 
-_CACHE: dict[Any, Any] = {}
+class _WorkerCache(threading.local):
+    """What one worker thread keeps between batches: open backends and parsed plans. Per thread (a
+    dask worker may run several tasks at once; a backend runs one trial at a time); the robot models
+    and solver tables behind them are loaded once per process (`load_model`, `solver.tables`)."""
+
+    def __init__(self) -> None:
+        self.backends: dict[Any, Any] = {}
+        self.plans: dict[Any, Any] = {}
 
 
-def _backend_for(spec: TrialSpec):
-    """One open backend and the plan per process and spec (workers run many chunks)."""
-    key = (spec.backend, spec.robot, tuple(sorted(spec.options.items())), spec.record)
-    entry = _CACHE.get(key)
+_WORKER = _WorkerCache()
+
+
+def backend_for(backend: str, robot: str | None, options: Mapping[str, Any], record: str | None = None):
+    """The open backend of this thread for (backend, robot profile, options), opened on first use."""
+    key = (backend, robot, tuple(sorted(options.items())), record)
+    entry = _WORKER.backends.get(key)
     if entry is None:
         from rubikbot import backends
         from rubikbot.motion.model import load_model
 
-        model = load_model(spec.robot)
-        options = dict(spec.options)
-        if spec.record:
-            options["record"] = spec.record
-        backend = backends.get(spec.backend)(model, **options)
-        backend.open()
-        entry = _CACHE[key] = backend
+        model = load_model(robot)
+        opts = dict(options)
+        if record:
+            opts["record"] = record
+        entry = backends.get(backend)(model, **opts)
+        entry.open()
+        _WORKER.backends[key] = entry
     return entry
+
+
+def cached_plan(key: Any, make: Callable[[], Any]) -> Any:
+    """The plan cached under `key` in this thread, made by `make()` the first time."""
+    plan = _WORKER.plans.get(key)
+    if plan is None:
+        plan = _WORKER.plans[key] = make()
+    return plan
+
+
+def _backend_for(spec: TrialSpec):
+    return backend_for(spec.backend, spec.robot, spec.options, spec.record)
 
 
 def _record_into(spec: TrialSpec, backend: Any, index: int) -> None:
@@ -140,15 +164,14 @@ def _inspect_and_run(spec: TrialSpec, backend: Any, cube: Any, index: int, seed:
                       time_by_kind=MappingProxyType({"inspection": round(done.get("seconds", 0.0), 6)}),
                       motions=0, primitive_moves=0, sensing_time_s=0.0, steps_executed=0, solved=None,
                       extras=MappingProxyType(extras)).to_dict()
-    pkey = ("plan-of", planner_name, pretouch, spec.robot, facelets)
-    plan = _CACHE.get(pkey)
-    if plan is None:
+    def make():
         try:
-            plan = planners.get(planner_name)(backend.model, Cube.from_facelets(facelets), None,
+            return planners.get(planner_name)(backend.model, Cube.from_facelets(facelets), None,
                                               pretouch=pretouch)
         except (ValueError, AssertionError) as exc:  # no plan, or the planner's own check failed
             raise TrialError(f"trial {index}: planner {planner_name} on the inspected cube: {exc}") from None
-        _CACHE[pkey] = plan
+
+    plan = cached_plan(("plan-of", planner_name, pretouch, spec.robot, facelets), make)
     report = backend.run(plan, cube, seed=seed)
     sensing = sum(a.duration_s for a in actions if a.kind == "pretouch")
     by_kind = {"inspection": round(seconds, 6), **report.time_by_kind}
@@ -178,10 +201,7 @@ def run_chunk(spec: TrialSpec, items: Sequence[tuple[int, int]]) -> list[tuple[i
             _record_into(spec, backend, i)
             out.append((i, _inspect_and_run(spec, backend, cube, i, s)))
         return out
-    key = ("plan", spec.plan_key or id(spec.plan))
-    plan = _CACHE.get(key)
-    if plan is None:
-        plan = _CACHE[key] = Plan.from_dict(dict(spec.plan))
+    plan = cached_plan(("plan", spec.plan_key or id(spec.plan)), lambda: Plan.from_dict(dict(spec.plan)))
     out = []
     for i, s in items:
         _record_into(spec, backend, i)
@@ -190,49 +210,171 @@ def run_chunk(spec: TrialSpec, items: Sequence[tuple[int, int]]) -> list[tuple[i
 
 
 def close_all() -> None:
-    for key, value in _CACHE.items():
-        if key[0] not in ("plan", "plan-of"):
-            value.close()
-    _CACHE.clear()
+    """Close this thread's backends and forget its plans."""
+    for backend in _WORKER.backends.values():
+        backend.close()
+    _WORKER.backends.clear()
+    _WORKER.plans.clear()
+
+
+def batch_size(items: int, workers: int) -> int:
+    """Trials per task: about eight tasks per worker (so that a slow or lost worker is caught up
+    by the others), at most 50 (so that progress moves and an interrupt loses little)."""
+    return max(1, min(50, items // (workers * 8) or 1))
 
 
 def run_trials(spec: TrialSpec, trials: int, seed: int, workers: int = 1,
-               advance: Callable[[int], Any] | None = None) -> list[Any]:
-    """Reports of `trials` executions, in trial order. `advance(n)` is called as trials finish."""
+               advance: Callable[[int], Any] | None = None, cluster: str | None = None) -> list[Any]:
+    """Reports of `trials` executions, in trial order. `advance(n)` is called as trials finish.
+
+    `workers` processes on this machine, or with `cluster` the dask scheduler at that address
+    ("local": a local cluster of `workers` processes, default one per CPU; see `rubikbot.cluster`).
+    """
+    import functools
+
     from rubikbot.backends.base import Report
 
     seeds = trial_seeds(seed, trials)
     items = list(enumerate(seeds))
     step = advance or (lambda n: None)
     results: dict[int, dict[str, Any]] = {}
-    if workers <= 1 or trials <= 1:
-        try:
-            for item in items:
-                for i, rep in run_chunk(spec, [item]):
-                    results[i] = rep
-                step(1)
-        finally:
-            close_all()
-    else:
-        import functools
-        import multiprocessing
-
-        size = max(1, min(50, trials // (workers * 8) or 1))
+    preload = functools.partial(load_tables, [spec.robot], solver=bool(spec.inspect))
+    with open_executor(workers if trials > 1 else 1, cluster, preload) as executor:
+        size = 1 if executor.workers <= 1 else batch_size(trials, executor.workers)
         chunks = [items[k:k + size] for k in range(0, len(items), size)]
-        ctx = multiprocessing.get_context("spawn")
-        # leaving the block terminates the pool: on Ctrl-C, or a trial that raised, every worker
-        # stops now instead of running the rest
-        with ctx.Pool(processes=min(workers, len(chunks)), initializer=_ignore_interrupts) as pool:
-            for done in pool.imap_unordered(functools.partial(run_chunk, spec), chunks):
-                for i, rep in done:
-                    results[i] = rep
-                step(len(done))
+        for done in executor.imap_unordered(functools.partial(run_chunk, spec), chunks):
+            for i, rep in done:
+                results[i] = rep  # keyed by trial: a batch run twice (a lost worker) counts once
+            step(len(done))
     return [Report.from_dict(results[i]) for i in range(trials)]
 
 
-def _ignore_interrupts() -> None:
-    """Worker processes leave Ctrl-C to the parent, which stops them (a worker would otherwise report
-    the KeyboardInterrupt as its chunk's result and go on with the next chunk)."""
+class Executor:
+    """Runs `fn(item)` for many items, in this process, in local processes or on a dask cluster,
+    and yields the results as they finish. Use as a context manager: leaving the block (normally,
+    on an error, on Ctrl-C or SIGTERM) stops every worker it started."""
+
+    workers: int = 1
+    """How many items run at once."""
+
+    def imap_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[Any]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Stop the workers (idempotent)."""
+
+    def __enter__(self) -> "Executor":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class InlineExecutor(Executor):
+    """Everything in this process and thread (`--workers 1`)."""
+
+    def imap_unordered(self, fn, items):
+        for item in items:
+            yield fn(item)
+
+    def close(self) -> None:
+        close_all()
+
+
+class ProcessExecutor(Executor):
+    """A pool of spawned processes on this machine (`--workers K`). Workers ignore Ctrl-C (the
+    parent stops them) and die with the parent."""
+
+    def __init__(self, workers: int, preload: Callable[[], Any] | None = None) -> None:
+        import multiprocessing
+
+        self.workers = workers
+        self._pool = multiprocessing.get_context("spawn").Pool(processes=workers, initializer=_worker_init,
+                                                               initargs=(preload,))
+
+    def imap_unordered(self, fn, items):
+        yield from self._pool.imap_unordered(fn, items)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+
+@contextmanager
+def open_executor(workers: int = 1, cluster: str | None = None,
+                  preload: Callable[[], Any] | None = None) -> Iterator[Executor]:
+    """The executor for `--workers` / `--cluster` (a local cluster of `workers` processes, one per
+    CPU when `workers` is 1). `preload()` runs once in each worker process before its first task
+    (loading tables). SIGTERM stops the work as Ctrl-C does (see `terminate_as_exit`)."""
+    with terminate_as_exit():
+        if cluster is not None:
+            from rubikbot.cluster import DaskExecutor
+
+            executor: Executor = DaskExecutor(cluster, workers=None if workers <= 1 else workers,
+                                              preload=preload)
+        elif workers > 1:
+            executor = ProcessExecutor(workers, preload)
+        else:
+            executor = InlineExecutor()
+        with executor:
+            yield executor
+
+
+class Terminated(SystemExit):
+    """SIGTERM arrived: the work stops as on Ctrl-C, workers are stopped, exit code 143."""
+
+
+@contextmanager
+def terminate_as_exit() -> Iterator[None]:
+    """While the block runs, SIGTERM raises `Terminated` in the main thread, so that the blocks
+    around it close their workers (without it the parent dies at once, and each worker prints a
+    BrokenPipeError traceback and leaves semaphores behind)."""
     import signal
 
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise Terminated(128 + signal.SIGTERM)
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _worker_init(preload: Callable[[], Any] | None = None) -> None:
+    """Worker processes leave Ctrl-C to the parent, which stops them (a worker would otherwise report
+    the KeyboardInterrupt as its chunk's result and go on with the next chunk), and on Linux they
+    get SIGTERM when the parent dies, however it dies."""
+    import signal
+    import sys
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: workers end on a broken pipe
+            pass
+    if preload is not None:
+        preload()
+
+
+def load_tables(robots: Sequence[str | None], solver: bool = False) -> None:
+    """Load the transition tables of these robot profiles (and the solver's tables) into this
+    process: a worker's preload, so that no task pays for them."""
+    from rubikbot.motion.model import load_model
+
+    for robot in robots:
+        load_model(robot).table
+    if solver:
+        from rubikbot.solver import tables
+
+        tables.load()

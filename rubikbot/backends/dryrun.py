@@ -6,7 +6,8 @@ thousands of Monte-Carlo trials.
 
 Options: ``errors`` (default False: perfect execution), ``sensing`` (default True: pretouch actions
 really correct the grasp; False: they take their time but measure nothing, the paper's "without
-pre-touch" condition), ``seed`` (default seed of `reset`).
+pre-touch" condition), ``error_scale`` (default 1.0: the profile's error model; 2.0 doubles every
+standard deviation of the motion, see `ErrorModel.scaled`), ``seed`` (default seed of `reset`).
 """
 
 from __future__ import annotations
@@ -23,13 +24,14 @@ class DryRunBackend(Backend):
     name = "dryrun"
 
     def __init__(self, model: Any, *, errors: bool = False, sensing: bool = True, seed: int | None = None,
-                 **options: Any) -> None:
-        super().__init__(model, errors=errors, sensing=sensing, seed=seed, **options)
+                 error_scale: float = 1.0, **options: Any) -> None:
+        super().__init__(model, errors=errors, sensing=sensing, seed=seed, error_scale=error_scale, **options)
         if options:
             raise TypeError(f"unknown dryrun option(s): {', '.join(sorted(options))}")
         self.errors = errors
         self.sensing = sensing
         self.seed = seed
+        self.error_scale = error_scale
         self._open = False
         self._world = None
         self._error_model = None
@@ -44,7 +46,7 @@ class DryRunBackend(Backend):
             from rubikbot.sensing.errors import error_model_of
             from rubikbot.sensing.pretouch import pretouch_of
 
-            self._error_model = error_model_of(self.model.profile)
+            self._error_model = error_model_of(self.model.profile, self.error_scale)
             self._pretouch = pretouch_of(self.model.profile) if self.sensing else None
         self._open = True
 

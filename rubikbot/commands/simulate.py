@@ -22,6 +22,10 @@ from rubikbot.console import die
 @click.option("--no-errors", is_flag=True, help="Execute without the error model (nominal timing only).")
 @click.option("--workers", type=int, default=1, show_default=True,
               help="Processes to spread trials over, at most one per CPU (same results as 1).")
+@click.option("--cluster", metavar="ADDRESS|local", default=None,
+              help="Run the trials on the dask scheduler at ADDRESS (tcp://host:8786), or on a local "
+                   "cluster (`local`: --workers processes, default one per CPU); same results as "
+                   "--workers 1. Needs pip install 'rubikbot[cluster]'.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 @click.option("--plot", metavar="FILE.png", default=None,
               help="Save a Gantt chart of trial 0 and a histogram of turns before failure: PNG, or the "
@@ -37,7 +41,7 @@ from rubikbot.console import die
                    "(DIR/trial_NNNN/ for several trials).")
 def simulate(cube: str | None, backend_name: str, planner_name: str | None, robot: str | None,
              trials: int | None, seed: int, no_pretouch: bool, no_errors: bool, workers: int,
-             as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None,
+             cluster: str | None, as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None,
              gui: bool, record_dir: str | None) -> None:
     """Execute CUBE's plan (scramble or facelets) many times and report success and timing.
 
@@ -71,7 +75,14 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     import os
 
     cpus = os.cpu_count() or 1
-    if workers > cpus:  # each worker is a Python process with its own tables: more only cost memory
+    if cluster is not None:
+        from rubikbot.cluster import ClusterUnavailable, cluster_option
+
+        try:
+            cluster = cluster_option(cluster, workers)
+        except (ValueError, ClusterUnavailable) as exc:
+            die(str(exc))
+    elif workers > cpus:  # each worker is a Python process with its own tables: more only cost memory
         from rubikbot.console import warn
 
         warn(f"--workers {workers} is more than the {cpus} CPUs; using {cpus}")
@@ -97,8 +108,9 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         if not has_display():
             die("--gui needs a display (no DISPLAY or WAYLAND_DISPLAY is set); run without --gui for "
                 "the headless DIRECT mode")
-        if workers > 1:
-            die(f"--gui shows one window: use --workers 1 (got {workers})")
+        if workers > 1 or cluster:
+            die(f"--gui shows one window: use --workers 1 without --cluster (got --workers {workers}"
+                + (f", --cluster {cluster})" if cluster else ")"))
     if record_dir is not None:
         from pathlib import Path
 
@@ -203,13 +215,20 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     spec = montecarlo.TrialSpec.make(backend_name, None if inspect else plan, start.facelets, robot,
                                      options, inspect=inspect, record=record_dir, trials=trials)
     unavailable: tuple = ()
+    cluster_errors: tuple = ()
+    if cluster is not None:
+        from rubikbot.cluster import ClusterError
+
+        cluster_errors = (ClusterError,)
     if physical:
         from rubikbot.backends.pybullet.world import BackendUnavailable
 
         unavailable = (BackendUnavailable,)
     try:
         with progress(f"{backend_name}: {trials} trials", trials) as adv:
-            reports = montecarlo.run_trials(spec, trials, seed, workers, adv)
+            reports = montecarlo.run_trials(spec, trials, seed, workers, adv, cluster=cluster)
+    except cluster_errors as exc:
+        die(str(exc))
     except unavailable as exc:
         die(f"backend {backend_name}: {exc}")
     except ValueError as exc:

@@ -16,7 +16,7 @@ within the corner-cutting tolerance. Outside those margins the failure is catast
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
 import numpy as np
@@ -167,6 +167,29 @@ class ErrorModel:
     def cube_mm(self) -> float:
         return 3.0 * self.cubie_mm
 
+    def scaled(self, factor: float) -> "ErrorModel":
+        """This model with every standard deviation of the robot's motion multiplied by `factor`:
+        the initial pose, the actuation (transit, approach, roll), the pads' slip and the arm's drift.
+        The geometry, the tolerances and the sensor are properties of the cube and the sensor, not
+        of the actuation, and stay as they are. `scaled(1.0)` is this model; `scaled(0.0)` moves
+        exactly as commanded."""
+        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not math.isfinite(factor) \
+                or factor < 0:
+            raise ValueError(f"error scale must be a finite number >= 0, got {factor!r}")
+        if factor == 1.0:
+            return self
+        f = float(factor)
+
+        def scale(events: Mapping[str, Slip]) -> dict[str, Slip]:
+            return {name: Slip(position_mm=tuple(v * f for v in s.position_mm),
+                               rotation_deg=tuple(v * f for v in s.rotation_deg))
+                    for name, s in events.items()}
+
+        return replace(self, initial_position_mm=self.initial_position_mm * f,
+                       initial_rotation_deg=self.initial_rotation_deg * f, transit_mm=self.transit_mm * f,
+                       approach_mm=self.approach_mm * f, roll_deg=self.roll_deg * f,
+                       slip=scale(self.slip), drift=scale(self.drift))
+
     # -- sampling ------------------------------------------------------------------------------------
 
     def sample_initial(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -301,8 +324,9 @@ def parse_error_model(mapping: Any, source: str = "<profile>") -> ErrorModel:
                       sensor=sensor, source=source)
 
 
-def error_model_of(profile: Any) -> ErrorModel:
-    """The ErrorModel of a loaded robot profile (its `error_model` mapping), cached on the profile."""
+def error_model_of(profile: Any, scale: float = 1.0) -> ErrorModel:
+    """The ErrorModel of a loaded robot profile (its `error_model` mapping), its motion errors
+    multiplied by `scale` (see `ErrorModel.scaled`)."""
     mapping = getattr(profile, "error_model", None)
     source = str(getattr(profile, "source", None) or getattr(profile, "path", None) or "<profile>")
-    return parse_error_model(mapping, source)
+    return parse_error_model(mapping, source).scaled(scale)

@@ -66,8 +66,8 @@ class _Arm:
 
 
 class PybulletBackend(Backend):
-    """Physical execution in pybullet. Options: gui, pretouch (True), errors (True), record (dir),
-    lighting (camera.Lighting), settings (world.PhysicsSettings)."""
+    """Physical execution in pybullet. Options: gui, pretouch (True), errors (True), error_scale (1.0,
+    see `ErrorModel.scaled`), record (dir), lighting (camera.Lighting), settings (world.PhysicsSettings)."""
 
     name = "pybullet"
     physical = True  # a simulator: `rubikbot simulate` offers --gui and --record for it
@@ -83,7 +83,7 @@ class PybulletBackend(Backend):
         self.seed = options.get("seed")
         profile = model.profile
         self.profile = profile
-        self.errors = error_model_of(profile)
+        self.errors = error_model_of(profile, float(options.get("error_scale", 1.0)))
         self.sensing = pt.pretouch_of(profile) if self.use_pretouch else None
         self.durations = profile.durations
         self.pitch = self.errors.cubie_mm / 1000.0
