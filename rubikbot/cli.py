@@ -17,6 +17,7 @@ COMMANDS: dict[str, str] = {
     "grasps": "rubikbot.commands.plan:grasps",
     "plan": "rubikbot.commands.plan:plan",
     "simulate": "rubikbot.commands.simulate:simulate",
+    "study": "rubikbot.commands.study:study",
     "inspect": "rubikbot.commands.inspect:inspect",
 }
 
@@ -27,6 +28,7 @@ SHORT_HELP: dict[str, str] = {
     "grasps": "Count single- and two-hand grasps under each constraint.",
     "plan": "Plan face turns and gripper motions for a cube.",
     "simulate": "Execute plans on a backend and report timing statistics.",
+    "study": "Run a grid of simulations into a resumable results file.",
     "inspect": "Read a cube's facelets from six face images.",
 }
 

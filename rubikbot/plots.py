@@ -33,7 +33,7 @@ def image_format(path: str | Path) -> str:
     problem = output_problem(path)
     if problem:
         raise PlotPathError(problem)
-    _pyplot()
+    pyplot()
     from matplotlib.backend_bases import FigureCanvasBase
 
     known = FigureCanvasBase.get_supported_filetypes()
@@ -45,7 +45,8 @@ def image_format(path: str | Path) -> str:
     return suffix
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib's pyplot on the Agg backend; PlotUnavailable without matplotlib."""
     try:
         import matplotlib
     except ImportError:
@@ -75,8 +76,8 @@ def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_bef
                 title: str = "") -> Path:
     """One figure (PNG unless the suffix names another format, see `image_format`): the Gantt chart
     of `report`'s trial (its executed actions) above the histogram. Written atomically."""
-    fmt = image_format(path)
-    plt = _pyplot()
+    image_format(path)
+    plt = pyplot()
     from matplotlib.patches import Patch
 
     rep = report if isinstance(report, dict) else report.to_dict()
@@ -116,6 +117,14 @@ def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_bef
     hist.set_xlabel("turns completed")
     hist.set_ylabel("trials")
     fig.tight_layout()
+    return write_figure(fig, path)
+
+
+def write_figure(fig: Any, path: str | Path) -> Path:
+    """Save a matplotlib figure to `path` atomically, in the format of its suffix (see
+    `image_format`), and close it."""
+    fmt = image_format(path)
+    plt = pyplot()
     from rubikbot.files import atomic_path
 
     out = Path(path)

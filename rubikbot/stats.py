@@ -134,6 +134,20 @@ def protocol(reports: Iterable[Any], m: int, n: int) -> dict[str, Any]:
     }
 
 
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The Wilson score interval of a success rate (95 % for the default z): unlike the normal
+    approximation it stays inside [0, 1] and is honest at 0 or n successes and for small n."""
+    if n <= 0:
+        raise ValueError("a success rate needs at least one trial")
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes must be in [0, {n}], got {successes}")
+    p = successes / n
+    denominator = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 MAX_TRIALS = 100_000
 """Most trials of one run: the reports of more would take gigabytes (and hours of dry run)."""
 MAX_TURNS = 10_000
