@@ -99,17 +99,27 @@ class _Planned:
 
 
 def _plan(cell: CellRun, start: StartCube) -> _Planned:
+    """Plan one cube. A cube to solve is solved first with the two-phase search's first solution
+    (deterministic, unlike a search that keeps improving for a while: the rows must not depend on
+    the machine's load), and the planner gets those turns with the cube."""
     from rubikbot.cube import Cube
     from rubikbot.motion import planners
     from rubikbot.motion.model import load_model
+    from rubikbot.solver import NoSolutionError, solve
 
     model = load_model(cell.robot)
-    cube = None if start.turns else Cube.from_facelets(start.facelets)
+    options = dict(cell.planner_options)
     began = time.perf_counter()
     try:
-        plan = planners.get(cell.planner)(model, cube, start.turns, pretouch=cell.pretouch,
-                                          scramble=start.scramble, **dict(cell.planner_options))
-    except (ValueError, AssertionError) as exc:  # no plan for this cube: a row that says so
+        if start.turns:
+            cube, turns = None, start.turns
+        else:
+            cube = Cube.from_facelets(start.facelets)
+            timeout = float(options.get("timeout", 120.0))
+            turns = tuple(str(m) for m in solve(cube, max_length=20, timeout=timeout, improve=0.0).moves)
+        plan = planners.get(cell.planner)(model, cube, turns, pretouch=cell.pretouch, scramble=start.scramble,
+                                          **options)
+    except (ValueError, AssertionError, NoSolutionError) as exc:  # no plan for this cube: a row that says so
         return _Planned(None, f"no plan: {exc}", time.perf_counter() - began)
     return _Planned(plan, None, time.perf_counter() - began)
 

@@ -43,6 +43,8 @@ MAX_ROWS = 10_000_000
 """Most trials of one study (the rows of a study this size take about a gigabyte as CSV)."""
 MAX_CUBES = 1_000_000
 MAX_ERROR_SCALE = 100.0
+SOLVER_TIMEOUT_S = 120.0
+"""The solver timeout of a study's planners unless `planner_options` sets one."""
 RESULTS_VERSION = 1
 """Changes when the meaning of a results row changes (old files are then refused)."""
 
@@ -377,6 +379,10 @@ def _planner_options(r: _Reader, names: list[str]) -> dict[str, dict[str, Any]]:
                 raise r.fail(f"planner_options.{planner}.{key}",
                               f"expected a finite number >= 0 like its default {default!r}, got {_short(v)}")
         out[planner] = dict(given)
+    for planner in names:  # the solver's timeout is a safety net, not a budget: a loaded machine must not
+        # turn a slow cube into a failed row (the planners' default is 10 s)
+        if "timeout" in inspect.signature(planners.get(planner)).parameters:
+            out.setdefault(planner, {}).setdefault("timeout", SOLVER_TIMEOUT_S)
     return out
 
 
