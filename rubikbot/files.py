@@ -75,6 +75,20 @@ def read_text(path: str | os.PathLike) -> str:
         raise UnreadableFile("not UTF-8 text") from None
 
 
+def read_yaml(path: str | os.PathLike) -> object:
+    """The YAML document of a file (safe loader); UnreadableFile with the reason, which for bad YAML
+    is 'not valid YAML at line N: what the parser expected'."""
+    import yaml
+
+    text = read_text(path)
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        line, problem = yaml_problem(exc)
+        where = f" at line {line}" if line is not None else ""
+        raise UnreadableFile(f"not valid YAML{where}" + (f": {problem}" if problem else "")) from None
+
+
 def yaml_problem(exc: Exception) -> tuple[int | None, str | None]:
     """(1-based line, what the parser expected) of a yaml.YAMLError, each None if it does not say."""
     mark = getattr(exc, "problem_mark", None)

@@ -1,7 +1,12 @@
-"""Monte-Carlo execution of one plan: many seeded trials on a backend, optionally over processes.
+"""Monte-Carlo execution of one plan: many seeded trials on a backend, in this process, over local
+processes, or on a dask cluster (`rubikbot.cluster`).
 
 Trial i runs with the seed `trial_seeds(seed, trials)[i]` (numpy `SeedSequence(seed).spawn`), whatever
-process runs it, so `workers=K` gives exactly the reports of `workers=1`.
+process runs it, so `workers=K` or `cluster=...` gives exactly the reports of `workers=1`.
+
+The executors (`open_executor`: `InlineExecutor`, `ProcessExecutor`, `rubikbot.cluster.DaskExecutor`)
+run batches of work and yield their results as they finish; `rubikbot study` uses them too. A worker
+keeps its open backends and parsed plans between batches (per thread: `backend_for`, `cached_plan`).
 
 With `TrialSpec.inspect` set (the pybullet backend given a CUBE), the robot does not know the cube:
 each trial resets the backend with the true cube, reads it with the backend's `inspect()` (a camera
@@ -92,8 +97,15 @@ class _WorkerCache(threading.local):
     and solver tables behind them are loaded once per process (`load_model`, `solver.tables`)."""
 
     def __init__(self) -> None:
+        from collections import OrderedDict
+
         self.backends: dict[Any, Any] = {}
-        self.plans: dict[Any, Any] = {}
+        self.plans: OrderedDict[Any, Any] = OrderedDict()
+
+
+PLANS_KEPT = 256
+"""Plans a worker thread keeps (the most recently used): a study of thousands of cubes plans each
+once per cell and moves on."""
 
 
 _WORKER = _WorkerCache()
@@ -119,9 +131,14 @@ def backend_for(backend: str, robot: str | None, options: Mapping[str, Any], rec
 
 def cached_plan(key: Any, make: Callable[[], Any]) -> Any:
     """The plan cached under `key` in this thread, made by `make()` the first time."""
-    plan = _WORKER.plans.get(key)
+    plans = _WORKER.plans
+    plan = plans.get(key)
     if plan is None:
-        plan = _WORKER.plans[key] = make()
+        plan = plans[key] = make()
+        while len(plans) > PLANS_KEPT:
+            plans.popitem(last=False)
+    else:
+        plans.move_to_end(key)
     return plan
 
 

@@ -45,6 +45,18 @@ def image_format(path: str | Path) -> str:
     return suffix
 
 
+def plot_option_problem(path: str | Path) -> str | None:
+    """Why `--plot PATH` cannot be honoured, as a one-line message (None if it can): matplotlib
+    missing, or a file that cannot be written in a known format. For checks before long work."""
+    try:
+        image_format(path)
+    except PlotUnavailable as exc:
+        return str(exc)
+    except PlotPathError as exc:
+        return f"--plot: {exc}"
+    return None
+
+
 def pyplot():
     """matplotlib's pyplot on the Agg backend; PlotUnavailable without matplotlib."""
     try:

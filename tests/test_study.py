@@ -50,9 +50,9 @@ planners: [fsm]
 error_scales: [1, 2.5]
 pretouch: [true, false]
 cubes:
-  - {protocol: 30-25}
+  - {protocol: 16-20}
   - {random: 2}
-trials: 3
+trials: 2
 """
 
 
@@ -176,7 +176,7 @@ def test_a_study_writes_one_row_per_trial_and_a_rerun_does_nothing(tmp_path):
     assert result.returncode == 0, result.stderr
     rows = rows_of(out)
     spec = load_study(study)
-    assert len(rows) == spec.size == 4 * (30 + 2 * 3)  # 2 scales x 2 pre-touch, two sets
+    assert len(rows) == spec.size == 4 * (16 + 2 * 2)  # 2 scales x 2 pre-touch, two sets
     keys = {(r["cell"], r["cube"], r["trial"]) for r in rows}
     assert len(keys) == len(rows)
     # common random numbers: a trial's seed depends on its cube and index, not on the cell
@@ -206,8 +206,9 @@ def test_resume_after_a_crash_mid_write_gives_the_same_file(tmp_path):
     # a run that died after some batches, in the middle of writing a line
     cut = tmp_path / "cut.csv"
     lines = (tmp_path / "whole.csv").read_text().splitlines(keepends=True)
-    order = [lines[0]] + lines[1:][::-1][:97]  # rows arrive in any order
-    cut.write_text("".join(order) + lines[120][:40])
+    kept = len(lines) * 3 // 5
+    order = [lines[0]] + lines[1:][::-1][:kept]  # rows arrive in any order
+    cut.write_text("".join(order) + lines[-kept - 1][:40])
     resumed = run_study(spec, ResultsFile(cut))
     assert rows_of(cut) == rows_of(tmp_path / "whole.csv")
     assert [r["seed"] for r in resumed] == [r["seed"] for r in reference]

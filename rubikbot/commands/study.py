@@ -139,16 +139,11 @@ def _results_file(path: str):
 
 
 def _check_plot(plot: str | None) -> None:
-    if plot is None:
-        return
-    from rubikbot.plots import PlotPathError, PlotUnavailable, image_format
+    from rubikbot.plots import plot_option_problem
 
-    try:
-        image_format(plot)
-    except PlotUnavailable as exc:
-        die(str(exc))
-    except PlotPathError as exc:
-        die(f"--plot: {exc}")
+    problem = plot_option_problem(plot) if plot is not None else None
+    if problem:
+        die(problem)
 
 
 def _report(rows, title: str, plot: str | None, as_json: bool, head: dict) -> None:

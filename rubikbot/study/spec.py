@@ -171,20 +171,13 @@ def _short(value: Any) -> str:
 
 def load_study(path: str | Path) -> Study:
     """Parse and check a study file (see the module docstring); StudyError otherwise."""
-    import yaml
-
-    from rubikbot.files import UnreadableFile, read_text, yaml_problem
+    from rubikbot.files import UnreadableFile, read_yaml
 
     source = str(path)
     try:
-        text = read_text(path)
+        data = read_yaml(path)
     except UnreadableFile as exc:
         raise StudyError(f"{source}: {exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        line, problem = yaml_problem(exc)
-        raise StudyError(f"{source}: not valid YAML" + (f" (line {line}: {problem})" if line else "")) from None
     if not isinstance(data, dict):
         raise StudyError(f"{source}: expected a mapping of study keys ({', '.join(KEYS)})")
     unknown = sorted(str(k) for k in data if k not in KEYS)
@@ -207,25 +200,21 @@ def _build(r: _Reader, base: Path) -> Study:
     if not isinstance(errors, bool):
         raise r.fail("errors", f"expected true or false, got {_short(errors)}")
 
-    def planner(value: Any) -> str:
-        if not isinstance(value, str):
-            raise r.fail("planners", f"expected planner names, got {_short(value)}")
-        try:
-            planners.get(value)
-        except planners.UnknownPlannerError as exc:
-            raise r.fail("planners", str(exc)) from None
-        return value
+    def registered(key: str, what: str, lookup):
+        def check(value: Any) -> str:
+            if not isinstance(value, str):
+                raise r.fail(key, f"expected {what} names, got {_short(value)}")
+            try:
+                lookup(value)
+            except ValueError as exc:  # UnknownPlannerError / UnknownBackendError
+                raise r.fail(key, str(exc)) from None
+            except ImportError as exc:  # a backend whose module cannot load
+                raise r.fail(key, f"{what} {value}: {exc}") from None
+            return value
+        return check
 
-    def backend(value: Any) -> str:
-        if not isinstance(value, str):
-            raise r.fail("backends", f"expected backend names, got {_short(value)}")
-        try:
-            backends.get(value)
-        except backends.UnknownBackendError as exc:
-            raise r.fail("backends", str(exc)) from None
-        except ImportError as exc:
-            raise r.fail("backends", f"backend {value}: {exc}") from None
-        return value
+    planner = registered("planners", "planner", planners.get)
+    backend = registered("backends", "backend", backends.get)
 
     def scale(value: Any) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
