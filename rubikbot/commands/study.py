@@ -56,7 +56,9 @@ def study(study_file: str | None, output: str | None, cluster: str | None, worke
             die(str(exc))
         if not rows:
             die(f"--summary: {summary_file} holds no trial yet")
-        _report(rows, summary_file, plot, as_json, {"results": summary_file})
+        from pathlib import Path
+
+        _report(rows, Path(summary_file).name, plot, as_json, {"results": summary_file})
         return
 
     if not study_file:
