@@ -357,3 +357,9 @@ def test_results_row_columns_are_documented():
         if not column.name.startswith("time_") or column.name == "time_s":
             assert f"`{column.name}`" in doc, column.name
     assert os.path.exists(Path(__file__).resolve().parents[1] / "examples" / "studies" / "noise_sweep.yaml")
+
+
+@pytest.mark.parametrize("name, cells, trials", [("noise_sweep.yaml", 24, 2400), ("planners.yaml", 3, 3000)])
+def test_the_example_studies_load(name, cells, trials):
+    study = load_study(Path(__file__).resolve().parents[1] / "examples" / "studies" / name)
+    assert len(study.cells) == cells and study.size == trials
