@@ -88,7 +88,7 @@ def study(study_file: str | None, output: str | None, cluster: str | None, worke
     _check_plot(plot)
 
     from rubikbot.console import progress, warn
-    from rubikbot.montecarlo import Terminated, TrialError
+    from rubikbot.montecarlo import Terminated
     from rubikbot.study import StudyError, existing_rows, load_study, run_study
 
     try:
@@ -122,8 +122,6 @@ def study(study_file: str | None, output: str | None, cluster: str | None, worke
              "again to resume")
         raise
     except cluster_errors as exc:
-        die(str(exc), exit_code=1)
-    except TrialError as exc:
         die(str(exc), exit_code=1)
     except OSError as exc:
         die(f"cannot write {output}: {exc.strerror or exc}", exit_code=1)
