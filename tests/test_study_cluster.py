@@ -92,7 +92,8 @@ def test_simulate_on_a_cluster_prints_what_one_process_prints(cluster):
     assert json.loads(one.stdout) == json.loads(many.stdout)
 
 
-def test_cluster_local_study_cli_and_ctrl_c_leaves_no_process(tmp_path):
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 1), (signal.SIGTERM, 143)])
+def test_cluster_local_study_cli_and_ctrl_c_or_sigterm_leave_no_process(tmp_path, signum, code):
     study = tmp_path / "s.yaml"
     study.write_text("name: long\nseed: 3\ncubes: [{protocol: 100000-40}]\n")
     proc = subprocess.Popen([sys.executable, "-m", "rubikbot.cli", "study", str(study), "-o",
@@ -101,13 +102,14 @@ def test_cluster_local_study_cli_and_ctrl_c_leaves_no_process(tmp_path):
     parent = psutil.Process(proc.pid)
     out = tmp_path / "r.csv"
     deadline = time.time() + 180
-    while time.time() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 100):
+    while time.time() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 20):
         time.sleep(0.3)
     children = parent.children(recursive=True)
     assert len(children) >= 2  # the workers (and their nannies)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=90)
-    assert proc.returncode == 1 and "Traceback" not in err and "interrupted:" in err, err
+    assert proc.returncode == code and "Traceback" not in err and "interrupted:" in err, err
+    assert "leaked" not in err and "BrokenPipeError" not in err
     time.sleep(2)
     alive = [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
     assert not alive, [c.cmdline() for c in alive]

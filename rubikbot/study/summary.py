@@ -98,7 +98,8 @@ def save_plot(cells: Sequence[CellSummary], path: str | Path, title: str = "") -
     x_param = "error_scale" if "error_scale" in varying else (varying[0] if varying else "planner")
     others = [p for p in varying if p != x_param]
     numeric = x_param == "error_scale"
-    xs = sorted({c.parameters[x_param] for c in cells}, key=lambda v: (isinstance(v, str), v))
+    seen = list(dict.fromkeys(c.parameters[x_param] for c in cells))  # categories in the study's order
+    xs = sorted(seen) if numeric else seen
     series: dict[tuple, list[CellSummary]] = {}
     for c in cells:
         series.setdefault(tuple(c.parameters[p] for p in others), []).append(c)
