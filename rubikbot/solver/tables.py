@@ -352,9 +352,41 @@ def _compact(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return out
 
 
-def _worker(which: str, small: dict[str, np.ndarray], buffer, queue) -> None:
+def _die_with_parent(parent_pid: int) -> None:
+    """End this worker process when the process that started it ends, however it ends (a killed
+    build must not leave two searches of a gigabyte each running): on Linux the kernel sends SIGKILL
+    on the parent's death (PR_SET_PDEATHSIG); everywhere, a thread watches the parent's sentinel
+    pipe, which closes when the parent dies."""
+    import multiprocessing
+    import signal
+    import sys
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)   # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no usable libc
+            pass
+    if os.getppid() != parent_pid:  # the parent died before the line above
+        os._exit(1)
+    parent = multiprocessing.parent_process()
+    if parent is not None and parent.sentinel is not None:
+        from multiprocessing.connection import wait
+
+        def watch() -> None:
+            wait([parent.sentinel])
+            os._exit(1)
+
+        threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+
+
+def _worker(which: str, small: dict[str, np.ndarray], buffer, queue, parent_pid: int) -> None:
     import signal
 
+    _die_with_parent(parent_pid)
     # Ctrl-C is the parent's to handle: it stops this process (no traceback from each worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     out = np.frombuffer(buffer, dtype=np.uint8)
@@ -394,7 +426,8 @@ def _build_pruning_in_parallel(small, progress):
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
     queue = ctx.Queue()
     buffers = {"phase1": ctx.RawArray("B", PHASE1_SIZE), "phase2": ctx.RawArray("B", PHASE2_SIZE)}
-    workers = [ctx.Process(target=_worker, args=(which, small, buffers[which], queue), daemon=True)
+    workers = [ctx.Process(target=_worker, args=(which, small, buffers[which], queue, os.getpid()),
+                           daemon=True)
                for which in buffers]
     for w in workers:
         w.start()
@@ -445,6 +478,7 @@ class Tables:
     ud_edges_conj: list
     flipslice_class_offset: list  # flipslice_class * N_TWIST: the row of phase1_prun
     slice_sorted_flipslice: list  # slice_sorted -> slice * N_FLIP, the flipslice of zero flip
+    flipslice_move: memoryview    # flipslice_move[flipslice * 18 + m], int32: flip and slice moved at once
     flipslice_sym: list
     corner_class: list
     corner_sym: list
@@ -466,6 +500,7 @@ class Tables:
             ud_edges_conj=flat("ud_edges_conj"),
             flipslice_class_offset=(a["flipslice_class"].astype(np.int64) * C.N_TWIST).tolist(),
             slice_sorted_flipslice=((np.arange(C.N_SLICE_SORTED) // C.N_PERM_4) * C.N_FLIP).tolist(),
+            flipslice_move=memoryview(_flipslice_move(a)),
             flipslice_sym=flat("flipslice_sym"), corner_class=flat("corner_class"),
             corner_sym=flat("corner_sym"),
             phase1_prun=memoryview(np.ascontiguousarray(a["phase1_prun"])),
@@ -474,20 +509,51 @@ class Tables:
         )
 
 
+def _flipslice_move(a: dict[str, np.ndarray]) -> np.ndarray:
+    """flipslice (slice * N_FLIP + flip) after each move, flattened: one lookup in the search's
+    hottest loop where the separate flip and slice tables take three. Derived at load (18 M int32,
+    tens of milliseconds), not stored."""
+    slice_next = a["slice_sorted_move"][::C.N_PERM_4].astype(np.int32) // C.N_PERM_4  # (495, 18)
+    flip_next = a["flip_move"].astype(np.int32)                                       # (2048, 18)
+    table = slice_next[:, None, :] * np.int32(C.N_FLIP) + flip_next[None, :, :]
+    return table.reshape(-1)
+
+
 _loaded: Tables | None = None
 
 
-def load_arrays(progress: Progress | None = None) -> dict[str, np.ndarray]:
-    """The cached arrays, built (and cached) first if needed."""
-    return cache.load_or_build(TABLE_NAME, version(), lambda: build(progress))
+BUILD_DESCRIPTION = "the solver tables (about 35 s on two idle cores, 3.5 GB of memory at the peak)"
 
 
-def load(progress: Progress | None = None) -> Tables:
-    """The tables for the search, loaded once per process."""
+def load_arrays(progress: Progress | None = None,
+                notify: Callable[[str], None] | None = None) -> dict[str, np.ndarray]:
+    """The cached arrays, built (and cached) first if needed. `notify(message)` hears once that a
+    build starts, and where (default: a line on stderr; a build is long, and must not be silent)."""
+    return _load_or_build(progress, notify, None)
+
+
+def _load_or_build(progress, notify, prepare):
+    return cache.load_or_build(TABLE_NAME, version(), lambda: build(progress),
+                               notify=notify or cache.notice_on_stderr, what=BUILD_DESCRIPTION,
+                               prepare=prepare)
+
+
+def load(progress: Progress | None = None, notify: Callable[[str], None] | None = None) -> Tables:
+    """The tables for the search, loaded once per process (`notify` as for `load_arrays`); the
+    search's form is made while the cache entry is being checked."""
     global _loaded
     if _loaded is None:
-        _loaded = Tables.from_arrays(load_arrays(progress))
+        _loaded = _load_or_build(progress, notify, Tables.from_arrays)
     return _loaded
+
+
+def rebuild(progress: Progress | None = None, notify: Callable[[str], None] | None = None) -> None:
+    """Build the tables anew and replace the cached entry (an interrupted rebuild keeps the old
+    one: the new tables are built in memory first, then written atomically)."""
+    with cache.build_lock(TABLE_NAME, BUILD_DESCRIPTION, notify):
+        (notify or cache.notice_on_stderr)(f"building {BUILD_DESCRIPTION} into "
+                                   f"{cache.entry_path(TABLE_NAME, version())}")
+        cache.save(TABLE_NAME, version(), build(progress))
 
 
 def is_cached() -> bool:

@@ -171,12 +171,12 @@ def _short(value: Any) -> str:
 
 def load_study(path: str | Path) -> Study:
     """Parse and check a study file (see the module docstring); StudyError otherwise."""
-    from rubikbot.files import UnreadableFile, read_yaml
+    from rubikbot.files import DocumentError, UnreadableFile, parse_yaml, read_text
 
     source = str(path)
     try:
-        data = read_yaml(path)
-    except UnreadableFile as exc:
+        data = parse_yaml(read_text(path))
+    except (UnreadableFile, DocumentError) as exc:
         raise StudyError(f"{source}: {exc}") from None
     if not isinstance(data, dict):
         raise StudyError(f"{source}: expected a mapping of study keys ({', '.join(KEYS)})")
