@@ -306,8 +306,10 @@ class ProcessExecutor(Executor):
         import multiprocessing
 
         self.workers = workers
-        self._pool = multiprocessing.get_context("spawn").Pool(processes=workers, initializer=_worker_init,
-                                                               initargs=(preload,))
+        with _sigint_ignored():  # inherited by the spawned interpreters: a Ctrl-C while they import
+            # (before `_worker_init` runs) must not print a KeyboardInterrupt traceback from each
+            self._pool = multiprocessing.get_context("spawn").Pool(processes=workers, initializer=_worker_init,
+                                                                   initargs=(preload,))
 
     def imap_unordered(self, fn, items):
         yield from self._pool.imap_unordered(fn, items)
@@ -337,6 +339,21 @@ def open_executor(workers: int = 1, cluster: str | None = None,
             executor = InlineExecutor()
         with executor:
             yield executor
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored in this process while the block starts child processes (main thread only)."""
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class Terminated(SystemExit):

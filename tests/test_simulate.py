@@ -521,7 +521,7 @@ def test_workers_beyond_the_cpus_are_capped_with_a_warning(monkeypatch):
     seen = {}
     real = montecarlo.run_trials
 
-    def recording(spec, trials, seed, workers=1, advance=None):
+    def recording(spec, trials, seed, workers=1, advance=None, cluster=None):
         seen["workers"] = workers
         return real(spec, trials, seed, 1, advance)
 

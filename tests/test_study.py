@@ -51,7 +51,7 @@ error_scales: [1, 2.5]
 pretouch: [true, false]
 cubes:
   - {protocol: 16-20}
-  - {random: 2}
+  - {protocol: 6-15, seed: 4}
 trials: 2
 """
 
@@ -176,7 +176,7 @@ def test_a_study_writes_one_row_per_trial_and_a_rerun_does_nothing(tmp_path):
     assert result.returncode == 0, result.stderr
     rows = rows_of(out)
     spec = load_study(study)
-    assert len(rows) == spec.size == 4 * (16 + 2 * 2)  # 2 scales x 2 pre-touch, two sets
+    assert len(rows) == spec.size == 4 * (16 + 6)  # 2 scales x 2 pre-touch, two sets
     keys = {(r["cell"], r["cube"], r["trial"]) for r in rows}
     assert len(keys) == len(rows)
     # common random numbers: a trial's seed depends on its cube and index, not on the cell
@@ -216,7 +216,7 @@ def test_resume_after_a_crash_mid_write_gives_the_same_file(tmp_path):
 
 def test_ctrl_c_loses_only_the_trials_in_flight_and_a_rerun_completes_the_same_file(tmp_path):
     study = write(tmp_path / "s.yaml", "name: long\nseed: 2\npretouch: [true, false]\n"
-                                       "cubes: [{random: 20}]\ntrials: 3\n")
+                                       "cubes: [{protocol: 300-20}]\n")
     whole, part = tmp_path / "whole.csv", tmp_path / "part.csv"
     run_study(load_study(study), ResultsFile(whole))
     proc = subprocess.Popen([sys.executable, "-m", "rubikbot.cli", "study", str(study), "-o", str(part),
@@ -229,10 +229,10 @@ def test_ctrl_c_loses_only_the_trials_in_flight_and_a_rerun_completes_the_same_f
     assert proc.returncode == 1, err
     assert "Traceback" not in err and "interrupted:" in err and "run the same command again" in err
     held = len(part.read_text().splitlines()) - 1
-    assert 5 <= held < 120
+    assert 5 <= held < 600
     result = cli("study", str(study), "-o", str(part), "--workers", "2")
     assert result.returncode == 0, result.stderr
-    assert f"holds {held} of the 120 trials" in result.stderr
+    assert f"holds {held} of the 600 trials" in result.stderr
     assert rows_of(part) == rows_of(whole)
 
 

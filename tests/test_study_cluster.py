@@ -27,7 +27,7 @@ error_scales: [1, 2]
 pretouch: [true, false]
 cubes:
   - {protocol: 60-20}
-  - {random: 3}
+  - {protocol: 8-12, seed: 5}
 trials: 2
 """
 
