@@ -20,6 +20,8 @@ COMMANDS: dict[str, str] = {
     "simulate": "rubikbot.commands.simulate:simulate",
     "study": "rubikbot.commands.study:study",
     "inspect": "rubikbot.commands.inspect:inspect",
+    "view": "rubikbot.commands.view:view",
+    "robot": "rubikbot.commands.robot:robot",
 }
 
 SHORT_HELP: dict[str, str] = {
@@ -31,6 +33,8 @@ SHORT_HELP: dict[str, str] = {
     "simulate": "Execute plans on a backend and report timing statistics.",
     "study": "Run a grid of simulations into a resumable results file.",
     "inspect": "Read a cube's facelets from six face images.",
+    "view": "Write a web page that replays a plan in 3D.",
+    "robot": "Show the robot's kinematic model (URDF, arms, cube pose).",
 }
 
 
