@@ -34,7 +34,7 @@ def image_format(path: str | Path) -> str:
     problem = output_problem(path)
     if problem:
         raise PlotPathError(problem)
-    _pyplot()
+    pyplot()
     from matplotlib.backend_bases import FigureCanvasBase
 
     known = FigureCanvasBase.get_supported_filetypes()
@@ -46,7 +46,20 @@ def image_format(path: str | Path) -> str:
     return suffix
 
 
-def _pyplot():
+def plot_option_problem(path: str | Path) -> str | None:
+    """Why `--plot PATH` cannot be honoured, as a one-line message (None if it can): matplotlib
+    missing, or a file that cannot be written in a known format. For checks before long work."""
+    try:
+        image_format(path)
+    except PlotUnavailable as exc:
+        return str(exc)
+    except PlotPathError as exc:
+        return f"--plot: {exc}"
+    return None
+
+
+def pyplot():
+    """matplotlib's pyplot on the Agg backend; PlotUnavailable without matplotlib."""
     try:
         import matplotlib
     except ImportError:
@@ -116,8 +129,8 @@ def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_bef
     """One figure (PNG unless the suffix names another format, see `image_format`): the Gantt chart
     of `report`'s trial (its executed actions) above `draw_outcomes` of all trials (`trial_times`:
     each trial's execution time). Written atomically."""
-    fmt = image_format(path)
-    plt = _pyplot()
+    image_format(path)
+    plt = pyplot()
     from matplotlib.patches import Patch
 
     rep = report if isinstance(report, dict) else report.to_dict()
@@ -145,6 +158,14 @@ def save_figure(path: str | Path, actions: Sequence[Any], report: Any, turns_bef
 
     draw_outcomes(hist, turns_before_failure, trial_times, rows)
     fig.tight_layout()
+    return write_figure(fig, path)
+
+
+def write_figure(fig: Any, path: str | Path) -> Path:
+    """Save a matplotlib figure to `path` atomically, in the format of its suffix (see
+    `image_format`), and close it."""
+    fmt = image_format(path)
+    plt = pyplot()
     from rubikbot.files import atomic_path
 
     out = Path(path)

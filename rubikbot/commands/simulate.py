@@ -23,6 +23,10 @@ from rubikbot.params import backend_choice, planner_choice, seconds_type
 @click.option("--no-errors", is_flag=True, help="Execute without the error model (nominal timing only).")
 @click.option("--workers", type=int, default=1, show_default=True,
               help="Processes to spread trials over, at most one per CPU (same results as 1).")
+@click.option("--cluster", metavar="ADDRESS|local", default=None,
+              help="Run the trials on the dask scheduler at ADDRESS (tcp://host:8786), or on a local "
+                   "cluster (`local`: --workers processes, default one per CPU); same results as "
+                   "--workers 1. Needs pip install 'rubikbot[cluster]'.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 @click.option("--plot", metavar="FILE.png", default=None,
               help="Save a Gantt chart of trial 0 and a histogram of turns before failure (of execution "
@@ -48,9 +52,9 @@ from rubikbot.params import backend_choice, planner_choice, seconds_type
                    "robot time, 10 frames per second; every trial in turn); needs rubikbot[video].")
 def simulate(cube: str | None, backend_name: str, planner_name: str | None, robot: str | None,
              trials: int | None, seed: int, no_pretouch: bool, no_errors: bool, workers: int,
-             as_json: bool, plot: str | None, plan_file: str | None, protocol: str | None,
-             table: str | None, time_budget: float | None, gui: bool, record_dir: str | None,
-             video_file: str | None) -> None:
+             cluster: str | None, as_json: bool, plot: str | None, plan_file: str | None,
+             protocol: str | None, table: str | None, time_budget: float | None, gui: bool,
+             record_dir: str | None, video_file: str | None) -> None:
     """Execute CUBE's plan (scramble or facelets) many times and report success and timing.
 
     Each trial samples the robot profile's error model (arm actuation error, slip of the cube in the
@@ -85,7 +89,14 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     import os
 
     cpus = os.cpu_count() or 1
-    if workers > cpus:  # each worker is a Python process with its own tables: more only cost memory
+    if cluster is not None:
+        from rubikbot.cluster import ClusterUnavailable, cluster_option
+
+        try:
+            cluster = cluster_option(cluster, workers)
+        except (ValueError, ClusterUnavailable) as exc:
+            die(str(exc))
+    elif workers > cpus:  # each worker is a Python process with its own tables: more only cost memory
         from rubikbot.console import warn
 
         warn(f"--workers {workers} is more than the {cpus} CPUs; using {cpus}")
@@ -111,14 +122,16 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         problem = display_problem()
         if problem:
             die(problem)
-        if workers > 1:
-            die(f"--gui shows one window: use --workers 1 (got {workers})")
+        if workers > 1 or cluster:
+            die(f"--gui shows one window: use --workers 1 without --cluster (got --workers {workers}"
+                + (f", --cluster {cluster})" if cluster else ")"))
     if video_file is not None:
         from rubikbot.backends.pybullet.video import VideoPathError, VideoUnavailable, check_video_path
 
         _check_output("--video", check_video_path, video_file, VideoUnavailable, VideoPathError)
-        if workers > 1:
-            die(f"--video writes one file from one process: use --workers 1 (got {workers})")
+        if workers > 1 or cluster:
+            die(f"--video writes one file from one process: use --workers 1 without --cluster (got "
+                f"--workers {workers}" + (f", --cluster {cluster})" if cluster else ")"))
     if record_dir is not None:
         from pathlib import Path
 
@@ -239,13 +252,20 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                                      options, inspect=inspect, record=record_dir, trials=trials,
                                      table=model.table_kind)
     unavailable: tuple = ()
+    cluster_errors: tuple = ()
+    if cluster is not None:
+        from rubikbot.cluster import ClusterError
+
+        cluster_errors = (ClusterError,)
     if physical:
         from rubikbot.backends.pybullet.world import BackendUnavailable
 
         unavailable = (BackendUnavailable,)
     try:
         with progress(f"{backend_name}: {trials} trials", trials) as adv:
-            reports = montecarlo.run_trials(spec, trials, seed, workers, adv)
+            reports = montecarlo.run_trials(spec, trials, seed, workers, adv, cluster=cluster)
+    except cluster_errors as exc:
+        die(str(exc))
     except unavailable as exc:
         die(f"backend {backend_name}: {exc}")
     except ValueError as exc:

@@ -124,9 +124,10 @@ class _Run:
 
 
 class PybulletBackend(Backend):
-    """Physical execution in pybullet. Options: gui, pretouch (True), errors (True), record (dir),
-    video (file, see `video.py`), lighting (camera.Lighting), settings (world.PhysicsSettings), robot
-    (a `robot.RobotDescription`; default: the profile's kinematics, none = floating grippers)."""
+    """Physical execution in pybullet. Options: gui, pretouch (True), errors (True), error_scale (1.0,
+    see `ErrorModel.scaled`), record (dir), video (file, see `video.py`), lighting (camera.Lighting),
+    settings (world.PhysicsSettings), robot (a `robot.RobotDescription`; default: the profile's
+    kinematics, none = floating grippers)."""
 
     name = "pybullet"
     physical = True  # a simulator: `rubikbot simulate` offers --gui, --record and --video for it
@@ -143,7 +144,7 @@ class PybulletBackend(Backend):
         self.seed = options.get("seed")
         profile = model.profile
         self.profile = profile
-        self.errors = error_model_of(profile)
+        self.errors = error_model_of(profile, float(options.get("error_scale", 1.0)))
         self.sensing = pt.pretouch_of(profile) if self.use_pretouch else None
         self.durations = profile.durations
         self.pitch = self.errors.cubie_mm / 1000.0
