@@ -15,7 +15,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-CHECK_STEP_RAD = 0.03
+CHECK_STEP_RAD = 0.01
 """Largest joint change between two collision checks along a path."""
 PLAN_TIMEOUT_S = 2.0
 SAMPLE_PERIOD_S = 0.1

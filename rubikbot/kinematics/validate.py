@@ -40,7 +40,7 @@ import numpy as np
 from rubikbot.motion.grasps import GRASPS, N_GRASPS, Grasp
 from rubikbot.motion.profile import ARMS, Arm, Profile, load_profile
 
-VALIDATOR_VERSION = 2
+VALIDATOR_VERSION = 3
 REASONS = ("kept", "no_ik", "collision", "no_path")
 AWAY = 0
 PRE, AT, CLOSED = 1, 2, 3
