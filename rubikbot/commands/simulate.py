@@ -5,14 +5,15 @@ from __future__ import annotations
 import click
 
 from rubikbot.console import die
+from rubikbot.params import backend_choice, planner_choice
 
 
 @click.command()
 @click.argument("cube", required=False)
-@click.option("--backend", "backend_name", default="dryrun", show_default=True,
-              help="Backend that executes the plan (dryrun, pybullet, ...).")
-@click.option("--planner", "planner_name", default=None,
-              help="Motion planner (fsm, joint, ...; default fsm).")
+@click.option("--backend", "backend_name", default="dryrun", show_default=True, type=backend_choice(),
+              help="Backend that executes the plan.")
+@click.option("--planner", "planner_name", default=None, type=planner_choice(),
+              help="Motion planner (default fsm).")
 @click.option("--robot", metavar="FILE", default=None, help="Robot profile YAML (default: the PR2).")
 @click.option("--trials", type=int, default=None, help="Executions of the plan, at most 100,000  [default: 100 on the dry run, 1 on a "
                    "physical backend].")
@@ -24,8 +25,9 @@ from rubikbot.console import die
               help="Processes to spread trials over, at most one per CPU (same results as 1).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 @click.option("--plot", metavar="FILE.png", default=None,
-              help="Save a Gantt chart of trial 0 and a histogram of turns before failure: PNG, or the "
-                   "format of the suffix (.svg, .pdf, ...); needs matplotlib.")
+              help="Save a Gantt chart of trial 0 and a histogram of turns before failure (of execution "
+                   "times when no trial fails): PNG, or the format of the suffix (.svg, .pdf, ...); "
+                   "needs matplotlib.")
 @click.option("--plan", "plan_file", metavar="FILE", default=None,
               help="Execute a saved plan (JSON or YAML from `rubikbot plan --output`) instead of planning.")
 @click.option("--protocol", metavar="M-N", default=None,
@@ -63,7 +65,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
 
     from rubikbot import backends, montecarlo, stats
     from rubikbot.console import print_json, progress
-    from rubikbot.cube import Cube, InvalidCubeError, InvalidMoveError, format_moves, invert_moves
+    from rubikbot.cube import (Cube, InvalidCubeError, InvalidMoveError, format_moves, invert_moves,
+                               looks_like_moves)
     from rubikbot.motion import planners
     from rubikbot.motion.plan import Plan, PlanFormatError
     from rubikbot.motion.validate import ValidationError, validate
@@ -181,7 +184,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                 start = Cube.parse(cube)
             except (InvalidCubeError, InvalidMoveError) as exc:
                 die(f"bad CUBE {cube!r}: {exc}")
-            turns, scramble = None, (cube if len(cube.replace(" ", "")) != 54 else None)
+            turns, scramble = None, (cube.strip() if looks_like_moves(cube) else None)
             if hasattr(backend_cls, "inspect"):
                 # the robot reads the cube itself; it plans in each trial from what it saw
                 inspect = {"planner": planner_name, "pretouch": not no_pretouch}
@@ -226,7 +229,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         plan_doc.pop("moves", None)
         head = {"planner": planner_name, "robot": model.profile.name, "pretouch": not no_pretouch}
     else:
-        plan_doc = {"turns": len(plan.turns), "motions": plan.summary.motions,
+        plan_doc = {"scramble": plan.scramble, "turns": len(plan.turns), "motions": plan.summary.motions,
                     "primitive_moves": plan.summary.primitive_moves,
                     "estimated_time_s": plan.summary.estimated_time_s}
         head = {"planner": plan.planner, "robot": plan.robot,
@@ -253,8 +256,8 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                 reports[0].extras.get("inspected_facelets") or start.facelets), None,
                 pretouch=not no_pretouch)
         try:
-            save_figure(plot, plan.actions, reports[0], failed,
-                        title=f"{plan.planner} on {backend_name}")
+            save_figure(plot, plan.actions, reports[0], failed, title=f"{plan.planner} on {backend_name}",
+                        trial_times=[r.total_time_s for r in reports])
         except OSError as exc:
             die(f"cannot write {plot}: {exc.strerror or exc}")
 
