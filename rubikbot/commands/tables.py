@@ -84,7 +84,7 @@ def validate(robot: str | None, workers: int | None, force: bool, as_json: bool)
     Reports, per kind of transition, how many were kept and how many removed for no IK, for a
     collision or for no collision-free path, and every grasp where the profile's hand-written reach
     lists and IK disagree. The table is cached (keyed by the profile and its URDF); `plan` and
-    `simulate` use it for a profile with a kinematics section.
+    `simulate` use it with `--table validated`.
     """
     import os
 
