@@ -215,7 +215,7 @@ def test_a_plan_on_the_validated_table_carries_chained_trajectories(pr2_table, t
         edge = options[int(rng.integers(len(options)))]
         actions.append(table.action(state, edge.edge))
         state = edge.target
-    plan = attach_trajectories(Plan("walk", "pr2", (), tuple(actions)), table)
+    plan = attach_trajectories(Plan("fsm", "pr2", (), tuple(actions)), table)
     assert plan.cube_pose.position == pytest.approx(table.profile.kinematics.cube.position)
     ends = {}
     moved = 0
