@@ -49,8 +49,8 @@ ARM_TRAJECTORY_KINDS: frozenset[str] = frozenset(
 ANGLE_TURNS: dict[int, int] = {90: 1, -90: 3, 180: 2, -180: 2}
 
 
-DOCUMENT_KEYS: tuple[str, ...] = ("planner", "robot", "scramble", "facelets", "turns", "actions", "summary",
-                                   "planner_stats", "cube_pose")
+DOCUMENT_KEYS: tuple[str, ...] = ("planner", "robot", "scramble", "facelets", "turns", "cube_pose", "actions",
+                                   "summary", "planner_stats")
 """The top-level keys of a plan document; any other key is refused, as in robot profiles (a
 misspelt key would silently be ignored). `planner_stats` (from `rubikbot plan --json`) is read and
 dropped."""
