@@ -124,7 +124,7 @@ kinematics:
                l_forearm_roll_joint, l_wrist_flex_joint, l_wrist_roll_joint]
       tool_link: l_gripper_tool_frame
       tool_axes: {approach: "+x", pinch: "+y"}
-      tool_offset_m: [-0.012, 0.0, 0.0]
+      tool_offset_m: [0.003, 0.0, 0.0]   # pads end 9.5 mm beyond (docs/kinematics.md)
       home: [1.2, 0.0, 0.0, -1.6, 0.0, -0.5, 0.0]
       gripper:
         joints: [l_gripper_l_finger_joint, l_gripper_r_finger_joint, l_gripper_l_finger_tip_joint,
@@ -138,7 +138,7 @@ kinematics:
                r_forearm_roll_joint, r_wrist_flex_joint, r_wrist_roll_joint]
       tool_link: r_gripper_tool_frame
       tool_axes: {approach: "+x", pinch: "+y"}
-      tool_offset_m: [-0.012, 0.0, 0.0]
+      tool_offset_m: [0.003, 0.0, 0.0]   # pads end 9.5 mm beyond (docs/kinematics.md)
       home: [-1.2, 0.0, 0.0, -1.6, 0.0, -0.5, 0.0]
       gripper:
         joints: [r_gripper_l_finger_joint, r_gripper_r_finger_joint, r_gripper_l_finger_tip_joint,
