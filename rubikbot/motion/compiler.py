@@ -1,4 +1,4 @@
-"""Compile a robot profile's rules into the explicit transition table (DESIGN §4, the paper's §III).
+"""Compile a robot profile's rules into the explicit transition table (docs/motion.md, "Rules"; the paper's §III).
 
 Starting from an empty table, the compiler adds only the transitions that the rules prove valid, so no
 plan built from the table can contain an illegal move.

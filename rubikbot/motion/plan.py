@@ -1,6 +1,6 @@
 """Plans: immutable `Action` values, a `Plan`, its `Summary`, and the JSON/YAML plan document.
 
-Document (issue 3)::
+Document (docs/motion.md, "Plans")::
 
     {"planner": "fsm", "robot": "pr2", "scramble": "R U ...", "facelets": "UUU...",
      "turns": ["R", "U2", ...],

@@ -57,7 +57,7 @@ class Rules:
 
 @dataclass(frozen=True)
 class Durations:
-    """Seconds per primitive (DESIGN §5)."""
+    """Seconds per primitive (docs/motion.md, "Calibration against the paper")."""
 
     transit_s: float
     reposition_s: float

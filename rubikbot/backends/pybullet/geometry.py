@@ -1,7 +1,7 @@
 """Pure geometry of the physical cube: lattice, face axes, facelet cells, rotations (no pybullet here).
 
 The cube frame is fixed to the cube's hidden core. Its axes coincide with the world axes in the start
-orientation of DESIGN.md §2: U is +z, F is −x (toward the robot), R is −y, B is +x, L is +y, D is −z.
+orientation of docs/motion.md, "Frames and names": U is +z, F is −x (toward the robot), R is −y, B is +x, L is +y, D is −z.
 Cubies sit on the integer lattice {−1, 0, 1}³ without the origin, in units of the cubie pitch.
 
 Facelets follow Kociemba's order: each face is read in rows from the top, as seen from outside, with the
