@@ -78,13 +78,15 @@ _OPEN: dict = {}
 
 def _errors_trial(robot: str | None, pretouch: bool, s: int, turns: int, planner_name: str):
     from rubikbot import backends
+    from rubikbot.backends.pybullet.robot import robot_description
     from rubikbot.motion.model import load_model
 
     model = load_model(robot)
     cube, plan = _errors_plan(model, pretouch, s, turns, planner_name)
     b = _OPEN.get(pretouch)
     if b is None:
-        b = _OPEN[pretouch] = backends.get("pybullet")(model, pretouch=pretouch)
+        b = _OPEN[pretouch] = backends.get("pybullet")(model, pretouch=pretouch,
+                                                        robot=robot_description(model.profile))
         b.open()
     t0 = time.perf_counter()
     report = b.run(plan, cube, seed=s)
@@ -133,6 +135,7 @@ def errors(args) -> None:
 
 def video(args) -> None:
     from rubikbot import backends
+    from rubikbot.backends.pybullet.robot import robot_description
     from rubikbot.backends.pybullet.video import read_frames
     from rubikbot.motion.model import load_model
 
@@ -144,7 +147,8 @@ def video(args) -> None:
         cpu = {}
         for label, options in (("without", {}), ("with", {"video": path})):
             t0, c0 = time.perf_counter(), time.process_time()
-            with backends.get("pybullet")(model, errors=False, **options) as b:
+            with backends.get("pybullet")(model, errors=False, robot=robot_description(model.profile),
+                                      **options) as b:
                 report = b.run(plan, cube, seed=0)
             walls[label] = time.perf_counter() - t0
             cpu[label] = time.process_time() - c0

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from rubikbot.backends.pybullet.robot import robot_description
 from rubikbot.cli import main
 from rubikbot.cube import Cube, format_moves, invert_moves
 
@@ -36,7 +37,7 @@ def turn_run(model):
 
     cube, plan = _plan(model, "R")
     watched = []
-    with backends.get("pybullet")(model, errors=False) as b:
+    with backends.get("pybullet")(model, errors=False, robot=robot_description(model.profile)) as b:
         b.reset(cube, seed=0)
         holder = next(h for h in b.arms.values() if h.closed)
         for action in plan.actions:
@@ -183,7 +184,7 @@ def test_a_transit_follows_the_plans_joint_trajectory(model):
 
     cube, plan = _plan(model, "R")
     transit = next(a for a in plan.actions if a.kind == "transit" and a.grasp)
-    with backends.get("pybullet")(model, errors=False) as b:
+    with backends.get("pybullet")(model, errors=False, robot=robot_description(model.profile)) as b:
         b.reset(cube, seed=0)
         hand = b.arms[transit.gripper]
         arm = hand.mount.arm
@@ -218,21 +219,33 @@ def test_a_transit_follows_the_plans_joint_trajectory(model):
         assert np.linalg.norm(arm.tool_pose()[0] - (pos - frame[:, 0] * 0.05)) < 3e-3
 
 
+def _cell_medians(view) -> np.ndarray:
+    """9×3 median RGB of the middle half of each cell of a rectified face view, in reading order."""
+    a = np.asarray(view, dtype=float)[..., :3]
+    h, w = a.shape[:2]
+    cells = []
+    for r in range(3):
+        for c in range(3):
+            y0, y1 = int((r + 0.25) * h / 3), int((r + 0.75) * h / 3)
+            x0, x1 = int((c + 0.25) * w / 3), int((c + 0.75) * w / 3)
+            cells.append(np.median(a[y0:y1, x0:x1].reshape(-1, 3), axis=0))
+    return np.array(cells)
+
+
 def test_the_head_camera_sees_the_face_shown_to_it(model):
     """The PR2's head camera (pointed by its pan and tilt joints) looks down on the held cube; the
     face turned to it, rectified, shows the stickers the cube state says, cell by cell."""
     from rubikbot import backends
     from rubikbot.backends.pybullet.cube import STICKER_RGBA
-    from rubikbot.sensing.vision import sample_face
 
     cube = Cube.random(5)
-    with backends.get("pybullet")(model, errors=False) as b:
+    with backends.get("pybullet")(model, errors=False, robot=robot_description(model.profile)) as b:
         b.reset(cube, seed=0)
         camera = b.head_camera()
         eye = camera.eye
         assert eye[2] > b.workspace[2] + 0.3  # from the head, above the cube
         view = camera.face_view(camera.render(), b.cube, "F")
-    samples = sample_face(view)
+    samples = _cell_medians(view)
     names = list(STICKER_RGBA)
     refs = np.array([np.array(STICKER_RGBA[f][:3]) / sum(STICKER_RGBA[f][:3]) for f in names])
     chroma = samples / samples.sum(axis=1, keepdims=True)

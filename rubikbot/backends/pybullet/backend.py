@@ -1,6 +1,7 @@
 """The pybullet backend: executes Plan actions on a physical cube with two grippers.
 
-Two scenes. When the profile has a robot (`kinematics`), its URDF is loaded and each gripper is the
+Two scenes. When the profile has a robot (`kinematics`) and the plans come from the validated table
+(docs/kinematics.md), or the `robot` option names one, its URDF is loaded and each gripper is the
 jaw model rigidly mounted at an arm's tool frame: every motion is the arm's joints under
 position/velocity control within the URDF's effort limits (`mounts.ArmMount`), the head camera
 inspects the cube, and the arm tracking error, the holding arm's compliance and the cube's slip in
@@ -127,7 +128,7 @@ class PybulletBackend(Backend):
     """Physical execution in pybullet. Options: gui, pretouch (True), errors (True), error_scale (1.0,
     see `ErrorModel.scaled`), record (dir), video (file, see `video.py`), lighting (camera.Lighting),
     settings (world.PhysicsSettings), robot (a `robot.RobotDescription`; default: the profile's
-    kinematics, none = floating grippers)."""
+    kinematics when the model's table is the validated one, else None = floating grippers)."""
 
     name = "pybullet"
     physical = True  # a simulator: `rubikbot simulate` offers --gui, --record and --video for it
@@ -151,10 +152,14 @@ class PybulletBackend(Backend):
         self.pad = self.errors.pad_mm / 1000.0
         if "robot" in options:
             self.robot_desc = options["robot"]
-        else:
+        elif getattr(model, "table_kind", "rules") == "validated":
+            # the arms execute only what the motion planner validated: on the rules table their
+            # joint paths are unchecked, so that scene keeps the floating grippers
             from rubikbot.backends.pybullet.robot import robot_description
 
             self.robot_desc = robot_description(profile)
+        else:
+            self.robot_desc = None
         self.workspace = (np.array(self.robot_desc.cube_position, dtype=float) if self.robot_desc
                           else FLOATING_WORKSPACE.copy())
         self.world: World | None = None
