@@ -546,3 +546,19 @@ def test_table_title_is_singular_for_one(monkeypatch):
     assert r.exit_code == 0, r.output
     assert "1 trial of 1 turn on dryrun" in r.output
     assert "2 trials of 3 turns on dryrun" in run("--protocol", "2-3").output
+
+
+def test_the_table_shows_the_arm_tracking_error(capsys):
+    """The arm-driven scene's tracking error is a row of the table (its value once replaced the
+    table itself: an AttributeError instead of a report)."""
+    import numpy as np
+
+    from rubikbot.commands.simulate import _render
+
+    doc = run_json("R U", "--trials", "2")
+    doc.update(arm_tracking_error_mm={"max": 0.15, "mean": 0.011}, simulated_time_s=40.0,
+               inspection_time_s=0.0, final_facelets="U" * 9 + "R" * 9 + "F" * 9 + "D" * 9 + "L" * 9 + "B" * 9, wall_time_s=1.0,
+               robot_model="pr2", estimated_time_s=40.0)   # the keys a simulator's report adds
+    _render(doc, np)
+    out = capsys.readouterr().out
+    assert "arm tracking error" in out and "0.15" in out

@@ -488,8 +488,9 @@ def _render(doc: dict, np) -> None:
         rows.append(("wall time per trial", _fmt(doc["wall_time_s"], " s")))
         rows.append(("robot model", _facelets(doc.get("robot_model"))))
         if doc.get("arm_tracking_error_mm"):
-            t = doc["arm_tracking_error_mm"]
-            rows.append(("arm tracking error: max / mean", f"{_fmt(t['max'], ' mm')} / {_fmt(t['mean'], ' mm')}"))
+            tracking = doc["arm_tracking_error_mm"]
+            rows.append(("arm tracking error: max / mean",
+                         f"{_fmt(tracking['max'], ' mm')} / {_fmt(tracking['mean'], ' mm')}"))
         if doc.get("video"):
             rows.append(("video", f"{doc['video']['path']} ({doc['video']['frames']} frames)"))
         for sheet in doc.get("contact_sheets", [])[:3]:
