@@ -541,13 +541,15 @@ def test_a_first_table_build_does_not_eat_the_timeout(solver_tables, monkeypatch
     import rubikbot.solver as solver
 
     def slow_load():
-        time.sleep(0.6)                  # longer than the timeout below
+        time.sleep(2.2)                  # longer than the timeout below
         return solver_tables
 
     monkeypatch.setattr(solver, "_load_tables", slow_load)
     for seed in (300, 301):                # cubes whose search passes a deadline check first
         cube = Cube.random(seed)
-        sol = solve(cube, timeout=0.5)
+        # These solve in ~50 ms on a quiet machine; 2 s leaves room for a loaded CI runner (0.5 s
+        # did not) while the load still takes longer than the whole timeout.
+        sol = solve(cube, timeout=2.0)
         assert cube.apply(sol.moves).is_solved()
 
 
