@@ -116,8 +116,7 @@ def main() -> None:
     from rubikbot.motion.model import RobotModel
     from rubikbot.motion.validate import validate
 
-    models = {"rules": RobotModel(profile), "validated": RobotModel(profile, table="validated")}
-    models["validated"].__dict__["table"] = table
+    models = {"rules": RobotModel(profile), "validated": RobotModel.with_table(profile, "validated", table)}
     planners.get("joint")(models["rules"], Cube.random(10 ** 6), time_budget=0.5)   # loads solver tables
     medians = {}
     for kind, model in models.items():

@@ -1,6 +1,6 @@
 """Trials on a dask.distributed cluster (`--cluster ADDRESS|local`): the `DaskExecutor`.
 
-dask is an optional extra (`pip install 'rubikbot[cluster]'`); without it `ClusterUnavailable` says
+dask is an optional extra (`pip install 'rubikbot[cluster]'`); without it `MissingExtra` says
 so in one line. `local` starts a cluster of worker processes on 127.0.0.1 (one per CPU, one thread
 each, no dashboard) and stops it when the work ends; any other address (`tcp://host:8786`) connects
 to a running scheduler (`dask scheduler`, then `dask worker tcp://host:8786` on each machine; every
@@ -21,25 +21,15 @@ import os
 import uuid
 from typing import Any, Callable, Iterator, Sequence
 
+from rubikbot.extras import require
 from rubikbot.montecarlo import Executor
-
-EXTRA_HINT = "pip install 'rubikbot[cluster]'"
-
-
-class ClusterUnavailable(RuntimeError):
-    """dask.distributed is not installed."""
-
 
 class ClusterError(RuntimeError):
     """The cluster cannot be reached or has no workers; the message says which."""
 
 
 def _distributed():
-    try:
-        import distributed
-    except ImportError:
-        raise ClusterUnavailable(f"--cluster needs dask.distributed: {EXTRA_HINT}") from None
-    return distributed
+    return require("distributed", "cluster", "--cluster", "dask.distributed")
 
 
 def check_address(address: str) -> str:
@@ -60,7 +50,7 @@ def check_address(address: str) -> str:
 def cluster_option(address: str, workers: int) -> str:
     """The checked value of `--cluster ADDRESS|local` given `--workers K` (K processes of a local
     cluster; a remote cluster has its own workers). ValueError for a bad combination,
-    ClusterUnavailable without dask."""
+    MissingExtra without dask."""
     address = check_address(address)
     if address != "local" and workers > 1:
         raise ValueError(f"--workers sizes a local cluster only; the scheduler at {address} has its own "

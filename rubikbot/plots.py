@@ -2,13 +2,15 @@
 and, below it, the outcome of all trials (turns completed before failure, or the execution times
 when none failed).
 
-matplotlib is an optional extra (`pip install rubikbot[plot]`); without it `PlotUnavailable` says so.
+matplotlib is an optional extra (`pip install rubikbot[plot]`); without it `MissingExtra` says so.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any, Sequence
+
+from rubikbot.extras import MissingExtra, require
 
 KIND_COLOURS = {
     "transit": "#9ecae1", "reposition": "#6baed6", "approach": "#fdae6b", "retreat": "#fdd0a2",
@@ -17,17 +19,13 @@ KIND_COLOURS = {
 }
 
 
-class PlotUnavailable(RuntimeError):
-    """matplotlib is not installed."""
-
-
 class PlotPathError(ValueError):
     """The figure cannot be written to the file named (directory, missing folder, unknown format)."""
 
 
 def image_format(path: str | Path) -> str:
     """The image format a figure at `path` is written in: its suffix (png, svg, pdf, ...), PNG when
-    it has none. Raises PlotUnavailable without matplotlib, PlotPathError for a file that cannot be
+    it has none. Raises MissingExtra without matplotlib, PlotPathError for a file that cannot be
     written; call it before long work, so that a typo does not cost the results."""
     from rubikbot.files import output_problem
 
@@ -51,7 +49,7 @@ def plot_option_problem(path: str | Path) -> str | None:
     missing, or a file that cannot be written in a known format. For checks before long work."""
     try:
         image_format(path)
-    except PlotUnavailable as exc:
+    except MissingExtra as exc:
         return str(exc)
     except PlotPathError as exc:
         return f"--plot: {exc}"
@@ -59,12 +57,8 @@ def plot_option_problem(path: str | Path) -> str | None:
 
 
 def pyplot():
-    """matplotlib's pyplot on the Agg backend; PlotUnavailable without matplotlib."""
-    try:
-        import matplotlib
-    except ImportError:
-        raise PlotUnavailable("--plot needs matplotlib: pip install 'rubikbot[plot]' "
-                              "(or pip install matplotlib)") from None
+    """matplotlib's pyplot on the Agg backend; MissingExtra without matplotlib."""
+    matplotlib = require("matplotlib", "plot", "--plot", "matplotlib")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

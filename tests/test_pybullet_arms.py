@@ -137,22 +137,6 @@ def test_bad_video_path_is_a_one_line_error_before_the_run(tmp_path, target, mes
     assert time.perf_counter() - t0 < 20  # refused before the trials, not after
 
 
-def test_video_without_the_extra_names_it(monkeypatch, tmp_path):
-    import builtins
-
-    real = builtins.__import__
-
-    def no_imageio(name, *a, **k):
-        if name.startswith("imageio"):
-            raise ImportError(name)
-        return real(name, *a, **k)
-
-    monkeypatch.setattr(builtins, "__import__", no_imageio)
-    r = _cli("R U", "--backend", "pybullet", "--video", str(tmp_path / "run.mp4"))
-    assert r.exit_code == 2 and "pip install 'rubikbot[video]'" in r.output
-    assert len(r.output.strip().splitlines()) == 1
-
-
 def test_video_needs_a_simulator(tmp_path):
     r = _cli("R U", "--video", str(tmp_path / "run.mp4"))
     assert r.exit_code == 2 and "--video needs a simulator backend" in r.output

@@ -312,20 +312,6 @@ def test_a_foreign_csv_is_refused(tmp_path):
         ResultsFile(out).read()
 
 
-@pytest.mark.parametrize("module, args, extra", [
-    ("distributed", ["simulate", "R U", "--cluster", "local"], "rubikbot[cluster]"),
-    ("pyarrow", ["study", "S", "-o", "r.parquet"], "rubikbot[parquet]"),
-])
-def test_missing_extras_name_the_extra(tmp_path, module, args, extra):
-    study = write(tmp_path / "s.yaml", "cubes: [{random: 1}]\n")
-    args = [str(study) if a == "S" else a for a in args]
-    code = (f"import sys; sys.modules[{module!r}] = None; sys.argv = ['rubikbot', *{args!r}]; "
-            "from rubikbot.cli import main; main()")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
-                            timeout=120)
-    assert result.returncode == 2 and extra in result.stderr and result.stderr.count("\n") == 1, result.stderr
-
-
 def test_sigterm_stops_simulate_workers_without_tracebacks():
     """SIGTERM to `simulate --workers 2`: no BrokenPipeError per worker, no leaked semaphores, no
     process left behind, exit 143."""

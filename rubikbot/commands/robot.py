@@ -27,7 +27,7 @@ def validated_model(profile, workers: int = 1, force: bool = False):
     """A RobotModel on the validated table: quick checks first, then the cache or a validation with
     progress bars. Bad input exits 2, a face no plan can turn exits 1."""
     from rubikbot.console import progress
-    from rubikbot.kinematics.planning import MissingExtra
+    from rubikbot.extras import MissingExtra
     from rubikbot.kinematics.robot import KinematicsError
     from rubikbot.kinematics.table import load_cached, validated_table
     from rubikbot.kinematics.validate import FaceUnreachable, ValidationError
@@ -46,8 +46,7 @@ def validated_model(profile, workers: int = 1, force: bool = False):
         die(str(exc))
     except FaceUnreachable as exc:
         die(str(exc), EXIT_FAILED)
-    model = RobotModel(profile, table="validated")
-    model.__dict__["table"] = table  # the cached_property, already computed
+    model = RobotModel.with_table(profile, "validated", table)
     return model
 
 

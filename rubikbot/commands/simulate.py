@@ -90,11 +90,12 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
 
     cpus = os.cpu_count() or 1
     if cluster is not None:
-        from rubikbot.cluster import ClusterUnavailable, cluster_option
+        from rubikbot.cluster import cluster_option
+        from rubikbot.extras import MissingExtra
 
         try:
             cluster = cluster_option(cluster, workers)
-        except (ValueError, ClusterUnavailable) as exc:
+        except (ValueError, MissingExtra) as exc:
             die(str(exc))
     elif workers > cpus:  # each worker is a Python process with its own tables: more only cost memory
         from rubikbot.console import warn
@@ -126,9 +127,10 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
             die(f"--gui shows one window: use --workers 1 without --cluster (got --workers {workers}"
                 + (f", --cluster {cluster})" if cluster else ")"))
     if video_file is not None:
-        from rubikbot.backends.pybullet.video import VideoPathError, VideoUnavailable, check_video_path
+        from rubikbot.backends.pybullet.video import VideoPathError, check_video_path
+        from rubikbot.extras import MissingExtra
 
-        _check_output("--video", check_video_path, video_file, VideoUnavailable, VideoPathError)
+        _check_output("--video", check_video_path, video_file, MissingExtra, VideoPathError)
         if workers > 1 or cluster:
             die(f"--video writes one file from one process: use --workers 1 without --cluster (got "
                 f"--workers {workers}" + (f", --cluster {cluster})" if cluster else ")"))
@@ -180,9 +182,10 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         # A physical trial takes tens of seconds of wall time; a dry-run trial milliseconds.
         trials = 1 if physical else 100
     if plot is not None:  # before the trials: a bad file name must not cost the results
-        from rubikbot.plots import PlotPathError, PlotUnavailable, image_format
+        from rubikbot.extras import MissingExtra
+        from rubikbot.plots import PlotPathError, image_format
 
-        _check_output("--plot", image_format, plot, PlotUnavailable, PlotPathError)
+        _check_output("--plot", image_format, plot, MissingExtra, PlotPathError)
 
     model = _model(robot, table)
     _check_sensing(model, no_errors)

@@ -41,6 +41,7 @@ def study(study_file: str | None, output: str | None, cluster: str | None, worke
     """
     import os
 
+    from rubikbot.extras import MissingExtra
     from rubikbot.study import results as results_mod
 
     if summary_file is not None:
@@ -68,11 +69,11 @@ def study(study_file: str | None, output: str | None, cluster: str | None, worke
     if workers < 1:
         die(f"--workers must be at least 1, got {workers}")
     if cluster is not None:
-        from rubikbot.cluster import ClusterUnavailable, cluster_option
+        from rubikbot.cluster import cluster_option
 
         try:
             cluster = cluster_option(cluster, workers)
-        except (ValueError, ClusterUnavailable) as exc:
+        except (ValueError, MissingExtra) as exc:
             die(str(exc))
     elif workers > (os.cpu_count() or 1):
         from rubikbot.console import warn
@@ -81,7 +82,7 @@ def study(study_file: str | None, output: str | None, cluster: str | None, worke
         workers = os.cpu_count() or 1
     try:
         results_mod.check_path(output)
-    except results_mod.ParquetUnavailable as exc:
+    except MissingExtra as exc:
         die(str(exc))
     except results_mod.ResultsError as exc:
         die(f"-o: {exc}")

@@ -15,6 +15,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from rubikbot.extras import require
+
 CHECK_STEP_RAD = 0.01
 """Largest joint change between two collision checks along a path."""
 PLAN_TIMEOUT_S = 2.0
@@ -22,17 +24,11 @@ SAMPLE_PERIOD_S = 0.1
 """Trajectory samples are at most this far apart in time (plus every path corner)."""
 
 
-class MissingExtra(RuntimeError):
-    """An optional dependency of the `robot` extra is not installed."""
-
-
 def ompl_modules():
     """(ompl.base, ompl.geometric, ompl.util), or MissingExtra naming the extra to install."""
-    try:
-        from ompl import base, geometric, util
-    except ImportError:
-        raise MissingExtra("the arm motion planner needs OMPL: pip install 'rubikbot[robot]'") from None
-    return base, geometric, util
+    modules = [require(f"ompl.{name}", "robot", "the arm motion planner", "OMPL")
+               for name in ("base", "geometric", "util")]
+    return tuple(modules)
 
 
 def densify(path: Sequence[Sequence[float]], step: float = CHECK_STEP_RAD) -> np.ndarray:

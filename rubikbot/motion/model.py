@@ -32,6 +32,13 @@ class RobotModel:
         self._workers = workers
         self._progress = progress
 
+    @classmethod
+    def with_table(cls, profile: Profile, table_kind: str, table: TransitionTable) -> "RobotModel":
+        """A model on a table already at hand (e.g. just validated with progress bars)."""
+        model = cls(profile, table_kind)
+        model.__dict__["table"] = table      # what the cached property would have computed
+        return model
+
     @property
     def name(self) -> str:
         return self.profile.name

@@ -17,9 +17,9 @@ import os
 from pathlib import Path
 from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
+from rubikbot.extras import require
 from rubikbot.motion.plan import KINDS
 
-PARQUET_HINT = "pip install 'rubikbot[parquet]'"
 SUFFIXES = (".csv", ".parquet")
 
 
@@ -63,13 +63,9 @@ class ResultsError(ValueError):
     """A results file that cannot be read or written as one; the message names the file."""
 
 
-class ParquetUnavailable(RuntimeError):
-    """pyarrow is not installed."""
-
-
 def check_path(path: str | os.PathLike) -> str:
     """The format of a results path (csv or parquet); ResultsError for another suffix, or a path
-    that cannot be written; ParquetUnavailable for Parquet without pyarrow."""
+    that cannot be written; MissingExtra for Parquet without pyarrow."""
     from rubikbot.files import output_problem
 
     suffix = Path(path).suffix.lower()
@@ -84,11 +80,10 @@ def check_path(path: str | os.PathLike) -> str:
 
 
 def _pyarrow():
-    try:
-        import pyarrow
-        import pyarrow.parquet  # noqa: F401
-    except ImportError:
-        raise ParquetUnavailable(f"Parquet results need pyarrow: {PARQUET_HINT} (or write .csv)") from None
+    """pyarrow with its parquet module loaded."""
+    require("pyarrow.parquet", "parquet", "Parquet results (or write .csv)", "pyarrow")
+    import pyarrow
+
     return pyarrow
 
 

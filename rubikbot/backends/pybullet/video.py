@@ -14,24 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
+from rubikbot.extras import MissingExtra, require
+
 SUFFIXES = (".mp4", ".gif")
-EXTRA_HINT = "pip install 'rubikbot[video]'"
-
-
-class VideoUnavailable(RuntimeError):
-    """imageio / imageio-ffmpeg are not installed."""
-
-
 class VideoPathError(ValueError):
     """The video file cannot be written there (suffix, directory)."""
 
 
 def _imageio():
-    try:
-        import imageio.v2 as iio
-    except ImportError:
-        raise VideoUnavailable(f"--video needs imageio and imageio-ffmpeg ({EXTRA_HINT})") from None
-    return iio
+    return require("imageio.v2", "video", "--video", "imageio and imageio-ffmpeg")
 
 
 def check_video_path(path: str | Path) -> Path:
@@ -49,12 +40,11 @@ def check_video_path(path: str | Path) -> Path:
         raise VideoPathError(f"{path}: not writable")
     _imageio()
     if path.suffix.lower() == ".mp4":
+        imageio_ffmpeg = require("imageio_ffmpeg", "video", "--video FILE.mp4", "imageio-ffmpeg")
         try:
-            import imageio_ffmpeg
-
             imageio_ffmpeg.get_ffmpeg_exe()
-        except (ImportError, RuntimeError) as exc:
-            raise VideoUnavailable(f"--video FILE.mp4 needs imageio-ffmpeg ({EXTRA_HINT}): {exc}") from None
+        except RuntimeError as exc:
+            raise MissingExtra(f"--video FILE.mp4: imageio-ffmpeg has no ffmpeg: {exc}") from None
     return path
 
 
