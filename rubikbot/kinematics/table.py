@@ -40,6 +40,12 @@ class ValidatedTable(TransitionTable):
         self.joint_limits = arrays["joint_limits"]
         self.continuous_roll = [bool(v) for v in arrays["continuous_roll"]]
 
+    @property
+    def version(self) -> str:
+        from rubikbot.kinematics.validate import validated_version
+
+        return "validated-" + validated_version(self.profile)
+
     def configuration(self, arm: str, gripper_status: int) -> np.ndarray | None:
         """The arm's joint configuration the table stores for a gripper status (None: not valid)."""
         q = self._status_q[ARMS.index(arm), gripper_status, :len(self.joint_names[arm])]

@@ -267,6 +267,11 @@ class TransitionTable:
         self._succ: dict[int, list[Edge]] = {}
         self._keys: dict[int, dict[tuple, int]] = {}
 
+    @property
+    def version(self) -> str:
+        """Identity of the table's contents, for caches derived from it (macro classes, tours)."""
+        return table_version(self.profile)
+
     # -- states --------------------------------------------------------------------------------------
 
     def state(self, orientation: int, left: int, right: int) -> int:

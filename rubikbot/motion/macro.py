@@ -389,12 +389,11 @@ class MacroPlanner:
         return cid_of(yarm, status_grasp(yl if yarm == 0 else yr), AWAY_CLS)
 
     def cache_version(self) -> str:
-        """Hash of what the class tables depend on: the compiled table's definition (robot profile,
-        start state, compiler version), pre-touch, and this module's layout version."""
+        """Hash of what the class tables depend on: the transition table (rules or validated, with
+        its profile), pre-touch, and this module's layout version."""
         from rubikbot.cache import definition_hash
-        from rubikbot.motion.compiler import table_version
 
-        return definition_hash(MACRO_VERSION, table_version(self.table.profile), self.pretouch)
+        return definition_hash(MACRO_VERSION, self.table.version, self.pretouch)
 
     def _build_arrays(self) -> dict:
         """Build every class reachable from the table's start class and pack them into arrays."""

@@ -138,12 +138,9 @@ def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: 
     import numpy as np
 
     from rubikbot.cache import PROFILE_VERSIONS, definition_hash, load_or_build
-    from rubikbot.motion.compiler import table_version
 
     profile = table.profile
-    # the rules table and the validated one of a profile differ (the validated keeps fewer edges)
-    version = definition_hash(table_version(profile), type(table).__name__, table.n_edges, bool(pretouch),
-                              max_nodes, Path(__file__).read_bytes())
+    version = definition_hash(table.version, bool(pretouch), max_nodes, Path(__file__).read_bytes())
     key = (version,)
     steps = _TOURS.get(key)
     if steps is not None:
