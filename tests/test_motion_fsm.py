@@ -142,3 +142,50 @@ def test_validator_checks_reorient_orientation():
     good = table.action(s, edge.edge)
     assert table.find(s, good) == edge.edge
     assert table.find(s, dataclasses.replace(good, orientation="UF")) is None
+
+
+def _without(table, drop):
+    """A copy of `table` without the configuration edges `drop(edge id)` names."""
+    import numpy as np
+
+    from rubikbot.motion.compiler import TransitionTable
+
+    a = table.arrays
+    keep = np.array([not drop(e) for e in range(table.n_edges)])
+    counts = np.add.reduceat(keep.astype(np.int64), a["offsets"][:-1]) if table.n_edges else []
+    # reduceat gives the sum from each offset to the next; a configuration without edges repeats
+    counts = np.where(np.diff(a["offsets"]) == 0, 0, counts)
+    arrays = {k: (v[keep] if v.shape[:1] == (table.n_edges,) else v) for k, v in a.items()}
+    arrays["offsets"] = np.concatenate([[0], np.cumsum(counts)]).astype(a["offsets"].dtype)
+    return TransitionTable(table.profile, arrays)
+
+
+@pytest.fixture(scope="module")
+def far_face_model():
+    """The PR2 rules table without any turn of the face pointing away from the robot (+x), the way
+    the real PR2's validated table has none (its wrist cannot point back at it)."""
+    from rubikbot.motion.compiler import K_TURN
+    from rubikbot.motion.model import RobotModel
+
+    t = MODEL.table
+    c = t.columns
+    table = _without(t, lambda e: c.kind[e] == K_TURN and c.direction[e] == 0)
+    return RobotModel.with_table(MODEL.profile, "rules", table)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.sampled_from(ALL_MOVES), min_size=1, max_size=12))
+def test_fsm_reorients_for_a_face_no_turner_reaches(far_face_model, moves):
+    """Constraint 3 gives way only where the table cannot turn a face where it lies: the plan is
+    valid on the sparser table, and a face that lay at +x was brought elsewhere by a reorientation."""
+    cube = Cube.solved().apply(invert_moves(moves))
+    plan = FSM(far_face_model, cube, moves)
+    validate(plan, far_face_model)
+    assert plan.turns == tuple(str(m) for m in moves)
+    if any(m.face == "B" for m in moves):       # B lies at +x in the PR2's start orientation
+        assert any(a.kind == "reorient" for a in plan.actions)
+
+
+def test_fsm_on_the_rules_table_never_reorients():
+    cube, turns, scramble = scrambled(11)
+    assert not any(a.kind == "reorient" for a in FSM(MODEL, cube, turns).actions)

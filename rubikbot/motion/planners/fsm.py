@@ -4,23 +4,32 @@ Constraints 1-4 of the paper, exactly:
 1. after each face turn the turning gripper returns to its home pose;
 2. one gripper holds two layers (one of the profile's `fsm` holder grasps, Fig. 2) while the other
    turns one face gripping it at its centre (depth 1, span C) and rolling its wrist;
-3. the cube keeps its orientation with respect to the holder (no reorientation);
+3. the cube keeps its orientation with respect to the holder (no reorientation) — unless the table
+   cannot turn a face where it lies: a robot whose arms cannot reach a face in the working pose (the
+   real PR2 cannot grip the face pointing away from it, docs/kinematics.md) first takes the cheapest
+   way, in the table, to an orientation where it can (a sole holder's reorientation, with any
+   handoffs it needs);
 4. the faces listed under `fsm.left.faces` (F, B, R for the PR2) are turned while the left gripper
    holds, the others (U, D, L) while the right holds.
 A handoff (the free gripper takes the cube on a holder grasp, the other lets go and goes home) is
 inserted when the next face belongs to the other arm; a regrasp (the free gripper holds the cube for a
 moment while the holder moves to another of its grasp points) when the holder's current grasp does not
-allow the next turn. Each primitive is looked up in the compiled table, so the plan is valid by
-construction; `validate` checks it again.
+allow the next turn. Which grasps the constraints leave is the paper's rule; whether the robot can
+take each of them is the table's: every grasp is chosen only if the whole programme of primitives it
+leads to (the turner's trip, turn and way home; a handoff; a regrasp) is in the table — the rules
+table or the kinematically validated one — so the plan is valid by construction, and `validate`
+checks it again.
 """
 
 from __future__ import annotations
 
-from typing import Iterable
+import heapq
+from typing import Callable, Iterable, NamedTuple
 
 from rubikbot.cube import Cube, Move, MoveLike, parse_moves
 from rubikbot.motion import rules
-from rubikbot.motion.compiler import AWAY, CLOSED, TransitionTable, status_grasp, status_mode
+from rubikbot.motion.compiler import (AWAY, CLOSED, K_APPROACH, K_PRETOUCH, K_TURN, TransitionTable, status,
+                                      status_grasp, status_mode)
 from rubikbot.motion.grasps import GRASPS, Grasp
 from rubikbot.motion.orientation import normal_of
 from rubikbot.motion.plan import GRIPPERS, Action, Plan
@@ -33,57 +42,124 @@ OPTIONS = frozenset({"max_length", "timeout"})
 TURN_ANGLES = {1: (90,), 3: (-90,), 2: (180, -180)}
 
 
+class Step(NamedTuple):
+    """One primitive of the FSM's programme, before it is looked up in the table."""
+
+    arm: int
+    kind: str
+    grasp: Grasp | None = None
+    angle: int | None = None
+    face: str | None = None
+
+
 class _Builder:
+    """The plan being built: the table state it has reached and its actions."""
+
     def __init__(self, table: TransitionTable, pretouch: bool) -> None:
         self.table = table
         self.state = table.start_state
         self.pretouch = pretouch
         self.actions: list[Action] = []
 
-    def status(self, arm: int) -> int:
-        return self.table.split(self.state)[1 + arm]
+    def status(self, arm: int, state: int | None = None) -> int:
+        return self.table.split(self.state if state is None else state)[1 + arm]
 
-    def grasp(self, arm: int) -> Grasp | None:
-        g = status_grasp(self.status(arm))
+    def grasp(self, arm: int, state: int | None = None) -> Grasp | None:
+        g = status_grasp(self.status(arm, state))
         return GRASPS[g] if g >= 0 else None
 
-    def can(self, arm: int, kind: str, grasp: Grasp | None = None, angle: int | None = None,
-            face: str | None = None, state: int | None = None) -> int | None:
-        probe = Action(GRIPPERS[arm], kind, grasp.id if grasp else None, face, angle)
-        return self.table.find(self.state if state is None else state, probe)
+    def holding(self, arm: int, grasp: Grasp, state: int | None = None) -> int | None:
+        """The state (in the orientation of `state`, default the current one) with `arm` alone
+        holding on `grasp` and the other gripper at home; None if the table has no such state."""
+        o = self.orientation(state)
+        held = status(CLOSED, grasp.index)
+        try:
+            return self.table.state(o, *((held, AWAY) if arm == 0 else (AWAY, held)))
+        except KeyError:
+            return None
 
-    def do(self, arm: int, kind: str, grasp: Grasp | None = None, angle: int | None = None,
-           face: str | None = None) -> None:
-        if kind == "approach" and self.pretouch:
-            self.do(arm, "pretouch", grasp)
-        e = self.can(arm, kind, grasp, angle, face)
-        if e is None:
-            raise PlannerError(f"the robot profile does not allow {GRIPPERS[arm]} {kind} "
-                               f"{grasp.id if grasp else ''} from [{self.table.describe(self.state)}]")
-        self.actions.append(self.table.action(self.state, e))
-        self.state, _ = self.table.next_state(self.state, e)
+    def _edges(self, steps: list[Step], state: int) -> tuple[list[tuple[int, int]], Step | None]:
+        """The (state, edge) pairs the steps take from `state`, and the first step the table lacks."""
+        taken = []
+        for step in steps:
+            for s in ([step._replace(kind="pretouch")] if step.kind == "approach" and self.pretouch else []) + [step]:
+                e = self.table.find(state, Action(GRIPPERS[s.arm], s.kind, s.grasp.id if s.grasp else None,
+                                                  s.face, s.angle))
+                if e is None:
+                    return taken, s
+                taken.append((state, e))
+                state, _ = self.table.next_state(state, e)
+        return taken, None
 
-    # -- macros --------------------------------------------------------------------------------------
+    def end_state(self, steps: list[Step], state: int | None = None) -> int | None:
+        """Where the steps lead from `state` (default: the current one); None if the table lacks one."""
+        state = self.state if state is None else state
+        taken, missing = self._edges(steps, state)
+        if missing is not None:
+            return None
+        return self.table.next_state(*taken[-1])[0] if taken else state
 
-    def go_to(self, arm: int, grasp: Grasp) -> None:
-        """Bring an open gripper from home (or a pre-grasp) to `grasp` and close it."""
-        if self.status(arm) == AWAY:
-            self.do(arm, "transit", grasp)
-        elif status_grasp(self.status(arm)) != grasp.index:
-            self.do(arm, "reposition", grasp)
-        self.do(arm, "approach", grasp)
-        self.do(arm, "close", grasp)
+    def do(self, steps: list[Step]) -> None:
+        taken, missing = self._edges(steps, self.state)
+        if missing is not None:
+            raise PlannerError(f"the robot profile does not allow {GRIPPERS[missing.arm]} {missing.kind} "
+                               f"{missing.grasp.id if missing.grasp else ''} from [{self.table.describe(self.state)}]")
+        for state, e in taken:
+            self.actions.append(self.table.action(state, e))
+            self.state, _ = self.table.next_state(state, e)
 
-    def release(self, arm: int, home: bool = True) -> None:
-        g = self.grasp(arm)
-        self.do(arm, "open", g)
-        self.do(arm, "retreat", g)
-        if home:
-            self.do(arm, "transit", None)
+    def orientation(self, state: int | None = None) -> int:
+        return self.table.split(self.state if state is None else state)[0]
 
+    def cheapest_way(self, goal: Callable[[int], bool]) -> list[Step] | None:
+        """The cheapest steps without a face turn from the current state to a state `goal` accepts
+        (Dijkstra over the table; pre-touch priced where it is on); None if no such state is reachable."""
+        t = self.table
+        extra = t.pretouch_s if self.pretouch else 0.0
+        best = {self.state: 0.0}
+        back: dict[int, tuple[int, int]] = {}
+        heap = [(0.0, self.state)]
+        while heap:
+            cost, s = heapq.heappop(heap)
+            if cost > best[s]:
+                continue
+            if goal(s):
+                edges = []
+                while s in back:
+                    s, e = back[s]
+                    edges.append((s, e))
+                return [self._step(state, e) for state, e in reversed(edges)]
+            for e in t.successors(s):
+                if e.kind in (K_TURN, K_PRETOUCH):
+                    continue
+                c = cost + e.duration + (extra if e.kind == K_APPROACH else 0.0)
+                if c < best.get(e.target, float("inf")):
+                    best[e.target] = c
+                    back[e.target] = (s, e.edge)
+                    heapq.heappush(heap, (c, e.target))
+        return None
 
-def _compatible(a: Grasp, b: Grasp | None) -> bool:
-    return b is None or not rules.collides(a, b)
+    def _step(self, state: int, e: int) -> Step:
+        a = self.table.action(state, e)
+        grasp = next(g for g in GRASPS if g.id == a.grasp) if a.grasp else None
+        return Step(GRIPPERS.index(a.gripper), a.kind, grasp, a.angle, a.face)
+
+    # -- programmes ----------------------------------------------------------------------------------
+
+    def go_to(self, arm: int, grasp: Grasp, state: int | None = None) -> list[Step]:
+        """An open gripper from home (or a pre-grasp) to `grasp`, closed on it."""
+        now = self.status(arm, state)
+        if now == AWAY:
+            steps = [Step(arm, "transit", grasp)]
+        elif status_grasp(now) != grasp.index:
+            steps = [Step(arm, "reposition", grasp)]
+        else:
+            steps = []
+        return steps + [Step(arm, "approach", grasp), Step(arm, "close", grasp)]
+
+    def release(self, arm: int, grasp: Grasp, home: bool = True) -> list[Step]:
+        """The closed gripper lets go of `grasp`, retreats and (with `home`) goes home."""
+        return [Step(arm, "open", grasp), Step(arm, "retreat", grasp)] + ([Step(arm, "transit")] if home else [])
 
 
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
@@ -104,7 +180,6 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     arm_of = {f: GRIPPERS.index(arm) for arm, spec in profile.fsm.items() for f in spec.faces}
     holders = {GRIPPERS.index(arm): [GRASPS[g] for g in spec.grasps] for arm, spec in profile.fsm.items()}
     rl = profile.rules
-    orientation = profile.start.orientation
     b = _Builder(table, pretouch)
     start_holders = [a for a in (0, 1) if status_mode(b.status(a)) == CLOSED]
     if len(start_holders) != 1:
@@ -116,27 +191,41 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
                 return angle
         raise PlannerError(f"the profile allows no wrist roll for {move}")
 
-    def turner_for(holder: Grasp, turner_arm: int, n: int, angle: int) -> Grasp | None:
+    def turn_steps(state: int, turner_arm: int, g: Grasp, move: Move) -> list[Step]:
+        holder_grasp = b.grasp(1 - turner_arm, state)
+        assert holder_grasp is not None
+        return (b.go_to(turner_arm, g, state) + [Step(turner_arm, "turn", g, angle_for(move), move.face)]
+                + b.release(turner_arm, g.rolled(angle_for(move))))
+
+    def turner_for(state: int, turner_arm: int, move: Move) -> Grasp | None:
+        """The first turner grasp (constraint 2) whose trip, turn and way home the table has."""
+        n = normal_of(b.orientation(state), move.face)
         for g in GRASPS:
-            if (rules.can_turn(g, n, rl) and rules.turn_pair_ok(holder, g, n, rl)
-                    and not rules.collides(holder, g.rolled(angle))
-                    and profile.arms[turner_arm].reaches(g)):
+            if rules.can_turn(g, n, rl) and b.end_state(turn_steps(state, turner_arm, g, move), state) is not None:
                 return g
         return None
 
-    def serves(g: Grasp, move: Move, arm: int) -> bool:
-        n = normal_of(orientation, move.face)
-        return rules.can_hold_for_turn(g, n) and turner_for(g, 1 - arm, n, angle_for(move)) is not None
+    def serves(g: Grasp, move: Move, arm: int, state: int | None = None) -> bool:
+        if not rules.can_hold_for_turn(g, normal_of(b.orientation(state), move.face)):
+            return False
+        held = b.holding(arm, g, state)
+        return held is not None and turner_for(held, 1 - arm, move) is not None
+
+    def ready(move: Move) -> Callable[[int], bool]:
+        """Whether in a state the move's holder arm holds alone, on a grasp that serves the move in
+        that state's orientation, and the other gripper is at home."""
+        arm = arm_of[move.face]
+
+        def goal(s: int) -> bool:
+            held, free = b.status(arm, s), b.status(1 - arm, s)
+            if status_mode(held) != CLOSED or free != AWAY:
+                return False
+            return serves(GRASPS[status_grasp(held)], move, arm, s)
+        return goal
 
     for i, move in enumerate(moves):
         holder_arm = arm_of[move.face]
-        other = 1 - holder_arm
-        n = normal_of(orientation, move.face)
-        current_holder = next(a for a in (0, 1) if status_mode(b.status(a)) == CLOSED)
         candidates = [g for g in holders[holder_arm] if serves(g, move, holder_arm)]
-        if not candidates:
-            raise PlannerError(f"no fsm holder grasp of the {GRIPPERS[holder_arm]} arm allows turning "
-                               f"{move.face}")
         # prefer the grasp that also serves the most of the following turns of this holder
         upcoming = []
         for m in moves[i + 1:]:
@@ -152,64 +241,75 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
                 count += 1
             return count
 
-        held = b.grasp(current_holder)
-        assert held is not None
-        if current_holder == holder_arm:
-            if held not in candidates:
-                _regrasp(b, profile, holders, holder_arm, max(candidates, key=lookahead))
-        else:
-            fitting = [g for g in candidates if _compatible(g, held)]
-            if fitting:
-                b.go_to(holder_arm, max(fitting, key=lookahead))   # handoff
-                b.release(current_holder)
-            else:
-                # every holder grasp collides with the current one: hand over on an intermediate
-                # grasp of the new holder, then regrasp it
-                via = _helper_grasp(profile, holders, holder_arm, held, None)
-                if via is None:
-                    raise PlannerError(f"no grasp for the {GRIPPERS[holder_arm]} arm to take the cube "
-                                       f"from {held.id}")
-                b.go_to(holder_arm, via)
-                b.release(current_holder)
-                _regrasp(b, profile, holders, holder_arm, max(candidates, key=lookahead))
-        holder = b.grasp(holder_arm)
-        assert holder is not None
-        angle = angle_for(move)
-        turner = turner_for(holder, other, n, angle)
+        steps = _paper_programme(b, profile, holders, holder_arm, sorted(candidates, key=lookahead, reverse=True))
+        if steps is None:
+            # the paper's handoff and regrasp cannot bring a serving grasp here (the face lies where
+            # no turner reaches it, or the table lacks a step): the cheapest way the table has
+            steps = b.cheapest_way(ready(move))
+            if steps is None:
+                raise PlannerError(f"the robot's table offers no way to turn {move.face} from "
+                                   f"[{table.describe(b.state)}]")
+        b.do(steps)
+        turner = turner_for(b.state, 1 - holder_arm, move)
         assert turner is not None
-        b.go_to(other, turner)
-        b.do(other, "turn", turner, angle=angle, face=move.face)
-        b.release(other)                         # constraint 1: back home after the turn
+        b.do(turn_steps(b.state, 1 - holder_arm, turner, move))   # constraint 1: back home after the turn
 
     facelets = cube.facelets if cube is not None else None
     return Plan(planner="fsm", robot=profile.name, turns=tuple(str(m) for m in moves),
                 actions=tuple(b.actions), scramble=scramble, facelets=facelets)
 
 
-def _regrasp(b: _Builder, profile, holders, arm: int, target: Grasp) -> None:
-    """The holder `arm` moves to `target` while the other hand holds the cube for a moment."""
-    other = 1 - arm
-    held = b.grasp(arm)
-    assert held is not None
-    helper = _helper_grasp(profile, holders, other, held, target)
-    if helper is None:
-        raise PlannerError(f"no grasp for the {GRIPPERS[other]} arm to hold the cube while the "
-                           f"{GRIPPERS[arm]} regrasps from {held.id} to {target.id}")
-    b.go_to(other, helper)         # the free hand holds for a moment,
-    b.release(arm, home=False)     # the holder lets go, moves and closes again,
-    b.go_to(arm, target)
-    b.release(other)               # and the helper returns home
-
-
-def _helper_grasp(profile, holders, arm: int, held: Grasp, target: Grasp | None) -> Grasp | None:
-    """A grasp for `arm` that holds the cube alone and collides with neither `held` nor `target`."""
-    rl = profile.rules
+def _sole_holds(profile, holders, arm: int) -> list[Grasp]:
+    """The grasps `arm` may hold the cube alone on: its fsm holder grasps first, then the others."""
     preferred = holders.get(arm, [])
-    pool = preferred + [g for g in GRASPS if g not in preferred]
-    for g in pool:
-        if not profile.arms[arm].reaches(g) or not rules.holds_alone(g, rl):
+    return [g for g in preferred + [g for g in GRASPS if g not in preferred]
+            if rules.holds_alone(g, profile.rules)]
+
+
+def _regrasp_steps(b: _Builder, arm: int, helper: Grasp, target: Grasp, state: int | None = None) -> list[Step]:
+    """The free hand holds on `helper` for a moment while the holder `arm` lets go, moves to `target`
+    and closes again; then the helper returns home."""
+    held = b.grasp(arm, state)
+    assert held is not None
+    other = 1 - arm
+    return (b.go_to(other, helper, state) + b.release(arm, held, home=False)
+            + [Step(arm, "reposition", target), Step(arm, "approach", target), Step(arm, "close", target)]
+            + b.release(other, helper))
+
+
+def _regrasp(b: _Builder, profile, holders, arm: int, target: Grasp, state: int | None = None) -> list[Step] | None:
+    """The holder `arm` moves to `target` while the other hand holds the cube for a moment (the
+    first helper grasp the table allows); None if none does."""
+    for helper in _sole_holds(profile, holders, 1 - arm):
+        steps = _regrasp_steps(b, arm, helper, target, state)
+        if b.end_state(steps, state) is not None:
+            return steps
+    return None
+
+
+def _paper_programme(b: _Builder, profile, holders, arm: int, candidates: list[Grasp]) -> list[Step] | None:
+    """The paper's way to have `arm` hold on one of `candidates` (in order of preference): stay, regrasp,
+    hand over, or hand over on an intermediate grasp and regrasp; None if the table allows none."""
+    if not candidates:
+        return None
+    current = next(a for a in (0, 1) if status_mode(b.status(a)) == CLOSED)
+    held = b.grasp(current)
+    assert held is not None
+    if current == arm:
+        return [] if held in candidates else _regrasp(b, profile, holders, arm, candidates[0])
+    for g in candidates:
+        handoff = b.go_to(arm, g) + b.release(current, held)
+        if b.end_state(handoff) is not None:
+            return handoff
+    # no holder grasp can take the cube from the current one: hand over on an intermediate grasp
+    # of the new holder, then regrasp it
+    for via in _sole_holds(profile, holders, arm):
+        handoff = b.go_to(arm, via) + b.release(current, held)
+        after = b.end_state(handoff)
+        if after is None:
             continue
-        if rules.collides(g, held) or (target is not None and rules.collides(g, target)):
-            continue
-        return g
+        for target in candidates:
+            regrasp = _regrasp(b, profile, holders, arm, target, after)
+            if regrasp is not None:
+                return handoff + regrasp
     return None
