@@ -127,16 +127,30 @@ def _discard(path: Path, problem: object) -> None:
         pass
 
 
+class DamagedEntry(ValueError):
+    """A table file that is not one, is truncated, or fails its checksum."""
+
+
 def load(name: str, version: str, prepare: Callable[[Arrays], T] | None = None) -> T | Arrays | None:
     """The cached arrays, or None if absent; a corrupt entry warns, is removed, and gives None.
     With `prepare`, the result is `prepare(arrays)`, computed while the data is hashed (hashlib
     releases the GIL), so that checking the entry adds little to a load; it is thrown away if the
     hash does not match."""
-    import json
-
     path = entry_path(name, version)
     if not path.exists():
         return None
+    try:
+        return read_file(path, prepare)
+    except DamagedEntry as exc:
+        _discard(path, exc.args[0])
+        return None
+
+
+def read_file(path: Path, prepare: Callable[[Arrays], T] | None = None) -> T | Arrays:
+    """The arrays of one table file (`load` without the cache folder: e.g. a table shipped in the
+    package); DamagedEntry if it is not a whole, intact table file."""
+    import json
+
     try:
         with open(path, "rb") as fh:
             if fh.read(len(MAGIC)) != MAGIC:
@@ -152,8 +166,7 @@ def load(name: str, version: str, prepare: Callable[[Arrays], T] | None = None) 
             arrays[e["name"]] = chunk.view(np.dtype(e["dtype"])).reshape(e["shape"])
         expected = header["checksum"]
     except Exception as exc:  # truncated file, bad header, ...
-        _discard(path, exc)
-        return None
+        raise DamagedEntry(exc) from None
     with ThreadPoolExecutor(max_workers=1) as pool:
         digest = pool.submit(_checksum, arrays)
         try:
@@ -161,8 +174,7 @@ def load(name: str, version: str, prepare: Callable[[Arrays], T] | None = None) 
         finally:
             matches = digest.result() == expected
     if not matches:
-        _discard(path, "checksum mismatch")
-        return None
+        raise DamagedEntry("checksum mismatch")
     return result
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -151,12 +151,18 @@ class ArmIK:
             q = np.clip(q + step, self.lower, self.upper)
         return q
 
-    def solve(self, target: ToolPose, seeds: Sequence[Sequence[float]]) -> np.ndarray | None:
-        """A configuration within limits that puts the tool at `target`, trying the seeds in order
-        (the first that converges wins); None if none does."""
+    def solve(self, target: ToolPose, seeds: Sequence[Sequence[float]],
+              accept: Callable[[np.ndarray], bool] | None = None) -> np.ndarray | None:
+        """A configuration within limits that puts the tool at `target`, trying the seeds in order:
+        the first that converges and that `accept` takes (e.g. free of the robot's body) wins, else
+        the first that converges; None if none does."""
+        first = None
         for seed in seeds:
             s = np.clip(np.asarray(seed, dtype=float), self.lower, self.upper)
             q = self._refine(self._pybullet_ik(target, s), target)
             if self.within_limits(q) and self.error(q, target).within():
-                return q
-        return None
+                if accept is None or accept(q):
+                    return q
+                if first is None:
+                    first = q
+        return first

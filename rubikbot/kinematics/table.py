@@ -1,7 +1,8 @@
 """The validated transition table: cached, loaded, and read back as trajectories for plans.
 
 `validated_table(profile)` returns a `motion.compiler.TransitionTable` built from the validated
-arrays (loaded from the cache in well under a second, else validated and cached);
+arrays (loaded from the cache or from the tables shipped for the bundled profiles in well under a
+second, else validated and cached);
 `ValidatedTable.trajectory(e)` gives the arm trajectory of configuration edge e; `attach_trajectories`
 puts every arm action's trajectory into a plan, and the plan's cube pose.
 """
@@ -9,7 +10,8 @@ puts every arm action's trajectory into a plan, and the plan's cube pose.
 from __future__ import annotations
 
 import json
-import math
+import warnings
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -78,12 +80,33 @@ class ValidatedTable(TransitionTable):
                           positions=tuple(tuple(row) for row in pos.tolist()))
 
 
+SHIPPED = Path(__file__).parent / "shipped"
+"""Validated tables of the bundled profiles, shipped in the package (`rubikbot tables validate`
+writes one into the cache; docs/kinematics.md, "The shipped table")."""
+
+
+def shipped_path(profile: Profile) -> Path:
+    """Where the package would hold the profile's validated table (it exists only for a bundled
+    profile left unchanged, validated by this version of the validator)."""
+    from rubikbot.kinematics.validate import cache_name, validated_version
+
+    return SHIPPED / f"{cache_name(profile)}-{validated_version(profile)}.tables"
+
+
 def load_cached(profile: Profile) -> ValidatedTable | None:
-    """The validated table if it is in the cache (fast), else None."""
+    """The validated table if it is in the cache or shipped in the package (fast), else None."""
     from rubikbot import cache
     from rubikbot.kinematics.validate import cache_name, validated_version
 
     arrays = cache.load(cache_name(profile), validated_version(profile))
+    if arrays is None:
+        shipped = shipped_path(profile)
+        if shipped.exists():
+            try:
+                arrays = cache.read_file(shipped)
+            except cache.DamagedEntry as exc:
+                warnings.warn(f"the shipped table {shipped} is damaged ({exc}); validating again",
+                              cache.CacheWarning, stacklevel=2)
     return None if arrays is None else ValidatedTable(profile, arrays)
 
 

@@ -40,7 +40,9 @@ import numpy as np
 from rubikbot.motion.grasps import GRASPS, N_GRASPS, Grasp
 from rubikbot.motion.profile import ARMS, Arm, Profile, load_profile
 
-VALIDATOR_VERSION = 3
+VALIDATOR_VERSION = 4
+IK_SEEDS = 24
+"""Random IK seeds per grasp beside the home configuration and the heading's first solution."""
 REASONS = ("kept", "no_ik", "collision", "no_path")
 AWAY = 0
 PRE, AT, CLOSED = 1, 2, 3
@@ -117,8 +119,14 @@ class Worker:
         handle = self.robot.arm(arm)
         spec = self.kin.arm(arm)
         rng = np.random.default_rng(ARMS.index(arm) + 1)
-        seeds = [np.array(handle.home)] + [rng.uniform(handle.lower, handle.upper) for _ in range(12)]
+        seeds = [np.array(handle.home)] + [rng.uniform(handle.lower, handle.upper) for _ in range(IK_SEEDS)]
         offsets = approach_offsets(self.kin, self.profile.pretouch)
+        body = self.body_scene(arm)
+
+        def clear(q: np.ndarray) -> bool:
+            """Closed on the cube at q, the arm touches neither the robot's body nor (but with its
+            pads) the cube: of several IK branches, one that does not is kept."""
+            return not body.check(q, handle.gripper_closed, contact=True).static
         contact: dict[int, np.ndarray | None] = {}
         # per heading: the two-layer centre grasp first, the others seeded from it, so that grasps of
         # one heading share an IK branch (short repositions between them)
@@ -134,7 +142,7 @@ class Worker:
                     g = Grasp.make(heading, roll, depth, span)
                     if g.index not in contact:
                         first = [base] if base is not None else []
-                        contact[g.index] = ik.solve(tool_pose(self.kin, spec, g), first + seeds)
+                        contact[g.index] = ik.solve(tool_pose(self.kin, spec, g), first + seeds, accept=clear)
                     q = contact[g.index]
                     if q is not None and base is None:
                         base = q
@@ -177,6 +185,17 @@ class Worker:
         return ik.solve(target, [q])
 
     # scenes --------------------------------------------------------------------------------------
+
+    def body_scene(self, arm: str):
+        """The collision scene of `arm` against the robot's body and the cube only."""
+        from rubikbot.kinematics.robot import load_robot
+        from rubikbot.kinematics.scene import CollisionScene
+
+        key = "body-" + arm
+        sc = self._scenes.get(key)
+        if sc is None:
+            sc = self._scenes[key] = CollisionScene(load_robot(self.kin), arm, [])
+        return sc
 
     def scene(self, arm: str):
         """The collision scene of `arm` with the other arm at home and closed on each grasp it
@@ -395,11 +414,12 @@ class FaceUnreachable(RuntimeError):
 
 
 def urdf_digest(profile: Profile) -> str:
-    """A hash of every URDF file the kinematics section loads (meshes change with their URDF's name)."""
+    """A hash of every URDF file the kinematics section loads, and of its SRDF (meshes change with
+    their URDF's name)."""
     kin = profile.kinematics
     assert kin is not None
     h = hashlib.sha256()
-    for path in [kin.urdf, *(a.urdf for a in kin.arms)]:
+    for path in [kin.urdf, kin.srdf, *(a.urdf for a in kin.arms)]:
         if path is not None:
             h.update(Path(path).read_bytes())
     return h.hexdigest()[:16]

@@ -170,11 +170,12 @@ class Kinematics:
         return self.arms[ARMS.index(name)]
 
     def definition(self) -> str:
-        """Canonical text of everything that shapes the validated table (with the URDF files' hash
-        added by the cache key)."""
+        """Canonical text of everything that shapes the validated table. Files are named by their
+        file name only (the cache key adds a hash of their contents), so that the key does not
+        depend on where the package is installed."""
         def plain(v: Any) -> Any:
             if isinstance(v, Path):
-                return str(v)
+                return v.name
             if isinstance(v, Mapping):
                 return {str(k): plain(x) for k, x in sorted(v.items())}
             if isinstance(v, tuple):
