@@ -1,10 +1,11 @@
 """Benchmark: the kinematically validated PR2 table and the planners on it, against the rules table.
 
-    python benchmarks/kinematics_validation.py [--cold] [--workers 2] [--states 100] [--joint-states 20]
-                                               [--robot FILE] [--time-budget 1]
+    python benchmarks/kinematics_validation.py [--cold] [--ship] [--workers 2] [--states 100]
+                                               [--joint-states 20] [--robot FILE] [--time-budget 1]
 
 Prints: the cold validation time (with --cold: validated from scratch in a temporary cache folder,
-then copied into the real cache), the warm load time, what validation removed and added against the
+then copied into the real cache; with --ship also into the package's shipped tables, replacing the
+profile's older ones), the warm load time, what validation removed and added against the
 rules, the IK round-trip error of every kept pose, and for FSM / sequential-optimal (on --states
 random states) and joint (on --joint-states) the median motions and minutes per 20 face turns with
 pre-touch, on the rules table and on the validated table, with the joint/FSM and
@@ -31,6 +32,7 @@ def per20(plans):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cold", action="store_true", help="validate from scratch (minutes)")
+    ap.add_argument("--ship", action="store_true", help="with --cold: put the table into the package")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--states", type=int, default=100)
     ap.add_argument("--joint-states", type=int, default=20)
@@ -68,6 +70,15 @@ def main() -> None:
             dst = cache.entry_path(cache_name(profile), validated_version(profile))
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(src, dst)
+            if args.ship:
+                from rubikbot.kinematics.table import shipped_path
+
+                target = shipped_path(profile)
+                target.parent.mkdir(exist_ok=True)
+                for old in target.parent.glob(f"{cache_name(profile)}-*.tables"):
+                    old.unlink()
+                shutil.copyfile(src, target)
+                print(f"shipped: {target}")
         print(f"cold validation: {cold:.0f} s with {args.workers} workers ({os.cpu_count()} CPUs; other work "
               f"running beside)")
     else:

@@ -1,6 +1,6 @@
-"""A validated PR2 table (grasps of three headings, so that it builds in a few minutes; not cached):
-an independent replay of trajectories in pybullet, IK round trips of the kept poses, trajectories
-attached to a plan, and the validation report."""
+"""The validated PR2 table shipped in the package: an independent replay of its trajectories in
+pybullet, IK round trips of the kept poses, trajectories attached to a plan, the validation report,
+and a validation from scratch of one heading (so that it runs in about a minute) agreeing with it."""
 
 from __future__ import annotations
 
@@ -13,19 +13,26 @@ from rubikbot.motion.plan import ARM_TRAJECTORY_KINDS, Plan
 from rubikbot.motion.profile import load_profile
 
 
-HEADINGS = (2, 3, 4)   # +y, -y, +z: both arms' side grasps and the grasps from above
+@pytest.fixture(scope="module")
+def pr2_table(tmp_path_factory, monkeypatch_module):
+    """The shipped table, read from the package (an empty cache folder: not a cached copy)."""
+    from rubikbot.kinematics.table import load_cached, shipped_path
+
+    monkeypatch_module.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
+    profile = load_profile()
+    assert shipped_path(profile).exists(), (
+        "the shipped validated PR2 table is missing or stale for this validator and profile: "
+        "rebuild it with `python benchmarks/kinematics_validation.py --cold --ship`")
+    table = load_cached(profile)
+    assert table is not None
+    return table
 
 
 @pytest.fixture(scope="module")
-def pr2_table():
-    import os
-
-    from rubikbot.kinematics.table import ValidatedTable
-    from rubikbot.kinematics.validate import run_validation
-
-    profile = load_profile()
-    run = run_validation(profile, workers=os.cpu_count() or 1, headings=HEADINGS)
-    return ValidatedTable(profile, run.arrays)
+def monkeypatch_module():
+    mp = pytest.MonkeyPatch()
+    yield mp
+    mp.undo()
 
 
 class Replay:
@@ -200,8 +207,7 @@ def test_validation_report(pr2_table):
 
 
 def test_a_plan_on_the_validated_table_carries_chained_trajectories(pr2_table, tmp_path):
-    """A walk of 60 random transitions from the start (no face turns in this partial table), made
-    into a plan: every arm action gets its trajectory, each starting where that arm's previous one
+    """A walk of 60 random transitions from the start (no face turns), made into a plan: every arm action gets its trajectory, each starting where that arm's previous one
     ended; the document round-trips with them and the cube pose."""
     from rubikbot.kinematics.table import attach_trajectories
     from rubikbot.motion.compiler import K_PRETOUCH, K_TURN
@@ -233,3 +239,27 @@ def test_a_plan_on_the_validated_table_carries_chained_trajectories(pr2_table, t
     for name in ("p.json", "p.yaml"):
         plan.save(tmp_path / name)
         assert Plan.load(tmp_path / name) == plan
+
+
+def test_one_heading_validated_from_scratch_agrees_with_the_shipped_table(pr2_table):
+    """The validator run now on the grasps of one heading (+z, from above) keeps, of every
+    configuration both tables know, the same joint configuration as the shipped table: the shipped
+    file is what this code computes."""
+    from rubikbot.kinematics.table import ValidatedTable
+    from rubikbot.kinematics.validate import run_validation
+    from rubikbot.motion.grasps import GRASPS
+
+    profile = load_profile()
+    small = ValidatedTable(profile, run_validation(profile, workers=1, headings=(4,)).arrays)
+    compared = 0
+    for arm in ("left", "right"):
+        for g in GRASPS:
+            if g.heading != 4:
+                continue
+            for mode in (1, 2):
+                mine, shipped = small.configuration(arm, 3 * g.index + mode), pr2_table.configuration(arm, 3 * g.index + mode)
+                assert (mine is None) == (shipped is None), (arm, g.id, mode)
+                if mine is not None:
+                    assert mine == pytest.approx(shipped, abs=1e-9), (arm, g.id, mode)
+                    compared += 1
+    assert compared >= 20

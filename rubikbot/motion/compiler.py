@@ -363,6 +363,26 @@ class TransitionTable:
         Matches gripper, kind, grasp and angle; for turns the face must be the cube face at the turned
         world face in this state's orientation. Durations are not compared here.
         """
+        try:
+            arm = GRIPPERS.index(action.gripper)
+            grasp = -1 if action.grasp is None else GRASPS_BY_ID[action.grasp]
+        except (ValueError, KeyError):
+            return None
+        e = self.find_edge(state, arm, KIND[action.kind], grasp, action.angle, action.face)
+        if e is None:
+            return None
+        if action.kind == "reorient" and action.orientation is not None:
+            from rubikbot.motion.orientation import ORIENTATION_NAMES
+
+            nxt, _ = self.next_state(state, e)
+            if ORIENTATION_NAMES[nxt // self.n_configs] != action.orientation.upper():
+                return None
+        return e
+
+    def find_edge(self, state: int, arm: int, kind: int, grasp: int, angle: int | None = None,
+                  face: str | None = None) -> int | None:
+        """`find` by numbers: gripper index, kind index (`KIND`), grasp index (-1: none), the angle
+        of a turn or reorientation, and a turn's cube face."""
         cfg = state % self.n_configs
         keys = self._keys.get(cfg)
         if keys is None:
@@ -372,24 +392,10 @@ class TransitionTable:
                 keys[(c.gripper[e], c.kind[e], c.grasp[e], c.angle[e] if c.kind[e] in (K_TURN, K_REORIENT)
                       else None)] = e
             self._keys[cfg] = keys
-        try:
-            arm = GRIPPERS.index(action.gripper)
-            grasp = -1 if action.grasp is None else GRASPS_BY_ID[action.grasp]
-        except (ValueError, KeyError):
-            return None
-        angle = action.angle if action.kind in ("turn", "reorient") else None
-        e = keys.get((arm, KIND[action.kind], grasp, angle))
-        if e is None:
-            return None
-        if action.kind == "turn":
+        e = keys.get((arm, kind, grasp, angle if kind in (K_TURN, K_REORIENT) else None))
+        if e is not None and kind == K_TURN:
             _, move = self.next_state(state, e)
-            if Move.from_index(move).face != action.face:
-                return None
-        elif action.kind == "reorient" and action.orientation is not None:
-            from rubikbot.motion.orientation import ORIENTATION_NAMES
-
-            nxt, _ = self.next_state(state, e)
-            if ORIENTATION_NAMES[nxt // self.n_configs] != action.orientation.upper():
+            if Move.from_index(move).face != face:
                 return None
         return e
 

@@ -28,8 +28,8 @@ from typing import Callable, Iterable, NamedTuple
 
 from rubikbot.cube import Cube, Move, MoveLike, parse_moves
 from rubikbot.motion import rules
-from rubikbot.motion.compiler import (AWAY, CLOSED, K_APPROACH, K_PRETOUCH, K_TURN, TransitionTable, status,
-                                      status_grasp, status_mode)
+from rubikbot.motion.compiler import (AWAY, CLOSED, GRASPS_BY_ID, K_APPROACH, K_PRETOUCH, K_TURN, KIND,
+                                      TransitionTable, status, status_grasp, status_mode)
 from rubikbot.motion.grasps import GRASPS, Grasp
 from rubikbot.motion.orientation import normal_of
 from rubikbot.motion.plan import GRIPPERS, Action, Plan
@@ -40,6 +40,9 @@ OPTIONS = frozenset({"max_length", "timeout"})
 """The keyword options `plan` takes beyond the common ones."""
 
 TURN_ANGLES = {1: (90,), 3: (-90,), 2: (180, -180)}
+REORIENT_SLACK_S = 6.0
+"""Where the fsm must change the cube's orientation, it may spend this much more than the cheapest
+way for an orientation that serves more of the following turns."""
 
 
 class Step(NamedTuple):
@@ -83,8 +86,8 @@ class _Builder:
         taken = []
         for step in steps:
             for s in ([step._replace(kind="pretouch")] if step.kind == "approach" and self.pretouch else []) + [step]:
-                e = self.table.find(state, Action(GRIPPERS[s.arm], s.kind, s.grasp.id if s.grasp else None,
-                                                  s.face, s.angle))
+                e = self.table.find_edge(state, s.arm, KIND[s.kind], s.grasp.index if s.grasp else -1,
+                                         s.angle, s.face)
                 if e is None:
                     return taken, s
                 taken.append((state, e))
@@ -111,24 +114,31 @@ class _Builder:
     def orientation(self, state: int | None = None) -> int:
         return self.table.split(self.state if state is None else state)[0]
 
-    def cheapest_way(self, goal: Callable[[int], bool]) -> list[Step] | None:
-        """The cheapest steps without a face turn from the current state to a state `goal` accepts
-        (Dijkstra over the table; pre-touch priced where it is on); None if no such state is reachable."""
+    def cheapest_way(self, goal: Callable[[int], bool], rank: Callable[[int], int] = lambda s: 0,
+                     slack_s: float = 0.0) -> list[Step] | None:
+        """Steps without a face turn from the current state to a state `goal` accepts (Dijkstra over
+        the table; pre-touch priced where it is on): of the goal states at most `slack_s` dearer than
+        the cheapest, the one `rank` puts highest (the cheapest among equals); None if no goal state
+        is reachable."""
         t = self.table
         extra = t.pretouch_s if self.pretouch else 0.0
         best = {self.state: 0.0}
         back: dict[int, tuple[int, int]] = {}
         heap = [(0.0, self.state)]
+        chosen: tuple[int, int] | None = None      # (rank, state)
+        cheapest = float("inf")
         while heap:
             cost, s = heapq.heappop(heap)
             if cost > best[s]:
                 continue
+            if cost > cheapest + slack_s:
+                break
             if goal(s):
-                edges = []
-                while s in back:
-                    s, e = back[s]
-                    edges.append((s, e))
-                return [self._step(state, e) for state, e in reversed(edges)]
+                cheapest = min(cheapest, cost)
+                r = rank(s)
+                if chosen is None or r > chosen[0]:
+                    chosen = (r, s)
+                continue
             for e in t.successors(s):
                 if e.kind in (K_TURN, K_PRETOUCH):
                     continue
@@ -137,11 +147,17 @@ class _Builder:
                     best[e.target] = c
                     back[e.target] = (s, e.edge)
                     heapq.heappush(heap, (c, e.target))
-        return None
+        if chosen is None:
+            return None
+        s, edges = chosen[1], []
+        while s in back:
+            s, e = back[s]
+            edges.append((s, e))
+        return [self._step(state, e) for state, e in reversed(edges)]
 
     def _step(self, state: int, e: int) -> Step:
         a = self.table.action(state, e)
-        grasp = next(g for g in GRASPS if g.id == a.grasp) if a.grasp else None
+        grasp = GRASPS[GRASPS_BY_ID[a.grasp]] if a.grasp else None
         return Step(GRIPPERS.index(a.gripper), a.kind, grasp, a.angle, a.face)
 
     # -- programmes ----------------------------------------------------------------------------------
@@ -197,31 +213,51 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         return (b.go_to(turner_arm, g, state) + [Step(turner_arm, "turn", g, angle_for(move), move.face)]
                 + b.release(turner_arm, g.rolled(angle_for(move))))
 
+    turners: dict[tuple[int, int, int], Grasp | None] = {}
+    served: dict[tuple[int, int, int, int], bool] = {}
+
     def turner_for(state: int, turner_arm: int, move: Move) -> Grasp | None:
         """The first turner grasp (constraint 2) whose trip, turn and way home the table has."""
-        n = normal_of(b.orientation(state), move.face)
-        for g in GRASPS:
-            if rules.can_turn(g, n, rl) and b.end_state(turn_steps(state, turner_arm, g, move), state) is not None:
-                return g
-        return None
+        key = (state, turner_arm, move.index)
+        if key not in turners:
+            n = normal_of(b.orientation(state), move.face)
+            turners[key] = next((g for g in GRASPS if rules.can_turn(g, n, rl)
+                                 and b.end_state(turn_steps(state, turner_arm, g, move), state) is not None), None)
+        return turners[key]
 
     def serves(g: Grasp, move: Move, arm: int, state: int | None = None) -> bool:
-        if not rules.can_hold_for_turn(g, normal_of(b.orientation(state), move.face)):
-            return False
-        held = b.holding(arm, g, state)
-        return held is not None and turner_for(held, 1 - arm, move) is not None
+        key = (g.index, move.index, arm, b.orientation(state))
+        if key not in served:
+            held = None
+            if rules.can_hold_for_turn(g, normal_of(key[3], move.face)):
+                held = b.holding(arm, g, state)
+            served[key] = held is not None and turner_for(held, 1 - arm, move) is not None
+        return served[key]
 
     def ready(move: Move) -> Callable[[int], bool]:
         """Whether in a state the move's holder arm holds alone, on a grasp that serves the move in
         that state's orientation, and the other gripper is at home."""
         arm = arm_of[move.face]
+        configs, n = table.configs, table.n_configs
 
         def goal(s: int) -> bool:
-            held, free = b.status(arm, s), b.status(1 - arm, s)
-            if status_mode(held) != CLOSED or free != AWAY:
+            pair = configs[s % n]
+            held = pair[arm]
+            if pair[1 - arm] != AWAY or status_mode(held) != CLOSED:
                 return False
             return serves(GRASPS[status_grasp(held)], move, arm, s)
         return goal
+
+    def served_ahead(i: int, s: int) -> int:
+        """How many of the moves after the i-th can be turned in the orientation of state s, one
+        after the other, before one needs a change of orientation."""
+        count = 0
+        for m in moves[i + 1:]:
+            arm = arm_of[m.face]
+            if not any(serves(g, m, arm, s) for g in holders[arm]):
+                break
+            count += 1
+        return count
 
     for i, move in enumerate(moves):
         holder_arm = arm_of[move.face]
@@ -245,7 +281,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         if steps is None:
             # the paper's handoff and regrasp cannot bring a serving grasp here (the face lies where
             # no turner reaches it, or the table lacks a step): the cheapest way the table has
-            steps = b.cheapest_way(ready(move))
+            steps = b.cheapest_way(ready(move), rank=lambda s: served_ahead(i, s), slack_s=REORIENT_SLACK_S)
             if steps is None:
                 raise PlannerError(f"the robot's table offers no way to turn {move.face} from "
                                    f"[{table.describe(b.state)}]")
