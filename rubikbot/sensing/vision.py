@@ -663,3 +663,25 @@ def _load_npy(data: bytes, path: Path, too_large: str) -> np.ndarray:
         raise ImageError(f"{path}: corrupt .npy array (the header claims more than the file holds)")
     arr = np.load(io.BytesIO(data), allow_pickle=False)
     return np.asarray(arr)[:, :, :3].astype(np.uint8)
+
+
+def read_rectified_faces(images: dict[str, np.ndarray], settings: VisionSettings = DEFAULT) -> Reading:
+    """`read_faces` for images that are already the faces, rectified and upright (a simulator that
+    knows where the cube is, `rubikbot.backends.pybullet.camera.Camera.face_view`): the 3×3 lattice
+    fills the image, so it is not searched for; the colours are classified as for photos."""
+    missing = [f for f in FACES if f not in images]
+    if missing:
+        raise ValueError(f"missing face image{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+    found = {}
+    for f in FACES:
+        try:
+            image = checked_rgb(images[f])
+        except ImageError as exc:
+            err = ImageError(f"face {f}: {exc}")
+            err.face = f
+            raise err from None
+        h, w = image.shape[:2]
+        lattice = np.array([[w / 3, 0, w / 2], [0, h / 3, h / 2], [0, 0, 1]], float)
+        grid = photo.Grid(lattice, tuple((a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)))
+        found[f] = photo.sample_grid(image, grid, settings.finder)
+    return read_samples(found, settings)

@@ -736,7 +736,7 @@ class PybulletBackend(Backend):
                 raise RuntimeError(f"inspection failed at {step}: {result.cause}")
         seconds = self.world.sim_time - t0
         self.face_images = images
-        reading = vision.read_faces(images)
+        reading = vision.read_rectified_faces(images)
         run.inspection = {"inspected_facelets": reading.facelets, "inspection_time_s": round(seconds, 3),
                           "inspection_actions": len(actions)}
         run.resume_with = run.expected.facelets  # a reset with this same cube continues from here
