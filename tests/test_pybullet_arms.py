@@ -235,3 +235,21 @@ def test_the_head_camera_sees_the_face_shown_to_it(model):
     chroma = samples / samples.sum(axis=1, keepdims=True)
     seen = "".join(names[int(np.argmin(np.linalg.norm(refs - c, axis=1)))] for c in chroma)
     assert seen == cube.facelets[18:27]
+
+
+def test_the_arms_show_every_face_to_the_head_camera_and_it_reads_the_cube():
+    """On the validated PR2 table (the default for the PR2), the arms' inspection tour shows all six
+    faces to the head camera, and the stickers read are the scrambled cube's."""
+    from rubikbot import backends
+    from rubikbot.kinematics.table import load_cached
+    from rubikbot.motion.model import RobotModel
+    from rubikbot.motion.profile import load_profile
+
+    profile = load_profile()
+    validated = RobotModel.with_table(profile, "validated", load_cached(profile))
+    cube = Cube.random(3)
+    with backends.get("pybullet")(validated, errors=False, robot=robot_description(profile)) as b:
+        b.reset(cube, seed=0)
+        facelets, actions, seconds = b.inspect()
+    assert facelets == cube.facelets
+    assert actions and seconds > 0
