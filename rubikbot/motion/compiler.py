@@ -479,12 +479,13 @@ def expand_actions(table: TransitionTable, state: int, edges: tuple[Edge, ...] |
     actions: list[Action] = []
     for edge in edges:
         if pretouch and edge.kind == K_APPROACH:
-            actions.append(_pretouch_action(table, state, edge))
+            actions.append(pretouch_action(table, state, edge))
         actions.append(table.action(state, edge.edge))
         state = edge.target
     return actions, state
 
 
-def _pretouch_action(table: TransitionTable, state: int, edge: Edge) -> Action:
+def pretouch_action(table: TransitionTable, state: int, edge: Edge) -> Action:
+    """The pre-touch scan before approach `edge` (taken from `state`)."""
     kind, arm, _, _, grasp, _, _ = table.edge(edge.edge)
     return Action(GRIPPERS[arm], "pretouch", GRASPS[grasp].id, duration_s=table.pretouch_s)

@@ -15,15 +15,15 @@ version and this module's source), so repeated trials and later runs do not sear
 
 from __future__ import annotations
 
-import heapq
 import json
 from pathlib import Path
 
-from rubikbot.motion.compiler import CLOSED, K_APPROACH, K_PRETOUCH, K_TURN, TransitionTable, \
-    _pretouch_action, status_grasp, status_mode
+from rubikbot.motion.compiler import CLOSED, K_APPROACH, TransitionTable, pretouch_action, \
+    status_grasp, status_mode
 from rubikbot.motion.grasps import GRASPS
 from rubikbot.motion.orientation import DIRECTION_INDEX, FACE_AT
 from rubikbot.motion.plan import Action
+from rubikbot.motion.reach import cheapest_way
 
 _TOURS: dict[tuple, list] = {}
 
@@ -54,35 +54,11 @@ class InspectionError(RuntimeError):
 
 
 def _nearest(table: TransitionTable, start: int, goal, extra: float, max_nodes: int):
-    """Dijkstra over states (no face turns) from `start` to the first state where goal(state)."""
-    best = {start: 0.0}
-    back: dict[int, tuple[int, object]] = {}
-    heap = [(0.0, 0, start)]
-    tie = 1
-    while heap:
-        cost, _, s = heapq.heappop(heap)
-        if cost > best.get(s, float("inf")):
-            continue
-        if s != start and goal(s):
-            path = []
-            cur = s
-            while cur != start:
-                prev, edge = back[cur]
-                path.append((prev, edge))
-                cur = prev
-            return s, path[::-1]
-        if len(best) > max_nodes:
-            break
-        for edge in table.successors(s):
-            if edge.kind in (K_TURN, K_PRETOUCH):
-                continue
-            c = cost + edge.duration + (extra if edge.kind == K_APPROACH else 0.0)
-            if c < best.get(edge.target, float("inf")):
-                best[edge.target] = c
-                back[edge.target] = (s, edge)
-                heapq.heappush(heap, (c, tie, edge.target))
-                tie += 1
-    raise InspectionError("no sequence of regrasps and reorientations shows all six faces to the camera")
+    """The cheapest way (no face turns) from `start` to another state where goal(state)."""
+    way = cheapest_way(table, start, goal, pretouch_s=extra, max_states=max_nodes, leave_start=True)
+    if way is None:
+        raise InspectionError("no sequence of regrasps and reorientations shows all six faces to the camera")
+    return way.end, list(way.path)
 
 
 def plan_inspection(table: TransitionTable, pretouch: bool = True,
@@ -105,7 +81,7 @@ def plan_inspection(table: TransitionTable, pretouch: bool = True,
     def emit(path):
         for s, edge in path:
             if pretouch and edge.kind == K_APPROACH:
-                steps.append(_pretouch_action(table, s, edge))
+                steps.append(pretouch_action(table, s, edge))
             steps.append(table.action(s, edge.edge))
 
     while len(seen) < 6:

@@ -23,17 +23,17 @@ checks it again.
 
 from __future__ import annotations
 
-import heapq
 from typing import Callable, Iterable, NamedTuple
 
 from rubikbot.cube import Cube, Move, MoveLike, parse_moves
 from rubikbot.motion import rules
-from rubikbot.motion.compiler import (AWAY, CLOSED, GRASPS_BY_ID, K_APPROACH, K_PRETOUCH, K_TURN, KIND,
-                                      TransitionTable, status, status_grasp, status_mode)
+from rubikbot.motion.compiler import (AWAY, CLOSED, GRASPS_BY_ID, KIND, TransitionTable, status, status_grasp,
+                                      status_mode)
 from rubikbot.motion.grasps import GRASPS, Grasp
 from rubikbot.motion.orientation import normal_of
 from rubikbot.motion.plan import GRIPPERS, Action, Plan
 from rubikbot.motion.planners import PlannerError
+from rubikbot.motion.reach import cheapest_way
 
 
 OPTIONS = frozenset({"max_length", "timeout"})
@@ -114,46 +114,13 @@ class _Builder:
     def orientation(self, state: int | None = None) -> int:
         return self.table.split(self.state if state is None else state)[0]
 
-    def cheapest_way(self, goal: Callable[[int], bool], rank: Callable[[int], int] = lambda s: 0,
+    def cheapest_way(self, goal: Callable[[int], bool], rank: Callable[[int], int] | None = None,
                      slack_s: float = 0.0) -> list[Step] | None:
-        """Steps without a face turn from the current state to a state `goal` accepts (Dijkstra over
-        the table; pre-touch priced where it is on): of the goal states at most `slack_s` dearer than
-        the cheapest, the one `rank` puts highest (the cheapest among equals); None if no goal state
-        is reachable."""
-        t = self.table
-        extra = t.pretouch_s if self.pretouch else 0.0
-        best = {self.state: 0.0}
-        back: dict[int, tuple[int, int]] = {}
-        heap = [(0.0, self.state)]
-        chosen: tuple[int, int] | None = None      # (rank, state)
-        cheapest = float("inf")
-        while heap:
-            cost, s = heapq.heappop(heap)
-            if cost > best[s]:
-                continue
-            if cost > cheapest + slack_s:
-                break
-            if goal(s):
-                cheapest = min(cheapest, cost)
-                r = rank(s)
-                if chosen is None or r > chosen[0]:
-                    chosen = (r, s)
-                continue
-            for e in t.successors(s):
-                if e.kind in (K_TURN, K_PRETOUCH):
-                    continue
-                c = cost + e.duration + (extra if e.kind == K_APPROACH else 0.0)
-                if c < best.get(e.target, float("inf")):
-                    best[e.target] = c
-                    back[e.target] = (s, e.edge)
-                    heapq.heappush(heap, (c, e.target))
-        if chosen is None:
-            return None
-        s, edges = chosen[1], []
-        while s in back:
-            s, e = back[s]
-            edges.append((s, e))
-        return [self._step(state, e) for state, e in reversed(edges)]
+        """Steps without a face turn from the current state to a state `goal` accepts
+        (`rubikbot.motion.reach.cheapest_way`); None if no such state is reachable."""
+        way = cheapest_way(self.table, self.state, goal, pretouch_s=self.table.pretouch_s if self.pretouch else 0.0,
+                           rank=rank, slack_s=slack_s)
+        return None if way is None else [self._step(state, e.edge) for state, e in way.path]
 
     def _step(self, state: int, e: int) -> Step:
         a = self.table.action(state, e)
