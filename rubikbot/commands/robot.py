@@ -9,15 +9,16 @@ import click
 
 from rubikbot.console import EXIT_FAILED, die
 
-TABLE_HELP = ("Transition table: 'rules' (compiled from the profile's rules; the default) or 'validated' "
-              "(checked by IK, collisions and the arm motion planner; needs a kinematics section).")
+TABLE_HELP = ("Transition table: 'validated' (checked by IK, collisions and the arm motion planner; the "
+              "default for a profile with a kinematics section, shipped for the bundled PR2) or 'rules' "
+              "(compiled from the profile's rules; the default otherwise).")
 
 
 def table_kind(profile, choice: str | None) -> str:
-    """The table to use: the user's choice, else the rules (the validated table is opt-in until the
-    shipped PR2 model can turn every face: docs/kinematics.md, "Status")."""
+    """The table to use: the user's choice, else the validated one for a profile with a kinematics
+    section and the rules table for one without."""
     if choice is None:
-        return "rules"
+        return "rules" if profile.kinematics is None else "validated"
     if choice == "validated" and profile.kinematics is None:
         die(f"{profile.source}: --table validated needs a kinematics section in the robot profile")
     return choice

@@ -5,8 +5,9 @@
 name: panda-pair
 description: >-
   Two Franka Emika Panda arms with their parallel grippers, mounted 0.9 m apart facing each other, the
-  cube held between them at 0.35 m above their bases. The rules and constants are the PR2's; reach,
-  collisions and arm-move durations come from the kinematic validation.
+  cube held between them 0.5 m above their bases (at 0.35 m neither arm reaches straight ahead: its
+  IK misses by 9 mm). The rules and constants are the PR2's; reach, collisions and arm-move
+  durations come from the kinematic validation.
 
 arms:
   left:
@@ -102,7 +103,7 @@ pretouch:
 # The kinematic model (docs/kinematics.md). Each arm is its own URDF body at its own base pose.
 kinematics:
   cube:
-    position: [0.45, 0.0, 0.35]
+    position: [0.45, 0.0, 0.5]
     edge_m: 0.057
   speed_scale: 0.35
   acceleration_rad_s2: 2.0
