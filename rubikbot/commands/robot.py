@@ -14,6 +14,11 @@ TABLE_HELP = ("Transition table: 'validated' (checked by IK, collisions and the 
               "(compiled from the profile's rules; the default otherwise).")
 
 
+def table_of_plan(plan) -> str:
+    """The table a saved plan was made on: only the validated table gives arm actions trajectories."""
+    return "validated" if any(a.trajectory is not None for a in plan.actions) else "rules"
+
+
 def table_kind(profile, choice: str | None) -> str:
     """The table to use: the user's choice, else the validated one for a profile with a kinematics
     section and the rules table for one without."""
@@ -39,7 +44,12 @@ def validated_model(profile, workers: int = 1, force: bool = False):
         if cached is None:
             from rubikbot.kinematics.checks import preflight
             from rubikbot.kinematics.planning import ompl_modules
+            from rubikbot.sensing import SensingConfigError, pretouch_of
 
+            try:
+                pretouch_of(profile)       # the validator samples the pre-touch scan's poses
+            except SensingConfigError as exc:
+                die(str(exc))
             ompl_modules()
             preflight(profile)
         table = validated_table(profile, workers=workers, progress=progress, force=force)

@@ -80,6 +80,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
     from rubikbot.cube import (Cube, InvalidCubeError, InvalidMoveError, format_moves, invert_moves,
                                looks_like_moves)
     from rubikbot.motion import planners
+    from rubikbot.commands.robot import table_of_plan
     from rubikbot.motion.plan import Plan, PlanFormatError
     from rubikbot.motion.validate import ValidationError, validate
 
@@ -187,6 +188,14 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
 
         _check_output("--plot", image_format, plot, MissingExtra, PlotPathError)
 
+    plan = None
+    if plan_file:
+        try:
+            plan = Plan.load(plan_file)
+        except PlanFormatError as exc:
+            die(str(exc))
+        if table is None:
+            table = table_of_plan(plan)
     model = _model(robot, table)
     _check_sensing(model, no_errors)
 
@@ -197,11 +206,7 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
         if video_file is not None:
             options["video"] = video_file
     inspect = None
-    if plan_file:
-        try:
-            plan = Plan.load(plan_file)
-        except PlanFormatError as exc:
-            die(str(exc))
+    if plan is not None:
         if plan.robot != model.profile.name:
             die(f"{plan_file}: the plan is for robot {plan.robot!r}, the profile is {model.profile.name!r}"
                 " (use --robot)")

@@ -74,7 +74,7 @@ def view(plan_file: str, output: str | None, robot: str | None, table: str | Non
 def load_checked_plan(plan_file: str, robot: str | None, table: str | None = None):
     """(plan, model, start cube) of a plan file that is a valid plan of the robot on `table` (see
     `rubikbot plan --table`); one-line error and exit 2 otherwise."""
-    from rubikbot.commands.robot import table_kind, validated_model
+    from rubikbot.commands.robot import table_kind, table_of_plan, validated_model
     from rubikbot.motion.model import load_model
     from rubikbot.motion.plan import Plan, PlanFormatError
     from rubikbot.motion.profile import ProfileError
@@ -87,8 +87,8 @@ def load_checked_plan(plan_file: str, robot: str | None, table: str | None = Non
         die(str(exc))
     try:
         model = load_model(robot)
-        if table is None:  # the table the plan came from: only the validated one gives trajectories
-            table = "validated" if any(a.trajectory is not None for a in plan.actions) else "rules"
+        if table is None:
+            table = table_of_plan(plan)
         if table_kind(model.profile, table) == "validated":
             model = validated_model(model.profile)
         model.table
