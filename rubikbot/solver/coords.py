@@ -165,3 +165,40 @@ def multiply_corners(cp, co, bcp, bco):
 def multiply_edges(ep, eo, bep, beo):
     bep = np.asarray(bep)
     return ep[:, bep], eo[:, bep] ^ np.asarray(beo)[None, :]
+
+
+# -- one cube at a time (the search's start, without numpy's per-call overhead) ---------------------
+
+def _rank(perm) -> int:
+    """Lexicographic rank of one permutation of 0..n-1 (as `perm_rank` for one row)."""
+    n = len(perm)
+    rank = 0
+    for i in range(n):
+        p = perm[i]
+        rank = rank * (n - i) + sum(1 for q in perm[i + 1:] if q < p)
+    return rank
+
+
+_MASK_TO_SLICE_LIST = MASK_TO_SLICE.tolist()
+
+
+def _edge4(ep, first: int) -> int:
+    mask = 0
+    order = []
+    for place, edge in enumerate(ep):
+        if first <= edge < first + 4:
+            mask |= 1 << place
+            order.append(edge - first)
+    return _MASK_TO_SLICE_LIST[mask] * N_PERM_4 + _rank(order)
+
+
+def cube_coordinates(cp, co, ep, eo) -> tuple[int, int, int, int, int, int]:
+    """(twist, flip, slice_sorted, corners, u_edges, d_edges) of one cube, as the batch encoders
+    give them (u_edges and d_edges: `encode_edge4_sorted` with first 0 and 4)."""
+    twist = 0
+    for o in co[:7]:
+        twist = twist * 3 + o
+    flip = 0
+    for o in eo[:11]:
+        flip = flip * 2 + o
+    return twist, flip, _edge4(ep, 8), _rank(cp), _edge4(ep, 0), _edge4(ep, 4)

@@ -20,9 +20,11 @@ from rubikbot.solver import coords as C
 from rubikbot.solver.tables import PHASE2_MOVES, Tables
 
 NO_FACE = 6
-TURN_SECONDS = 0.002
-"""How long one view searches before the next one takes its turn (turns by time, not by nodes: a
-node costs more in some views than in others)."""
+TICK_NODES = 32
+"""Phase-1 nodes between two reads of the clock; a view's turn is a number of these ticks."""
+TURN_TICKS = 4
+"""Ticks one view searches before the next one takes its turn (about 2 ms of one core): turns are
+counted in nodes, not in seconds, so that a cube gets the same first solution on any machine."""
 # Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
 # and of two opposite faces only U before D, R before L, F before B.
 NEXT_MOVES = tuple(
@@ -39,22 +41,18 @@ _LAST_MOVES = tuple(tuple(m for m in moves if m in PHASE1_LAST) for moves in NEX
 
 def start_coordinates(cube: Cube) -> tuple[int, int, int, int]:
     """(twist, flip, slice_sorted, corners) of a cube."""
-    import numpy as np
-
-    co = np.array([cube.co])
-    eo = np.array([cube.eo])
-    ep = np.array([cube.ep])
-    cp = np.array([cube.cp])
-    return (int(C.encode_twist(co)[0]), int(C.encode_flip(eo)[0]),
-            int(C.encode_slice_sorted(ep)[0]), int(C.encode_corners(cp)[0]))
+    return C.cube_coordinates(*cube.cubies)[:4]
 
 
-def _root_moves(cube: Cube) -> tuple[int, ...]:
+def _root_moves(cube: Cube, maybe_symmetric: bool = True) -> tuple[int, ...]:
     """First moves worth trying: for a cube that equals some of its symmetric images, first
     moves that those symmetries map onto each other lead to equivalent searches, so one of each
-    orbit is enough."""
+    orbit is enough. `maybe_symmetric` False (the caller knows that no symmetry keeps the cube,
+    e.g. from its flipslice class): all 18."""
     from rubikbot.solver import symmetry as S
 
+    if not maybe_symmetric:
+        return NEXT_MOVES[NO_FACE]
     state = cube.cubies
     stabiliser = [s for s in range(1, S.N_SYM) if S.conj(state, s) == state]
     if not stabiliser:
@@ -77,10 +75,7 @@ def _move_conj() -> list:
 
 def start_edge4(cube: Cube) -> tuple[int, int]:
     """The tracked positions-and-order coordinates of the U edges and of the D edges."""
-    import numpy as np
-
-    ep = np.array([cube.ep])
-    return int(C.encode_edge4_sorted(ep, 0)[0]), int(C.encode_edge4_sorted(ep, 4)[0])
+    return C.cube_coordinates(*cube.cubies)[4:]
 
 
 class Deadline(Exception):
@@ -98,31 +93,54 @@ class LengthBound:
 
 class ViewSearch:
     """The two-phase search of one cube, one phase-1 length at a time (`level`), so that several
-    searches (views of one cube) can be run level by level."""
+    searches (views of one cube) can be run level by level.
+
+    `premove` (a quarter turn of R, F, L or B, or None) makes this the search of the cube with that
+    move done before it: a solution M of `premove`·cube gives the solution M·`premove` of the cube,
+    one move longer; the levels, lengths and bound of this search count that move."""
 
     def __init__(self, tables: Tables, cube: Cube, bound: LengthBound, budget: Budget,
-                 shorten: bool = True) -> None:
+                 shorten: bool = True, premove: int | None = None) -> None:
         self.tables = tables
-        self.cube = cube
+        self.premove = premove
+        self.offset = 0 if premove is None else 1
+        self.cube = cube if premove is None else Cube(*MOVE_CUBIES[premove]).multiply(cube)
         self.bound = bound
         self.budget = budget
         self.shorten = shorten
-        self.start = start_coordinates(cube) + start_edge4(cube)
-        self.root_moves = _root_moves(cube)
+        self.start = C.cube_coordinates(*self.cube.cubies)
         twist, flip, slc = self.start[:3]
         fs = tables.slice_sorted_flipslice[slc] + flip
-        self.phase1_distance: int = tables.phase1_prun[
+        # A cube that some symmetry keeps has a flipslice coordinate that it keeps too.
+        self.root_moves = _root_moves(
+            self.cube, tables.flipslice_stabiliser[tables.flipslice_class_offset[fs] // C.N_TWIST] != 1)
+        self.phase1_distance: int = self.offset + tables.phase1_prun[
             tables.flipslice_class_offset[fs] + tables.twist_conj[twist * 16 + tables.flipslice_sym[fs]]]
-        """Exact number of moves from the cube to H: the shortest phase-1 length."""
+        """The shortest phase-1 length (the lowest level) of this search: the exact number of moves
+        from the cube to H, plus the premove."""
+
+    def solution(self, found: tuple[int, ...]) -> tuple[int, ...]:
+        """The moves that solve the searched cube, from a solution that `level` yielded: with a
+        premove, the premove appended, merged with a last move of the same face (R2 R = R')."""
+        p = self.premove
+        if p is None:
+            return found
+        if found and found[-1] // 3 == p // 3:
+            turns = (found[-1] % 3 + p % 3 + 2) % 4      # quarter turns: 1, 2, 3 (0: they cancel)
+            return found[:-1] + ((p // 3 * 3 + turns - 1,) if turns else ())
+        return found + (p,)
 
     def level(self, phase1_length: int) -> Iterator[tuple[int, ...] | None]:
         """Yield move-index tuples that solve the cube with a phase 1 of exactly `phase1_length`
-        moves, each no longer than `bound.length`.
+        moves (with the premove, if any), each no longer than `bound.length`; `solution` turns them
+        into moves of the cube.
 
         With `shorten`, each solution lowers the shared bound below its length; without, every
         solution the two-phase search meets within the bound is yielded (distinct phase-1 paths
-        give distinct solutions). Every 8 next-to-last phase-1 nodes it yields None, so that
-        several searches can take turns. Stops at `budget.deadline` (the caller may move it).
+        give distinct solutions). Every TICK_NODES phase-1 nodes it reads the clock, stops if
+        `budget.deadline` has passed (the caller may move it), and else yields None: a tick.
+        Several searches take turns counted in ticks, so the solutions they meet, and their order,
+        depend on the cube and the bound alone, never on the clock or the machine's load.
         """
         if phase1_length < self.phase1_distance or phase1_length > self.bound.length:
             return
@@ -131,7 +149,6 @@ class ViewSearch:
         budget = self.budget
         shorten = self.shorten
         twist_move = tables.twist_move
-        flip_move = tables.flip_move
         slice_move = tables.slice_sorted_move
         corners_move = tables.corners_move
         ud_move = tables.ud_edges_move
@@ -154,8 +171,10 @@ class ViewSearch:
         u_move = tables.u_edges_move
         d_move = tables.d_edges_move
         ud_from_edge4 = tables.ud_edges_from_edge4
+        root = self.offset         # moves[root:] are the searched moves (moves[0]: the premove's place)
         moves = [0] * 40
-        counter = 0
+        counter = 0                # phase-1 nodes so far
+        next_tick = TICK_NODES
 
         def phase2(corners: int, ud: int, slc: int, depth: int, togo: int, last: int) -> bool:
             if togo == 0:
@@ -186,7 +205,7 @@ class ViewSearch:
             d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
             if d_ud > d2:
                 d2 = d_ud
-            last = moves[depth - 1] // 3 if depth else NO_FACE
+            last = moves[depth - 1] // 3 if depth > root else NO_FACE
             for togo2 in range(d2, limit + 1):
                 if phase2(corners, ud, slc, depth, togo2, last):
                     return depth + togo2
@@ -213,24 +232,31 @@ class ViewSearch:
                 if length >= 0:
                     if shorten:
                         bound.length = length - 1
-                    found.append(tuple(moves[:length]))
+                    found.append(tuple(moves[root:length]))
                     if depth + 1 > bound.length:
                         break
             return found
 
         def phase1(twist: int, fs: int, slc: int, corners: int, ue: int, de: int, depth: int,
-                   togo: int, last: int) -> Iterator[tuple[int, ...] | None]:
-            """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root); `fs` is the
-            flipslice coordinate, `slc` the slice_sorted one (only phase 2 needs the order)."""
-            nonlocal counter
+                   togo: int, choices: tuple[int, ...]) -> Iterator[tuple[int, ...] | None]:
+            """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root) whose first
+            move is one of `choices`; `fs` is the flipslice coordinate, `slc` the slice_sorted one
+            (only phase 2 needs the order)."""
+            nonlocal counter, next_tick
+            counter += 1
+            if counter >= next_tick:
+                next_tick += TICK_NODES
+                if clock() > budget.deadline:
+                    raise Deadline
+                yield None
             togo -= 1
             if togo == 0:  # only at the root, when the cube is one move from H
                 yield from last_move(twist, fs, slc, corners, ue, de, depth,
-                                     tuple(m for m in root_moves if m in PHASE1_LAST))
+                                     tuple(m for m in choices if m in PHASE1_LAST))
                 return
             tb = twist * 18
             fb = fs * 18
-            for m in (next_moves[last] if depth else root_moves):
+            for m in choices:
                 fs2 = fs_move[fb + m]
                 tw = twist_move[tb + m]
                 if prun1[fs_class[fs2] + twist_conj[tw * 16 + fs_sym[fs2]]] > togo:
@@ -238,7 +264,8 @@ class ViewSearch:
                 moves[depth] = m
                 if togo > 1:
                     yield from phase1(tw, fs2, slice_move[slc * 18 + m], corners_move[corners * 18 + m],
-                                      u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo, m // 3)
+                                      u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo,
+                                      next_moves[m // 3])
                 else:
                     counter += 1
                     found = last_move(tw, fs2, slice_move[slc * 18 + m], corners_move[corners * 18 + m],
@@ -246,26 +273,22 @@ class ViewSearch:
                                       last_moves[m // 3])
                     if found:
                         yield from found
-                    elif counter & 7 == 0:
-                        yield None
-                        if counter & 63 == 0 and clock() > budget.deadline:
-                            raise Deadline
                 if depth + togo >= bound.length:
                     # The bound dropped below this phase-1 length: no longer path can beat it.
                     return
 
         twist, flip, slc, corners, ue, de = self.start
-        root_moves = self.root_moves
         fs = slice_fs[slc] + flip
         try:
-            if phase1_length == 0:
-                length = start_phase2(corners, slc, ue, de, 0)
+            if phase1_length == root:
+                length = start_phase2(corners, slc, ue, de, root)
                 if length >= 0:
                     if shorten:
                         bound.length = length - 1
-                    yield tuple(moves[:length])
+                    yield tuple(moves[root:length])
             else:
-                yield from phase1(twist, fs, slc, corners, ue, de, 0, phase1_length, NO_FACE)
+                yield from phase1(twist, fs, slc, corners, ue, de, root, phase1_length - root,
+                                  self.root_moves)
         except Deadline:
             return
 
@@ -322,56 +345,68 @@ def symmetry_move_maps(cube: Cube) -> list[tuple[int, ...]]:
     return group
 
 
-def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
-                 shorten: bool = True, directions: int = 6) -> Iterator[tuple[int, ...]]:
-    """Run up to six searches (three axes, each for the cube and its inverse), sharing one length
-    bound, and yield the solutions of `cube` they find (in `cube`'s own moves).
+PREMOVES = tuple(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
+"""The premoves of the extra views: quarter turns of R, F, L, B. (A move of H as premove gives the
+same phase 1 as no premove, and its solutions are ones that the view's own phase 2 meets.)"""
 
-    The searches go level by level: every view's phase-1 paths of length L are tried, taking turns
-    of TURN_SECONDS, before any view tries L + 1. A level costs about 13 times the one before, and
-    the chance that a path of length L ends in a short enough phase 2 depends on L, not on the
-    view: so a view whose solution needs a longer phase 1 never holds up one whose solution is a
-    level shorter."""
+
+def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
+                 shorten: bool = True, directions: int = 6,
+                 premoves: tuple[int, ...] = PREMOVES) -> Iterator[tuple[int, ...]]:
+    """Search up to six views of the cube (three axes, each for the cube and its inverse) and, for
+    each, the view with each of `premoves` done first (a solution one move longer, ending with the
+    premove), sharing one length bound; yield the solutions of `cube` they find (in `cube`'s own
+    moves).
+
+    The searches go level by level: every view's phase-1 paths of length L (a premove counts as
+    one move) are tried, taking turns of TURN_TICKS ticks, before any view tries L + 1. A level
+    costs about 13 times the one before, and the chance that a path of length L ends in a short
+    enough phase 2 depends on L, not on the view: so a view whose solution needs a longer phase 1
+    never holds up one whose solution is a level shorter, and the more views there are, the more
+    paths a level holds before the search must go one deeper (min2phase's reason for premoves)."""
     bound = LengthBound(max_length)
     views = []
-    seen_views: list[Cube] = []
+    seen_views: set = set()
     for k in range(min(directions, 6)):
         s_k, s_k_inv, back = ROTATIONS[k % 3]
         inverted = k >= 3
         base = cube.inverse() if inverted else cube
         view = s_k.multiply(base).multiply(s_k_inv)
-        if any(view == other for other in seen_views):
-            continue  # a symmetric cube looks the same from several views: search each once
-        seen_views.append(view)
-        views.append((ViewSearch(tables, view, bound, budget, shorten), back, inverted))
-    clock = time.perf_counter
+        for premove in (None,) + premoves:
+            search = ViewSearch(tables, view, bound, budget, shorten, premove)
+            if search.cube.cubies in seen_views:
+                continue  # a symmetric cube looks the same from several views: search each once
+            seen_views.add(search.cube.cubies)
+            views.append((search, back, inverted))
+    # the views without premove first: at a level, they take the first turns
+    views.sort(key=lambda entry: entry[0].offset)
     seen: set[tuple[int, ...]] = set()
     shortest = max_length + 1       # with `shorten`, only solutions shorter than every earlier one
     phase1_length = min(search.phase1_distance for search, _, _ in views)
     while phase1_length <= bound.length and not budget.expired():
-        active = [(search.level(phase1_length), back, inverted) for search, back, inverted in views
-                  if search.phase1_distance <= phase1_length]
+        active = [(search, search.level(phase1_length), back, inverted)
+                  for search, back, inverted in views if search.phase1_distance <= phase1_length]
         while active:
             for entry in list(active):
-                gen, back, inverted = entry
-                turn_ends = clock() + TURN_SECONDS
-                while True:
+                search, gen, back, inverted = entry
+                ticks = 0
+                while ticks < TURN_TICKS:
                     try:
                         found = next(gen)
                     except StopIteration:
                         active.remove(entry)
                         break
-                    if found is not None:
-                        moves = tuple(back[m] for m in found)
-                        if inverted:
-                            moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
-                        # a view may hand over a solution it found before another view lowered
-                        # the bound
-                        if moves not in seen and not (shorten and len(moves) >= shortest):
-                            seen.add(moves)
-                            if shorten:
-                                shortest = len(moves)
-                            yield moves
-                    if clock() > turn_ends:
-                        break
+                    if found is None:
+                        ticks += 1
+                        continue
+                    moves = tuple(back[m] for m in search.solution(found))
+                    if inverted:
+                        moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
+                    # a view may hand over a solution it found before another view lowered
+                    # the bound
+                    if moves not in seen and not (shorten and len(moves) >= shortest):
+                        seen.add(moves)
+                        if shorten:
+                            shortest = len(moves)
+                        yield moves
         phase1_length += 1

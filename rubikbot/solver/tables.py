@@ -480,6 +480,7 @@ class Tables:
     slice_sorted_flipslice: list  # slice_sorted -> slice * N_FLIP, the flipslice of zero flip
     flipslice_move: memoryview    # flipslice_move[flipslice * 18 + m], int32: flip and slice moved at once
     flipslice_sym: list
+    flipslice_stabiliser: list    # per flipslice class: the symmetries that keep its representative (bit s)
     corner_class: list
     corner_sym: list
     phase1_prun: memoryview
@@ -501,7 +502,8 @@ class Tables:
             flipslice_class_offset=(a["flipslice_class"].astype(np.int64) * C.N_TWIST).tolist(),
             slice_sorted_flipslice=((np.arange(C.N_SLICE_SORTED) // C.N_PERM_4) * C.N_FLIP).tolist(),
             flipslice_move=memoryview(_flipslice_move(a)),
-            flipslice_sym=flat("flipslice_sym"), corner_class=flat("corner_class"),
+            flipslice_sym=flat("flipslice_sym"), flipslice_stabiliser=flat("flipslice_stabiliser"),
+            corner_class=flat("corner_class"),
             corner_sym=flat("corner_sym"),
             phase1_prun=memoryview(np.ascontiguousarray(a["phase1_prun"])),
             phase2_prun=memoryview(np.ascontiguousarray(a["phase2_prun"])),
