@@ -158,6 +158,7 @@ class ViewSearch:
         fs_move = tables.flipslice_move
         slice_fs = tables.slice_sorted_flipslice
         fs_sym = tables.flipslice_sym
+        fs_distance = tables.flipslice_distance
         c_class = tables.corner_class
         c_sym = tables.corner_sym
         prun1 = tables.phase1_prun
@@ -258,6 +259,8 @@ class ViewSearch:
             fb = fs * 18
             for m in choices:
                 fs2 = fs_move[fb + m]
+                if fs_distance[fs2] > togo:
+                    continue
                 tw = twist_move[tb + m]
                 if prun1[fs_class[fs2] + twist_conj[tw * 16 + fs_sym[fs2]]] > togo:
                     continue

@@ -479,6 +479,7 @@ class Tables:
     flipslice_class_offset: list  # flipslice_class * N_TWIST: the row of phase1_prun
     slice_sorted_flipslice: list  # slice_sorted -> slice * N_FLIP, the flipslice of zero flip
     flipslice_move: memoryview    # flipslice_move[flipslice * 18 + m], int32: flip and slice moved at once
+    flipslice_distance: bytes     # moves to bring flip and slice home, whatever the twist
     flipslice_sym: list
     flipslice_stabiliser: list    # per flipslice class: the symmetries that keep its representative (bit s)
     corner_class: list
@@ -502,6 +503,7 @@ class Tables:
             flipslice_class_offset=(a["flipslice_class"].astype(np.int64) * C.N_TWIST).tolist(),
             slice_sorted_flipslice=((np.arange(C.N_SLICE_SORTED) // C.N_PERM_4) * C.N_FLIP).tolist(),
             flipslice_move=memoryview(_flipslice_move(a)),
+            flipslice_distance=_flipslice_distance(a),
             flipslice_sym=flat("flipslice_sym"), flipslice_stabiliser=flat("flipslice_stabiliser"),
             corner_class=flat("corner_class"),
             corner_sym=flat("corner_sym"),
@@ -519,6 +521,15 @@ def _flipslice_move(a: dict[str, np.ndarray]) -> np.ndarray:
     flip_next = a["flip_move"].astype(np.int32)                                       # (2048, 18)
     table = slice_next[:, None, :] * np.int32(C.N_FLIP) + flip_next[None, :, :]
     return table.reshape(-1)
+
+
+def _flipslice_distance(a: dict[str, np.ndarray]) -> bytes:
+    """Phase-1 distance of each raw flipslice coordinate with flip and slice alone: the least over
+    the twists of phase1_prun (a path that brings flip and slice home ends at some twist; started
+    from the twist that this path takes to 0, it reaches H). A weaker bound than phase1_prun but
+    one lookup; near the end of phase 1 it rejects most moves. Derived at load (~40 ms)."""
+    by_class = np.asarray(a["phase1_prun"]).reshape(-1, C.N_TWIST).min(axis=1)
+    return by_class[a["flipslice_class"]].astype(np.uint8).tobytes()
 
 
 _loaded: Tables | None = None
