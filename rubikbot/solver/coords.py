@@ -192,13 +192,32 @@ def _edge4(ep, first: int) -> int:
     return _MASK_TO_SLICE_LIST[mask] * N_PERM_4 + _rank(order)
 
 
-def cube_coordinates(cp, co, ep, eo) -> tuple[int, int, int, int, int, int]:
-    """(twist, flip, slice_sorted, corners, u_edges, d_edges) of one cube, as the batch encoders
-    give them (u_edges and d_edges: `encode_edge4_sorted` with first 0 and 4)."""
+def phase1_coordinates(cp, co, ep, eo) -> tuple[int, int, int]:
+    """(twist, flip, slice_sorted) of one cube."""
     twist = 0
     for o in co[:7]:
         twist = twist * 3 + o
     flip = 0
     for o in eo[:11]:
         flip = flip * 2 + o
-    return twist, flip, _edge4(ep, 8), _rank(cp), _edge4(ep, 0), _edge4(ep, 4)
+    return twist, flip, _edge4(ep, 8)
+
+
+def cube_coordinates(cp, co, ep, eo) -> tuple[int, int, int, int, int, int]:
+    """(twist, flip, slice_sorted, corners, u_edges, d_edges) of one cube, as the batch encoders
+    give them (u_edges and d_edges: `encode_edge4_sorted` with first 0 and 4)."""
+    return phase1_coordinates(cp, co, ep, eo) + (_rank(cp), _edge4(ep, 0), _edge4(ep, 4))
+
+
+def product_phase1_coordinates(a, b) -> tuple[int, int, int]:
+    """(twist, flip, slice_sorted) of the product a * b of two cubes (objects with cp, co, ep, eo),
+    without making the product."""
+    acp, aco, aep, aeo = a.cp, a.co, a.ep, a.eo
+    bcp, bco, bep, beo = b
+    twist = 0
+    for i in range(7):
+        twist = twist * 3 + (aco[bcp[i]] + bco[i]) % 3
+    flip = 0
+    for i in range(11):
+        flip = flip * 2 + (aeo[bep[i]] ^ beo[i])
+    return twist, flip, _edge4([aep[j] for j in bep], 8)

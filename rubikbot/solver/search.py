@@ -12,7 +12,7 @@ Hot loops use flat lists and byte memoryviews, local variables, and no numpy sca
 from __future__ import annotations
 
 import time
-from typing import Iterator
+from typing import Callable, Iterator, NamedTuple
 
 from rubikbot.cube import FACES, MOVE_CUBIES, Cube
 from rubikbot.limits import Budget
@@ -91,209 +91,289 @@ class LengthBound:
         self.length = length
 
 
+def simplify(moves: tuple[int, ...]) -> tuple[int, ...]:
+    """The same turns with moves of one face merged (R2 R = R', R R' = nothing), also across a
+    move of the opposite face (R L R = R2 L): never longer, the same cube."""
+    out: list[int] = []
+    for m in moves:
+        face = m // 3
+        i = len(out) - 1
+        if i >= 0 and out[i] // 3 == face + 3 - 6 * (face >= 3):   # the opposite face: they commute
+            i -= 1
+        if i >= 0 and out[i] // 3 == face:
+            turns = (out[i] % 3 + m % 3 + 2) % 4                      # quarter turns: 1, 2, 3 or 0
+            if turns:
+                out[i] = face * 3 + turns - 1
+            else:
+                del out[i]
+        else:
+            out.append(m)
+    return tuple(out)
+
+
 class ViewSearch:
-    """The two-phase search of one cube, one phase-1 length at a time (`level`), so that several
-    searches (views of one cube) can be run level by level.
+    """The two-phase search of one view of a cube, one phase-1 length at a time (`level`), so that
+    several views can be searched level by level; `searcher` (from `level_searcher`) is shared by
+    the views of one cube.
 
-    `premove` (a quarter turn of R, F, L or B, or None) makes this the search of the cube with that
-    move done before it: a solution M of `premove`·cube gives the solution M·`premove` of the cube,
-    one move longer; the levels, lengths and bound of this search count that move."""
+    `premoves` (move indices, the first a quarter turn of R, F, L or B) make this the search of the
+    cube with those moves done before it: a solution M of `premoves`·cube gives the solution
+    M·`premoves` of the cube; the levels, lengths and bound of this search count those moves."""
 
-    def __init__(self, tables: Tables, cube: Cube, bound: LengthBound, budget: Budget,
-                 shorten: bool = True, premove: int | None = None) -> None:
-        self.tables = tables
-        self.premove = premove
-        self.offset = 0 if premove is None else 1
-        self.cube = cube if premove is None else Cube(*MOVE_CUBIES[premove]).multiply(cube)
-        self.bound = bound
-        self.budget = budget
-        self.shorten = shorten
-        self.start = C.cube_coordinates(*self.cube.cubies)
-        twist, flip, slc = self.start[:3]
+    __slots__ = ("searcher", "view", "premoves", "offset", "_product", "_cube", "_start",
+                 "_root_moves", "_flipslice", "phase1_distance")
+
+    def __init__(self, searcher: "LevelSearcher", view: Cube, premoves: tuple[int, ...] = ()) -> None:
+        self.searcher = searcher
+        self.view = view
+        self.premoves = premoves
+        self.offset = len(premoves)
+        self._product = premove_product(premoves)
+        self._cube: Cube | None = None
+        self._start: tuple[int, ...] | None = None
+        self._root_moves: tuple[int, ...] | None = None
+        tables = searcher.tables
+        if self._product is None:
+            twist, flip, slc = C.phase1_coordinates(*view.cubies)
+        else:
+            twist, flip, slc = C.product_phase1_coordinates(self._product, view.cubies)
         fs = tables.slice_sorted_flipslice[slc] + flip
-        # A cube that some symmetry keeps has a flipslice coordinate that it keeps too.
-        self.root_moves = _root_moves(
-            self.cube, tables.flipslice_stabiliser[tables.flipslice_class_offset[fs] // C.N_TWIST] != 1)
+        self._flipslice = fs
         self.phase1_distance: int = self.offset + tables.phase1_prun[
             tables.flipslice_class_offset[fs] + tables.twist_conj[twist * 16 + tables.flipslice_sym[fs]]]
         """The shortest phase-1 length (the lowest level) of this search: the exact number of moves
-        from the cube to H, plus the premove."""
+        from the cube to H, plus the premoves."""
+
+    @property
+    def cube(self) -> Cube:
+        """The searched cube: the premoves, then the view (made when first needed: most views of
+        a cube never search)."""
+        if self._cube is None:
+            self._cube = self.view if self._product is None else self._product.multiply(self.view)
+        return self._cube
+
+    @property
+    def start(self) -> tuple[int, ...]:
+        """(twist, flip, slice_sorted, corners, u_edges, d_edges) of the searched cube."""
+        if self._start is None:
+            self._start = C.cube_coordinates(*self.cube.cubies)
+        return self._start
+
+    @property
+    def symmetric(self) -> bool:
+        """False if no symmetry that keeps the U-D axis keeps the searched cube (True: maybe one
+        does). A cube that a symmetry keeps has a flipslice coordinate that it keeps too."""
+        tables = self.searcher.tables
+        return tables.flipslice_stabiliser[tables.flipslice_class_offset[self._flipslice] // C.N_TWIST] != 1
+
+    @property
+    def root_moves(self) -> tuple[int, ...]:
+        if self._root_moves is None:
+            self._root_moves = _root_moves(self.cube, self.symmetric)
+        return self._root_moves
 
     def solution(self, found: tuple[int, ...]) -> tuple[int, ...]:
-        """The moves that solve the searched cube, from a solution that `level` yielded: with a
-        premove, the premove appended, merged with a last move of the same face (R2 R = R')."""
-        p = self.premove
-        if p is None:
-            return found
-        if found and found[-1] // 3 == p // 3:
-            turns = (found[-1] % 3 + p % 3 + 2) % 4      # quarter turns: 1, 2, 3 (0: they cancel)
-            return found[:-1] + ((p // 3 * 3 + turns - 1,) if turns else ())
-        return found + (p,)
+        """The moves that solve the searched cube, from a solution that `level` yielded: the
+        premoves appended, and merged with the moves before them where they can be."""
+        return simplify(found + self.premoves) if self.premoves else found
 
     def level(self, phase1_length: int) -> Iterator[tuple[int, ...] | None]:
         """Yield move-index tuples that solve the cube with a phase 1 of exactly `phase1_length`
-        moves (with the premove, if any), each no longer than `bound.length`; `solution` turns them
-        into moves of the cube.
+        moves (the premoves included), each no longer than the shared bound; `solution` turns
+        them into moves of the cube. See `level_searcher`."""
+        if phase1_length < self.phase1_distance or phase1_length > self.searcher.bound.length:
+            return iter(())
+        return self.searcher.level(self.start, self.root_moves, self.offset, phase1_length)
 
-        With `shorten`, each solution lowers the shared bound below its length; without, every
-        solution the two-phase search meets within the bound is yielded (distinct phase-1 paths
-        give distinct solutions). Every TICK_NODES phase-1 nodes it reads the clock, stops if
-        `budget.deadline` has passed (the caller may move it), and else yields None: a tick.
-        Several searches take turns counted in ticks, so the solutions they meet, and their order,
-        depend on the cube and the bound alone, never on the clock or the machine's load.
-        """
-        if phase1_length < self.phase1_distance or phase1_length > self.bound.length:
+
+_PRODUCTS: dict[tuple[int, ...], Cube] = {}
+
+
+def premove_product(premoves: tuple[int, ...]) -> Cube | None:
+    """The cube of the moves `premoves` done in order (None for no premoves); cached."""
+    if not premoves:
+        return None
+    product = _PRODUCTS.get(premoves)
+    if product is None:
+        product = Cube.solved().apply_indices(premoves)
+        _PRODUCTS[premoves] = product
+    return product
+
+
+class LevelSearcher(NamedTuple):
+    """The search functions of one cube's views: one set of tables, one length bound, one budget."""
+
+    tables: Tables
+    bound: LengthBound
+    level: Callable[[tuple[int, ...], tuple[int, ...], int, int], Iterator[tuple[int, ...] | None]]
+
+
+def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
+                   shorten: bool = True) -> LevelSearcher:
+    """The search of one level, shared by the views of a cube (made once per cube, not per view
+    and level). `level(start, root_moves, root, phase1_length)` yields move-index tuples that solve
+    the cube whose coordinates are `start` (as `cube_coordinates`) with a phase 1 of exactly
+    `phase1_length` - `root` moves starting with one of `root_moves`, each no longer than
+    `bound.length` - `root`: `root` moves (premoves) are already counted.
+
+    With `shorten`, each solution lowers the shared bound below its length; without, every
+    solution the two-phase search meets within the bound is yielded (distinct phase-1 paths give
+    distinct solutions). Every TICK_NODES phase-1 nodes (counted over all the views) it reads the
+    clock, stops if `budget.deadline` has passed (the caller may move it), and else yields None: a
+    tick. The views take turns counted in ticks, so the solutions they meet, and their order,
+    depend on the cube and the bound alone, never on the clock or the machine's load.
+    """
+    twist_move = tables.twist_move
+    slice_move = tables.slice_sorted_move
+    corners_move = tables.corners_move
+    ud_move = tables.ud_edges_move
+    twist_conj = tables.twist_conj
+    ud_conj = tables.ud_edges_conj
+    fs_class = tables.flipslice_class_offset
+    fs_move = tables.flipslice_move
+    slice_fs = tables.slice_sorted_flipslice
+    fs_sym = tables.flipslice_sym
+    fs_distance = tables.flipslice_distance
+    c_class = tables.corner_class
+    c_sym = tables.corner_sym
+    prun1 = tables.phase1_prun
+    prun2 = tables.phase2_prun
+    cornslice = tables.cornslice_prun
+    u_move = tables.u_edges_move
+    d_move = tables.d_edges_move
+    ud_from_edge4 = tables.ud_edges_from_edge4
+    next_moves = NEXT_MOVES
+    next_moves2 = NEXT_MOVES2
+    last_moves = _LAST_MOVES
+    clock = time.perf_counter
+    counter = 0                # phase-1 nodes so far, over all the views
+    next_tick = TICK_NODES
+
+    def phase2(moves: list[int], corners: int, ud: int, slc: int, depth: int, togo: int,
+               last: int) -> bool:
+        if togo == 0:
+            return corners == 0 and ud == 0 and slc == 0
+        togo -= 1
+        cb = corners * 18
+        sb = slc * 18
+        ub = ud * 10
+        for i, m in next_moves2[last]:
+            c2 = corners_move[cb + m]
+            s2 = slice_move[sb + m]
+            if cornslice[c2 * 24 + s2] > togo:
+                continue
+            u2 = ud_move[ub + i]
+            if prun2[c_class[c2] * 40320 + ud_conj[u2 * 16 + c_sym[c2]]] > togo:
+                continue
+            moves[depth] = m
+            if phase2(moves, c2, u2, s2, depth + 1, togo, m // 3):
+                return True
+        return False
+
+    def start_phase2(moves: list[int], root: int, corners: int, slc: int, ue: int, de: int,
+                     depth: int) -> int:
+        """Length of the whole solution with an optimal phase-2 continuation within the bound,
+        or -1."""
+        limit = bound.length - depth
+        d2 = cornslice[corners * 24 + slc]
+        ud = ud_from_edge4[ue * 24 + de % 24]
+        d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
+        if d_ud > d2:
+            d2 = d_ud
+        last = moves[depth - 1] // 3 if depth > root else NO_FACE
+        for togo2 in range(d2, limit + 1):
+            if phase2(moves, corners, ud, slc, depth, togo2, last):
+                return depth + togo2
+        return -1
+
+    def last_move(moves: list[int], root: int, twist: int, fs: int, slc: int, corners: int,
+                  ue: int, de: int, depth: int, candidates: tuple[int, ...]) -> list[tuple[int, ...]]:
+        """Solutions whose phase 1 ends with one more move: a quarter turn of R, F, L or B that
+        lands in H (twist and flipslice 0), checked without the pruning table. A plain function,
+        not a generator: it runs at most phase-1 nodes."""
+        found = []
+        tb = twist * 18
+        fb = fs * 18
+        for m in candidates:
+            if twist_move[tb + m] or fs_move[fb + m]:
+                continue
+            sl = slice_move[slc * 18 + m]
+            # Most ends are too far from solved for the bound, as corners and slice show.
+            c2 = corners_move[corners * 18 + m]
+            if cornslice[c2 * 24 + sl] > bound.length - depth - 1:
+                continue
+            moves[depth] = m
+            length = start_phase2(moves, root, c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m],
+                                  depth + 1)
+            if length >= 0:
+                if shorten:
+                    bound.length = length - 1
+                found.append(tuple(moves[root:length]))
+                if depth + 1 > bound.length:
+                    break
+        return found
+
+    def phase1(moves: list[int], root: int, twist: int, fs: int, slc: int, corners: int, ue: int,
+               de: int, depth: int, togo: int,
+               choices: tuple[int, ...]) -> Iterator[tuple[int, ...] | None]:
+        """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root) whose first
+        move is one of `choices`; `fs` is the flipslice coordinate, `slc` the slice_sorted one
+        (only phase 2 needs the order)."""
+        nonlocal counter, next_tick
+        counter += 1
+        if counter >= next_tick:
+            next_tick += TICK_NODES
+            if clock() > budget.deadline:
+                raise Deadline
+            yield None
+        togo -= 1
+        if togo == 0:  # only at the root, when the cube is one move from H
+            yield from last_move(moves, root, twist, fs, slc, corners, ue, de, depth,
+                                 tuple(m for m in choices if m in PHASE1_LAST))
             return
-        tables = self.tables
-        bound = self.bound
-        budget = self.budget
-        shorten = self.shorten
-        twist_move = tables.twist_move
-        slice_move = tables.slice_sorted_move
-        corners_move = tables.corners_move
-        ud_move = tables.ud_edges_move
-        twist_conj = tables.twist_conj
-        ud_conj = tables.ud_edges_conj
-        fs_class = tables.flipslice_class_offset
-        fs_move = tables.flipslice_move
-        slice_fs = tables.slice_sorted_flipslice
-        fs_sym = tables.flipslice_sym
-        fs_distance = tables.flipslice_distance
-        c_class = tables.corner_class
-        c_sym = tables.corner_sym
-        prun1 = tables.phase1_prun
-        prun2 = tables.phase2_prun
-        cornslice = tables.cornslice_prun
-        next_moves = NEXT_MOVES
-        next_moves2 = NEXT_MOVES2
-        last_moves = _LAST_MOVES
-        clock = time.perf_counter
-
-        u_move = tables.u_edges_move
-        d_move = tables.d_edges_move
-        ud_from_edge4 = tables.ud_edges_from_edge4
-        root = self.offset         # moves[root:] are the searched moves (moves[0]: the premove's place)
-        moves = [0] * 40
-        counter = 0                # phase-1 nodes so far
-        next_tick = TICK_NODES
-
-        def phase2(corners: int, ud: int, slc: int, depth: int, togo: int, last: int) -> bool:
-            if togo == 0:
-                return corners == 0 and ud == 0 and slc == 0
-            togo -= 1
-            cb = corners * 18
-            sb = slc * 18
-            ub = ud * 10
-            for i, m in next_moves2[last]:
-                c2 = corners_move[cb + m]
-                s2 = slice_move[sb + m]
-                if cornslice[c2 * 24 + s2] > togo:
-                    continue
-                u2 = ud_move[ub + i]
-                if prun2[c_class[c2] * 40320 + ud_conj[u2 * 16 + c_sym[c2]]] > togo:
-                    continue
-                moves[depth] = m
-                if phase2(c2, u2, s2, depth + 1, togo, m // 3):
-                    return True
-            return False
-
-        def start_phase2(corners: int, slc: int, ue: int, de: int, depth: int) -> int:
-            """Length of the whole solution with an optimal phase-2 continuation within the bound,
-            or -1."""
-            limit = bound.length - depth
-            d2 = cornslice[corners * 24 + slc]
-            ud = ud_from_edge4[ue * 24 + de % 24]
-            d_ud = prun2[c_class[corners] * 40320 + ud_conj[ud * 16 + c_sym[corners]]]
-            if d_ud > d2:
-                d2 = d_ud
-            last = moves[depth - 1] // 3 if depth > root else NO_FACE
-            for togo2 in range(d2, limit + 1):
-                if phase2(corners, ud, slc, depth, togo2, last):
-                    return depth + togo2
-            return -1
-
-        def last_move(twist: int, fs: int, slc: int, corners: int, ue: int, de: int, depth: int,
-                      candidates: tuple[int, ...]) -> list[tuple[int, ...]]:
-            """Solutions whose phase 1 ends with one more move: a quarter turn of R, F, L or B that
-            lands in H (twist and flipslice 0), checked without the pruning table. A plain function,
-            not a generator: it runs at most phase-1 nodes."""
-            found = []
-            tb = twist * 18
-            fb = fs * 18
-            for m in candidates:
-                if twist_move[tb + m] or fs_move[fb + m]:
-                    continue
-                sl = slice_move[slc * 18 + m]
-                # Most ends are too far from solved for the bound, as corners and slice show.
-                c2 = corners_move[corners * 18 + m]
-                if cornslice[c2 * 24 + sl] > bound.length - depth - 1:
-                    continue
-                moves[depth] = m
-                length = start_phase2(c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1)
-                if length >= 0:
-                    if shorten:
-                        bound.length = length - 1
-                    found.append(tuple(moves[root:length]))
-                    if depth + 1 > bound.length:
-                        break
-            return found
-
-        def phase1(twist: int, fs: int, slc: int, corners: int, ue: int, de: int, depth: int,
-                   togo: int, choices: tuple[int, ...]) -> Iterator[tuple[int, ...] | None]:
-            """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root) whose first
-            move is one of `choices`; `fs` is the flipslice coordinate, `slc` the slice_sorted one
-            (only phase 2 needs the order)."""
-            nonlocal counter, next_tick
-            counter += 1
-            if counter >= next_tick:
-                next_tick += TICK_NODES
-                if clock() > budget.deadline:
-                    raise Deadline
-                yield None
-            togo -= 1
-            if togo == 0:  # only at the root, when the cube is one move from H
-                yield from last_move(twist, fs, slc, corners, ue, de, depth,
-                                     tuple(m for m in choices if m in PHASE1_LAST))
+        tb = twist * 18
+        fb = fs * 18
+        for m in choices:
+            fs2 = fs_move[fb + m]
+            if fs_distance[fs2] > togo:
+                continue
+            tw = twist_move[tb + m]
+            if prun1[fs_class[fs2] + twist_conj[tw * 16 + fs_sym[fs2]]] > togo:
+                continue
+            moves[depth] = m
+            if togo > 1:
+                yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
+                                  corners_move[corners * 18 + m], u_move[ue * 18 + m],
+                                  d_move[de * 18 + m], depth + 1, togo, next_moves[m // 3])
+            else:
+                counter += 1
+                found = last_move(moves, root, tw, fs2, slice_move[slc * 18 + m],
+                                  corners_move[corners * 18 + m], u_move[ue * 18 + m],
+                                  d_move[de * 18 + m], depth + 1, last_moves[m // 3])
+                if found:
+                    yield from found
+            if depth + togo >= bound.length:
+                # The bound dropped below this phase-1 length: no longer path can beat it.
                 return
-            tb = twist * 18
-            fb = fs * 18
-            for m in choices:
-                fs2 = fs_move[fb + m]
-                if fs_distance[fs2] > togo:
-                    continue
-                tw = twist_move[tb + m]
-                if prun1[fs_class[fs2] + twist_conj[tw * 16 + fs_sym[fs2]]] > togo:
-                    continue
-                moves[depth] = m
-                if togo > 1:
-                    yield from phase1(tw, fs2, slice_move[slc * 18 + m], corners_move[corners * 18 + m],
-                                      u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1, togo,
-                                      next_moves[m // 3])
-                else:
-                    counter += 1
-                    found = last_move(tw, fs2, slice_move[slc * 18 + m], corners_move[corners * 18 + m],
-                                      u_move[ue * 18 + m], d_move[de * 18 + m], depth + 1,
-                                      last_moves[m // 3])
-                    if found:
-                        yield from found
-                if depth + togo >= bound.length:
-                    # The bound dropped below this phase-1 length: no longer path can beat it.
-                    return
 
-        twist, flip, slc, corners, ue, de = self.start
-        fs = slice_fs[slc] + flip
+    def level(start: tuple[int, ...], root_moves: tuple[int, ...], root: int,
+              phase1_length: int) -> Iterator[tuple[int, ...] | None]:
+        twist, flip, slc, corners, ue, de = start
+        moves = [0] * 40       # moves[:root]: the premoves' places
         try:
             if phase1_length == root:
-                length = start_phase2(corners, slc, ue, de, root)
+                length = start_phase2(moves, root, corners, slc, ue, de, root)
                 if length >= 0:
                     if shorten:
                         bound.length = length - 1
                     yield tuple(moves[root:length])
             else:
-                yield from phase1(twist, fs, slc, corners, ue, de, root, phase1_length - root,
-                                  self.root_moves)
+                yield from phase1(moves, root, twist, slice_fs[slc] + flip, slc, corners, ue, de,
+                                  root, phase1_length - root, root_moves)
         except Deadline:
             return
+
+    return LevelSearcher(tables, bound, level)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -321,6 +401,7 @@ def _rotations():
 
 
 ROTATIONS = _rotations()
+MOVE_CUBES = tuple(Cube(*mc) for mc in MOVE_CUBIES)
 _INVERSE_MOVE = tuple((m // 3) * 3 + 2 - m % 3 for m in range(18))
 
 
@@ -348,68 +429,104 @@ def symmetry_move_maps(cube: Cube) -> list[tuple[int, ...]]:
     return group
 
 
-PREMOVES = tuple(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
-"""The premoves of the extra views: quarter turns of R, F, L, B. (A move of H as premove gives the
-same phase 1 as no premove, and its solutions are ones that the view's own phase 2 meets.)"""
+PREMOVES = tuple((m,) for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
+"""One-move premoves: quarter turns of R, F, L, B. (A move of H as the first premove gives the same
+phase 1 as no premove, and its solutions are ones that the view's own phase 2 meets.)"""
+PREMOVE_PAIRS = tuple(
+    (first, second) for (first,) in PREMOVES for second in range(18)
+    if second // 3 != first // 3
+    and (second // 3 % 3 != first // 3 % 3 or ((second,) in PREMOVES and first < second)))
+"""Two-move premoves: a quarter turn of R, F, L or B, then a move of another face (of the opposite
+face only a quarter turn, in one order: R L is L R, and R L2 is L2 R, no better than R)."""
+PAIRS_AFTER = 1
+"""Levels after the first at which the views with two premoves join the search: only a cube whose
+first two levels hold no solution pays for them."""
 
 
 def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
                  shorten: bool = True, directions: int = 6,
-                 premoves: tuple[int, ...] = PREMOVES) -> Iterator[tuple[int, ...]]:
+                 premoves: tuple[tuple[int, ...], ...] = PREMOVES,
+                 later_premoves: tuple[tuple[int, ...], ...] = PREMOVE_PAIRS,
+                 later_after: int = PAIRS_AFTER) -> Iterator[tuple[int, ...]]:
     """Search up to six views of the cube (three axes, each for the cube and its inverse) and, for
-    each, the view with each of `premoves` done first (a solution one move longer, ending with the
-    premove), sharing one length bound; yield the solutions of `cube` they find (in `cube`'s own
-    moves).
+    each, the view with each of `premoves` done first (a solution that ends with the premoves),
+    sharing one length bound; yield the solutions of `cube` they find (in `cube`'s own moves).
+    The views with `later_premoves` join `later_after` levels after the first.
 
-    The searches go level by level: every view's phase-1 paths of length L (a premove counts as
-    one move) are tried, taking turns of TURN_TICKS ticks, before any view tries L + 1. A level
-    costs about 13 times the one before, and the chance that a path of length L ends in a short
-    enough phase 2 depends on L, not on the view: so a view whose solution needs a longer phase 1
-    never holds up one whose solution is a level shorter, and the more views there are, the more
-    paths a level holds before the search must go one deeper (min2phase's reason for premoves)."""
+    The searches go level by level: every view's phase-1 paths of length L (premoves count) are
+    tried, taking turns of TURN_TICKS ticks, before any view tries L + 1. A level costs about 13
+    times the one before, and the chance that a path of length L ends in a short enough phase 2
+    depends on L, not on the view: so a view whose solution needs a longer phase 1 never holds up
+    one whose solution is a level shorter, and the more views there are, the more paths a level
+    holds before the search must go one deeper (min2phase's reason for premoves)."""
     bound = LengthBound(max_length)
-    views = []
-    seen_views: set = set()
+    axes = []
     for k in range(min(directions, 6)):
         s_k, s_k_inv, back = ROTATIONS[k % 3]
         inverted = k >= 3
         base = cube.inverse() if inverted else cube
-        view = s_k.multiply(base).multiply(s_k_inv)
-        for premove in (None,) + premoves:
-            search = ViewSearch(tables, view, bound, budget, shorten, premove)
-            if search.cube.cubies in seen_views:
-                continue  # a symmetric cube looks the same from several views: search each once
-            seen_views.add(search.cube.cubies)
-            views.append((search, back, inverted))
-    # the views without premove first: at a level, they take the first turns
-    views.sort(key=lambda entry: entry[0].offset)
+        axes.append((s_k.multiply(base).multiply(s_k_inv), back, inverted))
+    views: list[tuple[ViewSearch, tuple[int, ...], bool]] = []
+    seen_views: set = set()
+    searcher = level_searcher(tables, bound, budget, shorten)
+    # Views coincide for a cube that a symmetry keeps (or turns into its inverse): then two views
+    # of the six coincide, or a symmetry keeping the U-D axis keeps the flipslice coordinate of
+    # one. Other cubes skip the comparisons.
+    symmetric = len({view.cubies for view, _, _ in axes}) < len(axes) or any(
+        ViewSearch(searcher, view).symmetric for view, _, _ in axes)
+
+    def add_views(premove_set: tuple[tuple[int, ...], ...]) -> None:
+        for view, back, inverted in axes:
+            for premove in premove_set:
+                search = ViewSearch(searcher, view, premove)
+                if symmetric:
+                    if search.cube.cubies in seen_views:
+                        continue  # a symmetric cube looks the same from several views: search each once
+                    seen_views.add(search.cube.cubies)
+                views.append((search, back, inverted))
+
+    add_views(((),))
+    add_views(premoves)
+    primary = len(views)
     seen: set[tuple[int, ...]] = set()
     shortest = max_length + 1       # with `shorten`, only solutions shorter than every earlier one
-    phase1_length = min(search.phase1_distance for search, _, _ in views)
+    first_level = phase1_length = min(search.phase1_distance for search, _, _ in views)
     while phase1_length <= bound.length and not budget.expired():
-        active = [(search, search.level(phase1_length), back, inverted)
-                  for search, back, inverted in views if search.phase1_distance <= phase1_length]
-        while active:
-            for entry in list(active):
-                search, gen, back, inverted = entry
-                ticks = 0
-                while ticks < TURN_TICKS:
-                    try:
-                        found = next(gen)
-                    except StopIteration:
-                        active.remove(entry)
-                        break
-                    if found is None:
-                        ticks += 1
-                        continue
-                    moves = tuple(back[m] for m in search.solution(found))
-                    if inverted:
-                        moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
-                    # a view may hand over a solution it found before another view lowered
-                    # the bound
-                    if moves not in seen and not (shorten and len(moves) >= shortest):
-                        seen.add(moves)
-                        if shorten:
-                            shortest = len(moves)
-                        yield moves
+        if later_premoves and phase1_length >= first_level + later_after and len(views) == primary:
+            add_views(later_premoves)
+        # Within a level, the views with the least slack (level - phase-1 distance) first: their
+        # paths are few and cheap, and they meet short phase-2 ends most often per node.
+        by_slack: dict[int, list] = {}
+        for search, back, inverted in views:
+            if search.phase1_distance <= phase1_length:
+                by_slack.setdefault(phase1_length - search.phase1_distance, []).append(
+                    (search, back, inverted))
+        for slack in sorted(by_slack):
+            if phase1_length > bound.length:
+                break
+            active = [(search, search.level(phase1_length), back, inverted)
+                      for search, back, inverted in by_slack[slack]]
+            while active:
+                for entry in list(active):
+                    search, gen, back, inverted = entry
+                    ticks = 0
+                    while ticks < TURN_TICKS:
+                        try:
+                            found = next(gen)
+                        except StopIteration:
+                            active.remove(entry)
+                            break
+                        if found is None:
+                            ticks += 1
+                            continue
+                        moves = tuple(back[m] for m in search.solution(found))
+                        if inverted:
+                            moves = tuple(_INVERSE_MOVE[m] for m in reversed(moves))
+                        # a view may hand over a solution it found before another view lowered
+                        # the bound
+                        if moves not in seen and not (shorten and len(moves) >= shortest):
+                            seen.add(moves)
+                            if shorten:
+                                shortest = len(moves)
+                            yield moves
         phase1_length += 1
