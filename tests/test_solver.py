@@ -608,3 +608,131 @@ def test_the_first_build_says_what_it_builds_and_where(solver_tables, monkeypatc
     assert "building the solver tables" in notes[0]
     assert str(cache.entry_path(tables.TABLE_NAME, tables.version())) in notes[0]
     assert cache.entry_path(tables.TABLE_NAME, tables.version()).exists()
+
+
+# ---------------------------------------------------------------------------------------------------
+# The search: views with premoves, and a first solution that does not depend on the clock
+
+HARD = "LBBDUFRURDULURDBFUBRFDFBBRULFRLDLUDFFFDBLRLUDURDLBLRBF"   # every view needs 10 phase-1 moves
+# Cubes whose first solution depends on the order in which the views take turns (with turns of
+# another length, another view finds one first).
+DETERMINISM_SEEDS = (2, 5, 17, 24, 29, 37, 52)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(min_value=0, max_value=17), max_size=10))
+def test_simplify_keeps_the_cube_and_never_lengthens(indices):
+    from rubikbot.solver.search import simplify
+
+    moves = tuple(indices)
+    out = simplify(moves)
+    assert len(out) <= len(moves)
+    assert Cube.solved().apply_indices(out) == Cube.solved().apply_indices(moves)
+    assert all(a // 3 != b // 3 for a, b in zip(out, out[1:]))
+    assert simplify(out) == out
+
+
+def test_simplify_merges_across_the_opposite_face():
+    from rubikbot.solver.search import simplify
+
+    def idx(text):
+        return tuple(m.index for m in parse_moves(text))
+
+    assert simplify(idx("R2 L2 R")) == idx("R' L2")
+    assert simplify(idx("U R R'")) == idx("U")
+    assert simplify(idx("U R L R'")) == idx("U L")
+
+
+def test_single_cube_coordinates_match_the_batch_encoders():
+    from rubikbot.solver.search import premove_product
+
+    cubes = random_cubes(100, 7)
+    cp, co, ep, eo = batch(cubes)
+    want = np.stack([C.encode_twist(co), C.encode_flip(eo), C.encode_slice_sorted(ep),
+                     C.encode_corners(cp), C.encode_edge4_sorted(ep, 0), C.encode_edge4_sorted(ep, 4)],
+                    axis=1).tolist()
+    assert [list(C.cube_coordinates(*c.cubies)) for c in cubes] == want
+    pre = premove_product((3, 0))              # R, then U
+    assert [C.product_phase1_coordinates(pre, c.cubies) for c in cubes] == \
+        [C.phase1_coordinates(*pre.multiply(c).cubies) for c in cubes]
+
+
+def test_premove_views_give_solutions_that_end_with_the_premoves(solver_tables):
+    """A view with premoves P searches P·cube; its solutions M give M·P for the cube."""
+    from rubikbot.solver import search
+
+    cube = Cube.random(5)
+    bound = search.LengthBound(20)
+    searcher = search.level_searcher(solver_tables, bound, Budget(30.0), shorten=False)
+    for premoves in ((3,), (12, 1), (5, 14)):            # R; L U2; R' L'
+        view = search.ViewSearch(searcher, cube, premoves)
+        assert view.offset == len(premoves) and view.phase1_distance >= len(premoves)
+        level = view.phase1_distance
+        while True:
+            found = next((f for f in view.level(level) if f is not None), None)
+            if found is not None:
+                break
+            level += 1
+        moves = view.solution(found)
+        assert cube.apply_indices(moves).is_solved() and len(moves) <= 20
+
+
+def _solve_all(cubes):
+    return [solve(cube, timeout=1e6, improve=0.0).moves for cube in cubes]
+
+
+def test_first_solution_does_not_depend_on_the_clock(solver_tables, monkeypatch):
+    """The views take turns counted in search nodes: a clock that jumps about (as a loaded
+    machine's does) changes nothing in the solutions, only when they come."""
+    import rubikbot.solver.search as search
+
+    cubes = [Cube.random(seed) for seed in DETERMINISM_SEEDS] + [Cube.from_facelets(HARD)]
+    expected = _solve_all(cubes)
+    jumps = random.Random(4)
+    real = time.perf_counter
+    offset = [0.0]
+
+    class JumpyClock:
+        @staticmethod
+        def perf_counter():
+            offset[0] += jumps.choice((0.0, 0.0, 0.001, 0.02, 0.3))   # never past the 1e6 s timeout
+            return real() + offset[0]
+
+        def __getattr__(self, name):
+            return getattr(time, name)
+
+    monkeypatch.setattr(search, "time", JumpyClock())
+    assert _solve_all(cubes) == expected
+    assert offset[0] > 1.0             # the search did read the jumpy clock
+
+
+def test_first_solution_does_not_depend_on_cpu_load(solver_tables):
+    """A busy thread beside the search (taking the interpreter's lock in turns with it) leaves
+    every first solution as it was."""
+    import threading
+
+    cubes = [Cube.random(seed) for seed in DETERMINISM_SEEDS]
+    expected = _solve_all(cubes)
+    stop = threading.Event()
+
+    def busy():
+        x = 0
+        while not stop.is_set():
+            x = (x * 31 + 7) % 1000003
+
+    thread = threading.Thread(target=busy, daemon=True)
+    thread.start()
+    try:
+        assert _solve_all(cubes) == expected
+    finally:
+        stop.set()
+        thread.join()
+
+
+def test_a_timeout_is_honoured_during_a_long_search(solver_tables):
+    """The clock is read every TICK_NODES nodes: a search that cannot finish (no 16-move
+    solution is found quickly for this cube) stops soon after its timeout."""
+    started = time.perf_counter()
+    with pytest.raises(NoSolutionError, match="found within 0.3 s"):
+        solve(HARD, max_length=16, timeout=0.3)
+    assert time.perf_counter() - started < 3.0    # generous: a loaded CI runner

@@ -93,7 +93,16 @@ class LengthBound:
 
 def simplify(moves: tuple[int, ...]) -> tuple[int, ...]:
     """The same turns with moves of one face merged (R2 R = R', R R' = nothing), also across a
-    move of the opposite face (R L R = R2 L): never longer, the same cube."""
+    move of the opposite face (R L R = R2 L): never longer, the same cube, and never one face twice
+    in a row."""
+    while True:
+        merged = _merge_once(moves)
+        if merged == moves:
+            return merged
+        moves = merged
+
+
+def _merge_once(moves: tuple[int, ...]) -> tuple[int, ...]:
     out: list[int] = []
     for m in moves:
         face = m // 3
