@@ -4,7 +4,10 @@ Runs rubikbot's solver and, when they are installed (`pip install 'rubikbot[benc
 pure-Python `RubikTwoPhase` (module `twophase`) and the C `kociemba` package on the same uniformly
 random states in this process, and prints the ratios. The states come from a seed drawn at run time
 (printed; `--seed` repeats a run), so that the figures are not tuned to one set of states; the
-cubes given with `--cube` (by default one a user found hard) are timed on their own.
+cubes given with `--cube` (by default one a user found hard) are timed on their own. Each figure is
+given in wall and in CPU time (`time.process_time`: on a shared machine the better estimate of an
+idle one), with the three slowest states, the load average, and the targets (CPU: mean <= 50 ms,
+p99 <= 0.5 s, max <= 1 s; warm load <= 0.5 s) marked met or not.
 
     python benchmarks/solver_bench.py                       # 2000 states, 100 with a 1 s budget
     python benchmarks/solver_bench.py --cold                # also time a cold table build
@@ -62,15 +65,19 @@ def time_cold_build():
                 os.environ["RUBIKBOT_CACHE_DIR"] = old
 
 
-def time_warm_load():
-    """Seconds to load the cached tables into the search's form, in a fresh interpreter."""
+def time_warm_load(runs=3):
+    """Seconds to load the cached tables into the search's form (the import of the tables module
+    included) in a fresh interpreter: the least of `runs` runs after one that warms the page cache."""
     import subprocess
 
     code = ("import time; t=time.perf_counter(); from rubikbot.solver import tables; tables.load(); "
             "print(time.perf_counter()-t)")
     subprocess.run([sys.executable, "-c", "from rubikbot.solver import tables; tables.load()"], check=True)
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
-    return float(out.stdout.strip())
+    times = []
+    for _ in range(runs):
+        out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+        times.append(float(out.stdout.strip()))
+    return min(times)
 
 
 def peers(twophase_dir):
@@ -134,7 +141,7 @@ def main(argv=None):
         args.seed = random.SystemRandom().randrange(1 << 32)
     print(f"seed {args.seed} (repeat with --seed {args.seed})", file=sys.stderr)
     figures = {"machine": f"{os.cpu_count()}-core {platform.machine()}, Python {platform.python_version()}",
-               "seed": args.seed}
+               "seed": args.seed, "load_average_start": os.getloadavg()[0]}
     if args.cold:
         figures["cold_build_s"] = time_cold_build()
     figures["warm_load_s"] = time_warm_load()
@@ -171,7 +178,11 @@ def main(argv=None):
         results[name] = summary(times, lengths)
         # CPU seconds of this process: what the wall clock shows on an otherwise idle machine
         results[name]["cpu"] = summary(cpu_times, lengths)
-        per_state[name] = (times, lengths)
+        per_state[name] = (times, lengths, cpu_times)
+        if name == "rubikbot":
+            slowest = sorted(range(len(cpu_times)), key=cpu_times.__getitem__)[-3:][::-1]
+            figures["rubikbot_slowest"] = [{"facelets": states[i].facelets, "cpu_s": cpu_times[i],
+                                            "wall_s": times[i]} for i in slowest]
         print(f"{name:14s} <=20: median {results[name]['median_ms']:.1f} ms, "
               f"mean {results[name]['mean_ms']:.1f} ms, max {results[name]['max_ms']:.0f} ms, "
               f"mean length {results[name]['mean_length']:.2f}", file=sys.stderr)
@@ -213,9 +224,16 @@ def main(argv=None):
         if name != "rubikbot":
             n = len(per_state[name][0])
             ours = summary(per_state["rubikbot"][0][:n], per_state["rubikbot"][1][:n])
+            ours_cpu = summary(per_state["rubikbot"][2][:n], per_state["rubikbot"][1][:n])
             ratios[name] = {k: res[k] / ours[k] for k in ("median_ms", "mean_ms", "max_ms")}
+            ratios[name]["cpu"] = {k: res["cpu"][k] / ours_cpu[k] for k in ("median_ms", "mean_ms", "max_ms")}
             ratios[name]["states"] = n
     figures["peer_time_over_rubikbot"] = ratios
+    figures["load_average_end"] = os.getloadavg()[0]
+    ours = results["rubikbot"]["cpu"]
+    figures["targets_cpu"] = {
+        "mean <= 50 ms": ours["mean_ms"] <= 50, "p99 <= 0.5 s": ours["p99_ms"] <= 500,
+        "max <= 1 s": ours["max_ms"] <= 1000, "warm load <= 0.5 s": figures["warm_load_s"] <= 0.5}
 
     if args.json:
         print(json.dumps(figures, indent=2))
@@ -223,7 +241,8 @@ def main(argv=None):
     print(f"machine: {figures['machine']}; seed {figures['seed']}")
     if "cold_build_s" in figures:
         print(f"cold table build: {figures['cold_build_s']:.1f} s")
-    print(f"warm table load:  {figures['warm_load_s']:.2f} s")
+    print(f"warm table load:  {figures['warm_load_s']:.2f} s (fresh process: imports, map, hash and the "
+          "search's form)")
     print(f"{'solver':20s} {'states':>6s} {'median':>9s} {'mean':>9s} {'p95':>9s} {'p99':>9s} "
           f"{'max':>9s} {'mean len':>9s}")
     for name, res in results.items():
@@ -233,17 +252,24 @@ def main(argv=None):
                   f"{r['p95_ms']:7.1f}ms {r['p99_ms']:7.1f}ms {r['max_ms']:7.0f}ms {r['mean_length']:9.2f}")
     for name, count in unsolved.items():
         print(f"{name}: {count} states unsolved within 60 s (counted at 60 s)")
+    print("rubikbot's slowest states (CPU): " + ", ".join(
+        f"{x['facelets']} {x['cpu_s']:.2f} s" for x in figures["rubikbot_slowest"]))
     for facelets, by_solver in figures["cubes_s"].items():
         print(f"{facelets}: " + ", ".join(f"{name} {t['wall_s']:.2f} s ({t['cpu_s']:.2f} s CPU)"
                                           for name, t in by_solver.items()))
     for name, r in ratios.items():
         print(f"{name} / rubikbot time on the same {r['states']} states: median x{r['median_ms']:.2f}, "
-              f"mean x{r['mean_ms']:.2f}, max x{r['max_ms']:.2f}")
+              f"mean x{r['mean_ms']:.2f}, max x{r['max_ms']:.2f} (CPU: median x{r['cpu']['median_ms']:.2f}, "
+              f"mean x{r['cpu']['mean_ms']:.2f}, max x{r['cpu']['max_ms']:.2f})")
     b = figures["budget"]
     line = f"{b['seconds']:g} s budget over {b['states']} states: mean length {b['mean_length']:.2f}"
     if "RubikTwoPhase_mean_length" in b:
         line += f" (RubikTwoPhase {b['RubikTwoPhase_mean_length']:.2f})"
     print(line + (f", {b['unsolved']} unsolved" if b["unsolved"] else ""))
+    print("targets (rubikbot, CPU time): " + ", ".join(
+        f"{name} {'met' if ok else 'NOT met'}" for name, ok in figures["targets_cpu"].items()))
+    print(f"load average (1 min): {figures['load_average_start']:.2f} at the start, "
+          f"{figures['load_average_end']:.2f} at the end")
 
 
 if __name__ == "__main__":
