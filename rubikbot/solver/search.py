@@ -511,7 +511,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
                 by_slack.setdefault(phase1_length - search.phase1_distance, []).append(
                     (search, back, inverted))
         for slack in sorted(by_slack):
-            if phase1_length > bound.length:
+            if phase1_length > bound.length or budget.expired():
                 break
             active = [(search, search.level(phase1_length), back, inverted)
                       for search, back, inverted in by_slack[slack]]
