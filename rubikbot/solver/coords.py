@@ -212,7 +212,7 @@ def cube_coordinates(cp, co, ep, eo) -> tuple[int, int, int, int, int, int]:
 def product_phase1_coordinates(a, b) -> tuple[int, int, int]:
     """(twist, flip, slice_sorted) of the product a * b of two cubes (objects with cp, co, ep, eo),
     without making the product."""
-    acp, aco, aep, aeo = a.cp, a.co, a.ep, a.eo
+    aco, aep, aeo = a.co, a.ep, a.eo
     bcp, bco, bep, beo = b
     twist = 0
     for i in range(7):

@@ -4,7 +4,9 @@ Phase 1 walks from the cube to the subgroup H = <U, D, R2, L2, F2, B2> along pat
 (a "level", from the exact phase-1 distance upwards); each phase-1 path that ends in H with a quarter
 turn of R, F, L or B is extended by an optimal phase-2 search within H. Every solution shorter than
 the current bound is yielded; in "shorten" mode the bound then drops below it, so solutions come
-shortest-last. Six views of the cube are searched level by level (`multi_search`).
+shortest-last. Several views of the cube (three axes, the cube and its inverse, each with and
+without premoves) are searched level by level, taking turns counted in search nodes
+(`multi_search`); docs/solver.md describes the order.
 
 Hot loops use flat lists and byte memoryviews, local variables, and no numpy scalars.
 """
@@ -23,7 +25,7 @@ NO_FACE = 6
 TICK_NODES = 32
 """Phase-1 nodes between two reads of the clock; a view's turn is a number of these ticks."""
 TURN_TICKS = 4
-"""Ticks one view searches before the next one takes its turn (about 2 ms of one core): turns are
+"""Ticks one view searches before the next one takes its turn (about 1 ms of one core): turns are
 counted in nodes, not in seconds, so that a cube gets the same first solution on any machine."""
 # Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
 # and of two opposite faces only U before D, R before L, F before B.
