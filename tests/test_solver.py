@@ -662,7 +662,8 @@ def test_premove_views_give_solutions_that_end_with_the_premoves(solver_tables):
     from rubikbot.solver import search
 
     cube = Cube.random(5)
-    bound = search.LengthBound(20)
+    # A loose bound (24 moves) so that one view meets a solution at its first level or the next.
+    bound = search.LengthBound(24)
     searcher = search.level_searcher(solver_tables, bound, Budget(30.0), shorten=False)
     for premoves in ((3,), (12, 1), (5, 14)):            # R; L U2; R' L'
         view = search.ViewSearch(searcher, cube, premoves)
@@ -674,7 +675,7 @@ def test_premove_views_give_solutions_that_end_with_the_premoves(solver_tables):
                 break
             level += 1
         moves = view.solution(found)
-        assert cube.apply_indices(moves).is_solved() and len(moves) <= 20
+        assert cube.apply_indices(moves).is_solved() and len(moves) <= 24
 
 
 def _solve_all(cubes):
