@@ -51,16 +51,21 @@ def _root_moves(cube: Cube, maybe_symmetric: bool = True) -> tuple[int, ...]:
     moves that those symmetries map onto each other lead to equivalent searches, so one of each
     orbit is enough. `maybe_symmetric` False (the caller knows that no symmetry keeps the cube,
     e.g. from its flipslice class): all 18."""
-    from rubikbot.solver import symmetry as S
-
     if not maybe_symmetric:
         return NEXT_MOVES[NO_FACE]
-    state = cube.cubies
-    stabiliser = [s for s in range(1, S.N_SYM) if S.conj(state, s) == state]
+    stabiliser = _stabiliser(cube)
     if not stabiliser:
         return NEXT_MOVES[NO_FACE]
     conj_move = _move_conj()
     return tuple(m for m in range(18) if all(conj_move[m][s] >= m for s in stabiliser))
+
+
+def _stabiliser(cube: Cube) -> list[int]:
+    """The symmetries (indices of `symmetry.SYMS`, the identity aside) that keep `cube`."""
+    from rubikbot.solver import symmetry as S
+
+    state = cube.cubies
+    return [s for s in range(1, S.N_SYM) if S.conj(state, s) == state]
 
 
 _MOVE_CONJ: list | None = None
@@ -488,7 +493,18 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
 
     def add_views(premove_set: tuple[tuple[int, ...], ...]) -> None:
         for view, back, inverted in axes:
+            keeping = _stabiliser(view) if symmetric else []
+            taken: set = set()
             for premove in premove_set:
+                if keeping and premove:
+                    # S (P view) S^-1 = (S P S^-1) view for a symmetry S that keeps the view: the
+                    # premoves P and S P S^-1 give equivalent searches; search one of each orbit.
+                    conj_move = _move_conj()
+                    images = [premove_product(tuple(conj_move[m][t] for m in premove)).cubies
+                              for t in keeping]
+                    if any(image in taken for image in images):
+                        continue
+                    taken.add(premove_product(premove).cubies)
                 search = ViewSearch(searcher, view, premove)
                 if symmetric:
                     if search.cube.cubies in seen_views:
