@@ -320,8 +320,9 @@ def _regions(mask: np.ndarray, settings: FinderSettings, short: int) -> _Candida
     return _Candidates(np.stack([mx[good], my[good]], axis=1), a[good], white)
 
 
-def _lattice_from(seed: int, cand: _Candidates, settings: FinderSettings):
-    """The best 3×3 lattice through candidate `seed`: (homography lattice→working image, cells)."""
+def _lattice_windows(seed: int, cand: _Candidates, settings: FinderSettings):
+    """The 3×3 windows of the lattice through candidate `seed` with (nearly) the most stickers:
+    (candidate indices, their lattice cells with the window's middle at (0, 0))."""
     c0, wm = cand.centres[seed], cand.shapes[seed]
     side = math.sqrt(cand.areas[seed])
     near = np.nonzero((np.abs(cand.centres - c0).max(axis=1) < 4.0 * side)
@@ -330,7 +331,7 @@ def _lattice_from(seed: int, cand: _Candidates, settings: FinderSettings):
     dist = np.linalg.norm(offsets, axis=1)
     direct = (dist > 0.85) & (dist < 1.6)
     if not direct.any():
-        return None
+        return []
     angles = np.arctan2(offsets[direct, 1], offsets[direct, 0])
     theta = np.angle(np.exp(4j * angles).sum()) / 4
     rot = np.array([[math.cos(theta), math.sin(theta)], [-math.sin(theta), math.cos(theta)]])
@@ -345,14 +346,9 @@ def _lattice_from(seed: int, cand: _Candidates, settings: FinderSettings):
             inside = on & (cells[:, 0] >= oa) & (cells[:, 0] <= oa + 2) & (cells[:, 1] >= ob) & (cells[:, 1] <= ob + 2)
             windows.append((int(inside.sum()), inside, oa, ob))
     most = max(w[0] for w in windows)
-    out = []
-    for count, inside, oa, ob in windows:  # a covered sticker can make the wrong window look as good
-        if count < max(settings.min_stickers, most - 1):
-            continue
-        refined = _refine(near[inside], cells[inside] - np.array([oa + 1, ob + 1]), cand, settings)
-        if refined is not None:
-            out.append(refined)
-    return out
+    # A covered sticker can make the wrong window look as good: every window nearly as full is tried.
+    return [(near[inside], cells[inside] - np.array([oa + 1, ob + 1]))
+            for count, inside, oa, ob in windows if count >= max(settings.min_stickers, most - 1)]
 
 
 def _refine(members, lattice, cand: _Candidates, settings: FinderSettings):
@@ -416,6 +412,27 @@ def gap_darkness(value: np.ndarray, grid: Grid, settings_gap: float = 0.8) -> fl
     return float((gaps < settings_gap * cells).mean())
 
 
+def framed_cells(value: np.ndarray, grid: Grid, ratio: float = 0.6) -> int:
+    """How many of the nine cells look like a sticker in its frame of dark plastic: the brightness
+    along the cell's border (the 60th percentile of 28 points, so glare or a finger across a gap
+    does not count) is under `ratio` of the brightness in its middle. A lattice one cell off the
+    face (a row on the table or a chequered cloth beside it) has stickers found on all its cells but
+    only six cells framed."""
+    t = np.linspace(-0.45, 0.45, 7)
+    middle = np.array([(x, y) for x in (-0.2, 0.0, 0.2) for y in (-0.2, 0.0, 0.2)])
+    border = np.concatenate([np.stack([t, np.full(7, e)], 1) for e in (-0.5, 0.5)]
+                            + [np.stack([np.full(7, e), t], 1) for e in (-0.5, 0.5)])
+    probe = np.concatenate([middle, border])
+    cells = np.array([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)], float)
+    p = grid.to_image((cells[:, None, :] + probe[None]).reshape(-1, 2))
+    h, w = value.shape
+    xs = np.clip(np.round(p[:, 0]), 0, w - 1).astype(int)
+    ys = np.clip(np.round(p[:, 1]), 0, h - 1).astype(int)
+    v = value[ys, xs].reshape(9, len(probe))
+    inner = np.maximum(np.median(v[:, :len(middle)], axis=1), 1.0)
+    return int((np.percentile(v[:, len(middle):], 60, axis=1) < ratio * inner).sum())
+
+
 def _sizes_fit(grid: Grid, cand: _Candidates, nearest: np.ndarray, distance: np.ndarray) -> bool:
     """Whether the stickers on the lattice are the size its cells say: a sticker covers 35–100 % of
     its cell (its area against the homography's local scale at the cell), not a quarter of it (a
@@ -446,44 +463,82 @@ def _continues(grid: Grid, cand: _Candidates, members: np.ndarray, settings: Fin
     return int((d.min(axis=1) < 0.4 * settings.tolerance * pitch).sum()) >= 3
 
 
-def find_grids(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER, limit: int = 3) -> list[Grid]:
-    """The lattices in an H×W×3 uint8 image that pass every test, best first (most stickers, then
-    darkest gaps, then largest), at most `limit` of them that share no sticker; NoFaceFoundError
-    when there is none."""
+def find_grids(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER, limit: int = 4) -> list[Grid]:
+    """The lattices in an H×W×3 uint8 image that pass every test, best first (most stickers found
+    plus cells framed by dark plastic, then darkest gaps, then largest), at most `limit` different
+    ones; NoFaceFoundError when there is none.
+
+    Beside the lattices found from sticker candidates, the best one shifted by a cell in each of the
+    eight directions is tested too: a glare patch that hides a row of stickers while a chequered
+    cloth or a paper lines up with the lattice beside the face makes the lattice one cell off, and
+    the reader (which tries the others when the best makes no cube) needs the right one among them."""
     work, scale = working_copy(image)
     value = brightness(work)
     cand = _candidates(work, settings)
     order = np.argsort(-cand.areas)
     kept: list[tuple[tuple, Grid, set[int]]] = []
-    tried: set[int] = set()
+    tried: set[int] = set()       # stickers of lattices that passed: not seeds again
+    refined: set[frozenset] = set()  # windows already refined (neighbouring seeds find the same)
     for seed in order:
         if int(seed) in tried:
             continue
-        for hom, cells in _lattice_from(int(seed), cand, settings) or ():
-            _consider(hom, cells, seed, scale, value, cand, settings, kept, tried)
+        for members, lattice in _lattice_windows(int(seed), cand, settings):
+            key = frozenset(members.tolist())
+            if key in refined:
+                continue
+            refined.add(key)
+            fit = _refine(members, lattice, cand, settings)
+            if fit is not None:
+                _consider(*fit, scale, value, cand, settings, kept, tried)
     if not kept:
         raise NoFaceFoundError("no 3×3 sticker grid found")
     kept.sort(key=lambda item: item[0], reverse=True)
-    out: list[tuple[Grid, set[int]]] = []
-    for _key, grid, on in kept:
-        if all(not (on & other) for _g, other in out):
-            out.append((grid, on))
-    return [g for g, _on in out[:limit]]
+    best = kept[0][1]
+    work_hom = np.diag([scale, scale, 1.0]) @ best.homography
+    for da, db in ((da, db) for da in (-1, 0, 1) for db in (-1, 0, 1) if da or db):
+        shifted = work_hom @ np.array([[1, 0, da], [0, 1, db], [0, 0, 1]], float)
+        cells = _cells_found(shifted, cand, settings)
+        if len(cells) >= settings.min_stickers:
+            _consider(shifted, cells, scale, value, cand, settings, kept, set())
+    kept.sort(key=lambda item: item[0], reverse=True)
+    out: list[Grid] = []
+    for _key, grid, _on in kept:
+        if not any(_same_lattice(grid, other) for other in out):
+            out.append(grid)
+    return out[:limit]
 
 
-def _consider(hom, cells, seed, scale, value, cand, settings, kept, tried) -> None:
-    """Test one lattice; keep it with its rank when it passes."""
+def _cells_found(hom: np.ndarray, cand: _Candidates, settings: FinderSettings) -> tuple[tuple[int, int], ...]:
+    """The lattice cells (a, b) of a homography (lattice → working image) with a candidate on them."""
+    grid = Grid(hom, ())
+    targets = grid.cell_centres()
+    pitch = 0.25 * (np.linalg.norm(targets[5] - targets[3]) + np.linalg.norm(targets[7] - targets[1]))
+    d = np.linalg.norm(cand.centres[None] - targets[:, None], axis=2).min(axis=1)
+    return tuple((k % 3 - 1, k // 3 - 1) for k in range(9) if d[k] < settings.tolerance * pitch)
+
+
+def _same_lattice(a: Grid, b: Grid) -> bool:
+    """Whether two grids put their nine cells at the same places (in any order)."""
+    ca, cb = a.cell_centres(), b.cell_centres()
+    pitch = float(np.linalg.norm(ca[4] - ca[3]))
+    d = np.linalg.norm(ca[:, None] - cb[None], axis=2).min(axis=1)
+    return bool((d < 0.3 * pitch).all())
+
+
+def _consider(hom, cells, scale, value, cand, settings, kept, tried) -> None:
+    """Test one lattice (in working pixels); keep it with its rank when it passes."""
     local = Grid(hom, cells)
     targets = local.cell_centres()
     d = np.linalg.norm(cand.centres[None] - targets[:, None], axis=2)
-    on = {int(k) for k in np.nonzero(d.min(axis=0) < 0.1 * math.sqrt(cand.areas[seed]) + 2)[0]}
-    tried.update(on)
+    pitch = float(np.linalg.norm(targets[4] - targets[3]))
+    on = {int(k) for k in np.nonzero(d.min(axis=0) < 0.1 * pitch + 2)[0]}
     dark = gap_darkness(value, local)
     if (dark < settings.min_gaps or _continues(local, cand, d.argmin(axis=1), settings)
             or not _sizes_fit(local, cand, d.argmin(axis=1), d.min(axis=1))):
         return
+    tried.update(on)  # a lattice that fails does not stop its stickers seeding another
     grid = _upright(Grid(np.diag([1 / scale, 1 / scale, 1.0]) @ hom, cells))
-    kept.append(((len(cells), dark, grid.size()), grid, on))
+    kept.append(((len(cells) + framed_cells(value, local), dark, grid.size()), grid, on))
 
 
 def find_grid(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER) -> Grid:
@@ -541,7 +596,7 @@ def read_face_photo(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER
 
 
 def read_face_candidates(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER,
-                         limit: int = 3) -> list[FaceSamples]:
+                         limit: int = 4) -> list[FaceSamples]:
     """The samples of every lattice `find_grids` keeps, best first (the reader falls back on the
     others when the best makes no consistent cube: a chequered cloth can pass for a face)."""
     return [sample_grid(image, g, settings) for g in find_grids(image, settings, limit)]

@@ -499,24 +499,32 @@ def read_samples(found: dict, settings: VisionSettings = DEFAULT) -> Reading:
 
     `found[face]` is one `photo.FaceSamples` or a list of them, best first (the lattices found in
     that photo). The best of each is read first; when that makes no confident, valid cube, each
-    other lattice is tried in its photo's place, and the readings that succeed compete on their
-    lowest confidence. If none succeeds, the first error stands."""
+    other lattice is tried in its photo's place (the faces whose stickers the error names first).
+    The readings that succeed must agree: two different confident cubes are an error naming the
+    faces, never a choice. If none succeeds, the first error stands."""
     options = {f: (v if isinstance(v, list) else [v]) for f, v in found.items()}
     first = {f: options[f][0] for f in FACES}
     try:
         return _read_oriented(first, settings)
     except InvalidCubeError as exc:
         error = exc
-    readings = []
-    for f in FACES:
+    named = {name[0] for name in getattr(error, "facelets", [])}
+    readings: list[tuple[str, Reading]] = []
+    for f in sorted(FACES, key=lambda face: face not in named):
         for alternative in options[f][1:]:
             try:
-                readings.append(_read_oriented({**first, f: alternative}, settings))
+                readings.append((f, _read_oriented({**first, f: alternative}, settings)))
             except InvalidCubeError:
                 continue
     if not readings:
         raise error
-    return max(readings, key=lambda r: float(r.confidence.min()))
+    cubes = {r.facelets for _f, r in readings}
+    if len(cubes) > 1:
+        faces = sorted({f for f, _r in readings}, key=FACES.index)
+        raise UnreadableFaceletError(
+            f"face{'s' if len(faces) > 1 else ''} {', '.join(faces)}: more than one grid of stickers in the "
+            "picture makes a cube: take the photo with only the cube's face in view", [f"{f}5" for f in faces])
+    return max((r for _f, r in readings), key=lambda r: float(r.confidence.min()))
 
 
 def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettings) -> Reading:
