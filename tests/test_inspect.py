@@ -38,16 +38,37 @@ def test_reads_rendered_cube(rendered):
     assert vision.read_faces(images).facelets == cube.facelets
 
 
-def test_hidden_sticker_is_named_not_guessed(rendered):
+def _paint(images, cells, value=20):
+    """Copies of the face images with the given cells (face, row, col) painted dark grey (too dark
+    to read, still lighter than the plastic around it)."""
+    out = dict(images)
+    for f, row, col in cells:
+        img = out[f].copy()
+        h, w, _ = img.shape
+        img[row * h // 3 + 2:(row + 1) * h // 3 - 2, col * w // 3 + 2:(col + 1) * w // 3 - 2] = value
+        out[f] = img
+    return out
+
+
+def test_hidden_sticker_the_cube_decides_is_read_and_reported(rendered):
+    """One sticker no photo shows (F7 painted dark) is fixed by the other 53 (each colour nine
+    times, its corner a real piece): read right, and listed as inferred."""
     cube, images = rendered
-    hidden = dict(images)
-    img = images["F"].copy()
-    h, w, _ = img.shape
-    img[2 * h // 3 + 2:, 2:w // 3 - 2] = 5  # paint the bottom-left sticker (F7) black
-    hidden["F"] = img
+    reading = vision.read_faces(_paint(images, [("F", 2, 0)]))
+    assert reading.facelets == cube.facelets
+    assert reading.inferred == ("F7",)
+
+
+def test_hidden_stickers_the_cube_leaves_open_are_named_not_guessed(rendered):
+    """Two whole corners hidden (UFL: U7 F1 L3, DRB: D9 R9 B7): the two corners can be twisted
+    against each other, so the reader names hidden stickers and does not guess."""
+    _cube, images = rendered
+    hidden = {"U7", "F1", "L3", "D9", "R9", "B7"}
     with pytest.raises(vision.UnreadableFaceletError) as info:
-        vision.read_faces(hidden)
-    assert info.value.facelets == ["F7"]
+        vision.read_faces(_paint(images, [("U", 2, 0), ("F", 0, 0), ("L", 0, 2), ("D", 2, 2), ("R", 2, 2),
+                                          ("B", 2, 0)]))
+    assert info.value.facelets and set(info.value.facelets) <= hidden
+    assert "too dark" in str(info.value)
 
 
 def test_png_round_trip(tmp_path, rendered):

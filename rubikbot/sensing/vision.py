@@ -93,6 +93,7 @@ class Reading:
     confidence: np.ndarray = field(default_factory=lambda: np.ones(54))  # 54: 0..1 per sticker
     grids: dict = field(default_factory=dict)        # face → photo.Grid where the stickers were found
     turns: dict = field(default_factory=dict)        # face → quarter turns applied to the grid's reading
+    inferred: tuple[str, ...] = ()   # stickers no photo showed (too dark, covered): read from the rest of the cube
 
 
 def facelet_name(k: int) -> str:
@@ -131,9 +132,14 @@ class _ColourModel:
     distance: np.ndarray   # 54×6: distance in class spreads
 
 
-def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSettings) -> _ColourModel:
-    """Per-photo gains, white balance and the six class models, estimated together."""
+def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSettings,
+                  unknown: np.ndarray | None = None) -> _ColourModel:
+    """Per-photo gains, white balance and the six class models, estimated together.
+
+    Stickers marked `unknown` (too dark or not one colour) take no part in the estimates, and cost
+    the same whatever colour they are given: the cube's other stickers decide them."""
     x = np.maximum(np.asarray(samples, float), 1e-4)
+    known = np.ones(len(x), bool) if unknown is None else ~np.asarray(unknown, bool)
     n_photos = int(photo_of.max()) + 1
     gains = np.ones((n_photos, 3))
     centres = np.array(CENTRE_FACELETS)
@@ -148,21 +154,19 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
             f = _chromaticity(y / y[centres[white]])
             d = np.linalg.norm(f[:, None, :] - f[centres][None], axis=2)
         else:
-            wb = np.median(y[labels == white], axis=0)
-            f = lab(y / wb * 0.85) * np.array([settings.lightness_weight, 1.0, 1.0])
-            means = np.array([f[labels == c].mean(axis=0) for c in range(6)])
-            resid = np.array([np.sqrt(((f[labels == c] - means[c]) ** 2).sum(axis=1).mean()) for c in range(6)])
-            sigma = np.maximum(resid, settings.min_sigma)
+            colours = lab(y / _white_point(y, labels, white, known))
+            means, sigma = _class_stats(colours, labels, known, settings)
+            f = colours * np.array([settings.lightness_weight, 1.0, 1.0])
             d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
         new = d.argmin(axis=1)
         new[centres] = np.arange(6)
         labels = new
         # Each photo's gain: the median ratio of its stickers to their class's colour (linear RGB):
         # exposure freely, colour within ±max_cast_drift of the other photos (one room, one light).
-        ref = np.array([np.median(y[labels == c], axis=0) for c in range(6)])
+        ref = np.array([np.median(y[known & (labels == c)], axis=0) for c in range(6)])
         ratio = np.log(y / np.maximum(ref[labels], 1e-4))
         for p in range(n_photos):
-            gains[p] *= np.exp(np.median(ratio[photo_of == p], axis=0))
+            gains[p] *= np.exp(np.median(ratio[known & (photo_of == p)], axis=0))
         log_gains = np.log(gains)
         exposure = log_gains.mean(axis=1, keepdims=True)
         cast = log_gains - exposure
@@ -171,16 +175,30 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
         gains = np.exp(exposure + np.clip(cast, -limit, limit) + (log_gains - exposure - cast).mean(axis=0))
         gains /= np.exp(np.log(gains).mean(axis=0))
     y = x / gains[photo_of]
-    wb = np.median(y[labels == white], axis=0)
-    y = y / wb * 0.85
-    f = lab(y) * np.array([settings.lightness_weight, 1.0, 1.0])
-    means = np.array([f[labels == c].mean(axis=0) for c in range(6)])
-    resid = np.array([np.sqrt(((f[labels == c] - means[c]) ** 2).sum(axis=1).mean()) for c in range(6)])
-    sigma = np.maximum(resid, settings.min_sigma)
+    y = y / _white_point(y, labels, white, known)
+    weighted = lab(y)
+    means, sigma = _class_stats(weighted, labels, known, settings)
+    f = weighted * np.array([settings.lightness_weight, 1.0, 1.0])
     d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
     costs = 0.5 * d ** 2 + 3 * np.log(sigma)[None]  # Gaussian −log likelihood (3 dimensions)
+    d[~known] = 0.0
+    costs[~known] = 0.0
     costs[centres] = np.where(np.eye(6, dtype=bool), 0.0, np.inf)
     return _ColourModel(y, costs, d)
+
+
+def _white_point(y: np.ndarray, labels: np.ndarray, white: int, known: np.ndarray) -> np.ndarray:
+    """The linear RGB that the white class is divided by to make it neutral (at 85 % reflectance)."""
+    return np.median(y[known & (labels == white)], axis=0) / 0.85
+
+
+def _class_stats(colours_lab: np.ndarray, labels: np.ndarray, known: np.ndarray,
+                 settings: VisionSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Each class's mean (L* weighted) and spread (RMS distance, floored) over its known stickers."""
+    f = colours_lab * np.array([settings.lightness_weight, 1.0, 1.0])
+    means = np.array([f[known & (labels == c)].mean(axis=0) for c in range(6)])
+    resid = np.array([np.sqrt(((f[known & (labels == c)] - means[c]) ** 2).sum(axis=1).mean()) for c in range(6)])
+    return means, np.maximum(resid, settings.min_sigma)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -408,30 +426,34 @@ def classify(samples: np.ndarray, settings: VisionSettings = DEFAULT, spread: np
     return _classify_linear(samples, np.zeros(54) if spread is None else spread, settings)
 
 
-def _check_visible(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings) -> None:
+def _unseen(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings) -> dict[int, str]:
+    """The stickers whose colour the photos do not show, with the reason: too dark (against the
+    photo's own brightest sticker: exposure differs between photos) or not one colour (a finger or
+    glare over most of it). The cube's other stickers decide their colour, or the reading names
+    them as unsure. A sticker outside the picture, or a centre not seen (the centres name the
+    classes), is an error at once."""
     photo_of = np.arange(54) // 9
     outside = [k for k in range(54) if np.isinf(spread[k])]
     if outside:
         raise UnreadableFaceletError(f"facelet{'s' if len(outside) > 1 else ''} {_names(outside)} "
                                      f"{'are' if len(outside) > 1 else 'is'} outside the picture: "
                                      "photograph the whole face", [facelet_name(k) for k in outside])
-    # Brightness relative to the photo's own brightest sticker (exposure differs between photos).
     peak = np.array([samples[photo_of == p].max() for p in range(6)])
     bright = samples.max(axis=1) / peak[photo_of]
-    dark = [k for k in range(54) if bright[k] < settings.min_brightness]
-    if dark:
-        raise UnreadableFaceletError(f"cannot read facelet{'s' if len(dark) > 1 else ''} {_names(dark)}: "
-                                     "too dark (hidden or shadowed)", [facelet_name(k) for k in dark])
-    mixed = [k for k in range(54) if spread[k] > settings.max_spread]
-    if mixed:
-        raise UnreadableFaceletError(f"cannot read facelet{'s' if len(mixed) > 1 else ''} {_names(mixed)}: "
-                                     "not one colour (covered, or glare)", [facelet_name(k) for k in mixed])
+    unseen = {k: "too dark: hidden or shadowed" for k in range(54) if bright[k] < settings.min_brightness}
+    unseen.update({k: "not one colour: covered, or glare" for k in range(54)
+                   if k not in unseen and spread[k] > settings.max_spread})
+    centres = [k for k in CENTRE_FACELETS if k in unseen]
+    if centres:
+        raise UnreadableFaceletError(f"cannot read centre facelet{'s' if len(centres) > 1 else ''} "
+                                     f"{_names(centres)}: {unseen[centres[0]]}", [facelet_name(k) for k in centres])
+    return unseen
 
 
 def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings,
                      grids: dict | None = None, turns: dict | None = None) -> Reading:
-    _check_visible(samples, spread, settings)
-    model = _colour_model(samples, np.arange(54) // 9, settings)
+    unseen = _unseen(samples, spread, settings)
+    model = _colour_model(samples, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)))
     centres = list(CENTRE_FACELETS)
     d = model.distance
     cd = np.array([[d[centres[a], b] for b in range(6)] for a in range(6)]) + np.eye(6) * 99
@@ -462,13 +484,14 @@ def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSe
                                      [facelet_name(k) for k in contradicted])
     unsure = [k for k in range(54) if confidence[k] < settings.min_confidence]
     if unsure:
-        detail = ", ".join(f"{facelet_name(k)} ({FACES[assigned[k]]}, confidence {confidence[k]:.2f})"
-                           for k in unsure)
+        detail = ", ".join(f"{facelet_name(k)} ({FACES[assigned[k]]}, confidence {confidence[k]:.2f}"
+                           f"{'; ' + unseen[k] if k in unseen else ''})" for k in unsure)
         raise UnreadableFaceletError(f"unsure of facelet{'s' if len(unsure) > 1 else ''} {detail}",
                                      [facelet_name(k) for k in unsure])
     Cube.from_facelets(facelets)
     srgb = photo.linear_to_srgb(model.balanced)
-    return Reading(facelets, srgb, own, margins, confidence, grids or {}, turns or {})
+    return Reading(facelets, srgb, own, margins, confidence, grids or {}, turns or {},
+                   tuple(sorted(facelet_name(k) for k in unseen)))
 
 
 def read_faces(images: dict[str, np.ndarray], settings: VisionSettings = DEFAULT) -> Reading:
@@ -529,7 +552,9 @@ def read_samples(found: dict, settings: VisionSettings = DEFAULT) -> Reading:
 
 def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettings) -> Reading:
     raw = np.vstack([found[f].colours for f in FACES])
-    model = _colour_model(raw, np.arange(54) // 9, settings)
+    raw_spread = np.concatenate([found[f].spread for f in FACES])
+    unseen = _unseen(raw, raw_spread, settings)
+    model = _colour_model(raw, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)))
     labels = model.distance.argmin(axis=1).reshape(6, 9)
     labels[:, 4] = np.arange(6)
     deviations = np.array([found[f].deviations for f in FACES])
