@@ -118,6 +118,7 @@ def inspect(images: tuple[str, ...], as_json: bool, debug_dir: str | None) -> No
                     "confidence": {vision.facelet_name(k): round(float(reading.confidence[k]), 4)
                                    for k in range(54)},
                     "min_confidence": round(float(reading.confidence.min()), 4),
+                    "inferred": list(reading.inferred),
                     "quarter_turns": reading.turns,
                     "outlines": {f: [[round(float(v), 1) for v in p] for p in reading.grids[f].outline()]
                                  for f in FACES}})
@@ -128,6 +129,8 @@ def inspect(images: tuple[str, ...], as_json: bool, debug_dir: str | None) -> No
         row = reading.facelets[9 * k:9 * k + 9]
         low = float(reading.confidence[9 * k:9 * k + 9].min())
         console.print(f"  {face}: {row[0:3]} {row[3:6]} {row[6:9]}   ({files[face]}; lowest confidence {low:.2f})")
+    if reading.inferred:
+        console.print(f"  not seen in the photos, read from the rest of the cube: {', '.join(reading.inferred)}")
 
 
 def _files_of(names: list[str], files: dict[str, Path]) -> str:

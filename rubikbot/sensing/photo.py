@@ -49,6 +49,7 @@ class FinderSettings:
     max_fill: float = 1.12
     max_aspect: float = 1.8       # ratio of the second moments' principal axes
     edge: float = 28.0            # colour gradient (sRGB units per pixel) that separates regions
+    min_saturation: float = 0.3   # (max − min) / max of a coloured sticker's pixels, for the glare segmentation
     tolerance: float = 0.3        # distance from a lattice point, in pitches, that counts as on it
     min_stickers: int = 4         # stickers a lattice needs
     min_gaps: float = 0.6         # fraction of the gaps and rim stretches around the cells that must be dark
@@ -272,9 +273,15 @@ def _candidates(work: np.ndarray, settings: FinderSettings) -> _Candidates:
     value = brightness(work)
     local = max_filter(value, int(settings.window * min(work.shape[:2])))
     gradient = colour_gradient(work)
-    found = [_regions((value >= ratio * local) & (value > 12) & (gradient < edge), settings, min(work.shape[:2]))
+    short = min(work.shape[:2])
+    found = [_regions((value >= ratio * local) & (value > 12) & (gradient < edge), settings, short)
              for ratio, edge in ((settings.gap_ratio, settings.edge), (settings.gap_ratio + 0.2, settings.edge),
                                  (settings.gap_ratio, settings.edge / 2))]
+    # Glare adds white light to stickers and the plastic between them alike, so a bright patch
+    # joins the stickers under it; their colour still tells them from the grey plastic.
+    low = np.minimum(np.minimum(work[:, :, 0], work[:, :, 1]), work[:, :, 2]).astype(np.float32)
+    saturated = (value - low) >= settings.min_saturation * np.maximum(value, 1.0)
+    found.append(_regions(saturated & (value > 12) & (gradient < settings.edge), settings, short))
     centres = np.vstack([c.centres for c in found])
     areas = np.concatenate([c.areas for c in found])
     shapes = np.concatenate([c.shapes for c in found])
