@@ -76,6 +76,8 @@ class VisionSettings:
     upright_within: float = 35.0     # a face this close to the picture's up is read as shown when it is ambiguous
     orientation_margin: float = 3.0  # −log likelihood by which the chosen face turns must beat any other
     max_cast_drift: float = 0.15     # how far one photo's colour balance may differ from the others'
+    unlike_any: float = 6.0          # a sticker this far (class spreads) from every class ...
+    unlike_units: float = 25.0       # ... and this far in (weighted) CIELAB units is no sticker colour
     finder: photo.FinderSettings = field(default_factory=photo.FinderSettings)
 
 
@@ -130,6 +132,7 @@ class _ColourModel:
     balanced: np.ndarray   # 54×3 linear RGB after each photo's gain
     costs: np.ndarray      # 54×6: squared distance to each class in class spreads, halved (−log likelihood)
     distance: np.ndarray   # 54×6: distance in class spreads
+    unlike: np.ndarray     # 54: far from every class (left to the cube, like an unseen sticker)
 
 
 def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSettings,
@@ -176,15 +179,22 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
         gains /= np.exp(np.log(gains).mean(axis=0))
     y = x / gains[photo_of]
     y = y / _white_point(y, labels, white, known)
-    weighted = lab(y)
-    means, sigma = _class_stats(weighted, labels, known, settings)
-    f = weighted * np.array([settings.lightness_weight, 1.0, 1.0])
-    d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
+    colours = lab(y)
+    f = colours * np.array([settings.lightness_weight, 1.0, 1.0])
+    unlike = np.zeros(len(x), bool)
+    for _pass in range(2):
+        # A sticker far from every class (a finger or a reflection over it, not a sticker colour)
+        # is left out like an unseen one: the second pass fits the classes without it.
+        means, sigma = _class_stats(colours, labels, known & ~unlike, settings)
+        d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
+        unlike = known & (d.min(axis=1) > settings.unlike_any) & ((d * sigma).min(axis=1) > settings.unlike_units)
+        unlike[centres] = False
     costs = 0.5 * d ** 2 + 3 * np.log(sigma)[None]  # Gaussian −log likelihood (3 dimensions)
-    d[~known] = 0.0
-    costs[~known] = 0.0
+    free = ~known | unlike
+    d[free] = 0.0
+    costs[free] = 0.0
     costs[centres] = np.where(np.eye(6, dtype=bool), 0.0, np.inf)
-    return _ColourModel(y, costs, d)
+    return _ColourModel(y, costs, d, unlike)
 
 
 def _white_point(y: np.ndarray, labels: np.ndarray, white: int, known: np.ndarray) -> np.ndarray:
@@ -194,11 +204,24 @@ def _white_point(y: np.ndarray, labels: np.ndarray, white: int, known: np.ndarra
 
 def _class_stats(colours_lab: np.ndarray, labels: np.ndarray, known: np.ndarray,
                  settings: VisionSettings) -> tuple[np.ndarray, np.ndarray]:
-    """Each class's mean (L* weighted) and spread (RMS distance, floored) over its known stickers."""
+    """Each class's mean (L* weighted) and spread over its known stickers, robustly: the spread is
+    the RMS distance a Gaussian with the members' median distance from their median would have
+    (a glare-spoilt sticker labelled into a class would otherwise widen it until it swallows a
+    neighbouring colour: orange taking red), floored; the mean is that of the members within three
+    spreads of the median."""
     f = colours_lab * np.array([settings.lightness_weight, 1.0, 1.0])
-    means = np.array([f[known & (labels == c)].mean(axis=0) for c in range(6)])
-    resid = np.array([np.sqrt(((f[known & (labels == c)] - means[c]) ** 2).sum(axis=1).mean()) for c in range(6)])
-    return means, np.maximum(resid, settings.min_sigma)
+    means, sigma = np.zeros((6, 3)), np.zeros(6)
+    for c in range(6):
+        members = f[known & (labels == c)]
+        middle = np.median(members, axis=0)
+        dist = np.linalg.norm(members - middle, axis=1)
+        sigma[c] = max(_RMS_PER_MEDIAN * float(np.median(dist)), settings.min_sigma)
+        means[c] = members[dist <= 3 * sigma[c]].mean(axis=0)
+    return means, sigma
+
+
+_RMS_PER_MEDIAN = 1.126
+"""RMS over median of the distance of a 3-D Gaussian from its mean (√3 / 1.538)."""
 
 
 # ------------------------------------------------------------------------------------------------
@@ -454,6 +477,7 @@ def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSe
                      grids: dict | None = None, turns: dict | None = None) -> Reading:
     unseen = _unseen(samples, spread, settings)
     model = _colour_model(samples, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)))
+    unseen.update({int(k): "unlike any of the six colours: covered?" for k in np.nonzero(model.unlike)[0]})
     centres = list(CENTRE_FACELETS)
     d = model.distance
     cd = np.array([[d[centres[a], b] for b in range(6)] for a in range(6)]) + np.eye(6) * 99
