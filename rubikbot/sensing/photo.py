@@ -78,6 +78,8 @@ class Grid:
             w = q[:, 2:3]
             w = np.where(np.abs(w) < 1e-12, 1e-12, w)
             out = q[:, :2] / w
+        if np.isfinite(out).all():
+            return out
         return np.nan_to_num(out, nan=1e9, posinf=1e9, neginf=-1e9)
 
     def cell_centres(self) -> np.ndarray:
@@ -246,11 +248,11 @@ def fit_homography(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     ts, td = normaliser(src), normaliser(dst)
     s = np.hstack([src, np.ones((len(src), 1))]) @ ts.T
     d = np.hstack([dst, np.ones((len(dst), 1))]) @ td.T
-    rows = []
-    for (x, y, _), (u, v, _) in zip(s, d):
-        rows.append([-x, -y, -1, 0, 0, 0, u * x, u * y, u])
-        rows.append([0, 0, 0, -x, -y, -1, v * x, v * y, v])
-    _, _, vt = np.linalg.svd(np.asarray(rows))
+    x, y, u, v = s[:, 0:1], s[:, 1:2], d[:, 0:1], d[:, 1:2]
+    zero, one = np.zeros_like(x), np.ones_like(x)
+    rows = np.vstack([np.hstack([-x, -y, -one, zero, zero, zero, u * x, u * y, u]),
+                      np.hstack([zero, zero, zero, -x, -y, -one, v * x, v * y, v])])
+    _, _, vt = np.linalg.svd(rows)
     h = vt[-1].reshape(3, 3)
     h = np.linalg.inv(td) @ h @ ts
     return h / (h[2, 2] if abs(h[2, 2]) > 1e-12 else 1e-12)
@@ -358,28 +360,35 @@ def _lattice_windows(seed: int, cand: _Candidates, settings: FinderSettings):
             for count, inside, oa, ob in windows if count >= max(settings.min_stickers, most - 1)]
 
 
+_CELLS = np.array([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)], float)
+"""The nine cells' lattice coordinates in reading order."""
+
+
 def _refine(members, lattice, cand: _Candidates, settings: FinderSettings):
-    cells_found = None
+    """Fit a homography to a window's stickers, re-match the candidates nearest each of the nine
+    cells and refit, until the stickers matched stay the same (at most three rounds)."""
+    lattice = np.asarray(lattice, float)
     for _round in range(3):
-        if len({int(a) for a, _ in lattice}) < 2 or len({int(b) for _, b in lattice}) < 2:
+        if len(np.unique(lattice[:, 0])) < 2 or len(np.unique(lattice[:, 1])) < 2:
             return None  # all in one row or column: no homography
-        hom = fit_homography(np.asarray(lattice, float), cand.centres[members])
-        grid = Grid(hom, ())
-        targets = grid.to_image([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)])
-        pitch = np.linalg.norm(grid.to_image([(1, 0)]) - grid.to_image([(0, 0)])) + \
-            np.linalg.norm(grid.to_image([(0, 1)]) - grid.to_image([(0, 0)]))
-        pitch /= 2
+        hom = fit_homography(lattice, cand.centres[members])
+        points = Grid(hom, ()).to_image(np.vstack([_CELLS, [(1, 0), (0, 1)]]))
+        targets = points[:9]
+        pitch = 0.5 * (np.linalg.norm(points[9] - points[4]) + np.linalg.norm(points[10] - points[4]))
         d = np.linalg.norm(cand.centres[None, :, :] - targets[:, None, :], axis=2)
         nearest = d.argmin(axis=1)
         ok = d[np.arange(9), nearest] < settings.tolerance * pitch
         new_members = nearest[ok]
-        new_lattice = np.array([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)], float)[ok]
-        if len(new_members) < settings.min_stickers or len(set(new_members.tolist())) < len(new_members):
+        if len(new_members) < settings.min_stickers or len(np.unique(new_members)) < len(new_members):
             return None
-        members, lattice = new_members, new_lattice
-        cells_found = tuple((int(a), int(b)) for a, b in lattice)
-    hom = fit_homography(np.asarray(lattice, float), cand.centres[members])
-    return hom, cells_found
+        same = len(new_members) == len(members) and np.array_equal(new_members, members) \
+            and np.array_equal(_CELLS[ok], lattice)
+        members, lattice = new_members, _CELLS[ok]
+        if same:
+            return hom, tuple((int(a), int(b)) for a, b in lattice)
+    if len(np.unique(lattice[:, 0])) < 2 or len(np.unique(lattice[:, 1])) < 2:
+        return None
+    return fit_homography(lattice, cand.centres[members]), tuple((int(a), int(b)) for a, b in lattice)
 
 
 def working_copy(image: np.ndarray) -> tuple[np.ndarray, float]:
