@@ -78,6 +78,7 @@ class VisionSettings:
     max_cast_drift: float = 0.15     # how far one photo's colour balance may differ from the others'
     unlike_any: float = 6.0          # a sticker this far (class spreads) from every class ...
     unlike_units: float = 25.0       # ... and this far in (weighted) CIELAB units is no sticker colour
+    outlier: float = 8.0             # class spreads beyond which a sticker's colour costs no more (glare)
     finder: photo.FinderSettings = field(default_factory=photo.FinderSettings)
 
 
@@ -161,9 +162,7 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
             means, sigma = _class_stats(colours, labels, known, settings)
             f = colours * np.array([settings.lightness_weight, 1.0, 1.0])
             d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
-        new = d.argmin(axis=1)
-        new[centres] = np.arange(6)
-        labels = new
+        labels = _balanced_labels(d, centres, known)
         # Each photo's gain: the median ratio of its stickers to their class's colour (linear RGB):
         # exposure freely, colour within ±max_cast_drift of the other photos (one room, one light).
         ref = np.array([np.median(y[known & (labels == c)], axis=0) for c in range(6)])
@@ -189,12 +188,30 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
         d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
         unlike = known & (d.min(axis=1) > settings.unlike_any) & ((d * sigma).min(axis=1) > settings.unlike_units)
         unlike[centres] = False
-    costs = 0.5 * d ** 2 + 3 * np.log(sigma)[None]  # Gaussian −log likelihood (3 dimensions)
+    # −log likelihood of a Gaussian per class (3 dimensions) mixed with a flat floor `outlier`
+    # spreads out: one sticker spoilt by glare costs its true colour no more than that floor, so it
+    # cannot outweigh the stickers around it and turn two pieces over.
+    gaussian = 0.5 * d ** 2 + 3 * np.log(sigma)[None]
+    floor = 0.5 * settings.outlier ** 2 + 3 * math.log(settings.min_sigma)
+    costs = -np.logaddexp(-gaussian, -floor)
     free = ~known | unlike
     d[free] = 0.0
     costs[free] = 0.0
     costs[centres] = np.where(np.eye(6, dtype=bool), 0.0, np.inf)
     return _ColourModel(y, costs, d, unlike)
+
+
+def _balanced_labels(distance: np.ndarray, centres: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Each sticker's class with every class given nine stickers, its centre among them, at the
+    least total squared distance (an assignment problem: 54 stickers to 6 × 9 places). Nearest-class
+    labels would let one wide class take stickers of its neighbours and widen further."""
+    n = len(distance)
+    per = n // 6
+    cost = np.repeat(np.where(known[:, None], distance, 0.0) ** 2, per, axis=1)   # sticker × place
+    cost[centres] = np.inf
+    for c, k in enumerate(centres):
+        cost[k, c * per:(c + 1) * per] = 0.0
+    return _hungarian(cost) // per
 
 
 def _white_point(y: np.ndarray, labels: np.ndarray, white: int, known: np.ndarray) -> np.ndarray:
