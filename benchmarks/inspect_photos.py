@@ -9,6 +9,7 @@ and read back by `load_image` + `read_faces`, as `rubikbot inspect` does.
 
     python benchmarks/inspect_photos.py --cubes 100 --seed 1
     python benchmarks/inspect_photos.py --cubes 5 --save photos/      # keep the photos to look at
+    python benchmarks/inspect_photos.py --photos photos/             # read a kept set again (no drawing)
     python benchmarks/inspect_photos.py --libraries                  # numpy against OpenCV / scikit-image
 
 Prints the fraction of cubes read exactly, the refusals (exit 1: the reader named a face and sticker
@@ -34,9 +35,32 @@ from rubikbot.cube import FACES, Cube, InvalidCubeError  # noqa: E402
 from rubikbot.sensing import photo, photoshoot, vision  # noqa: E402
 
 
-def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
+def _photo_sets(cubes: int, seed: int, folder: Path, keep: bool):
+    """(cube, face → photo file) for each cube drawn from the seed, the photos written to `folder`."""
     rng = np.random.default_rng(seed)
-    exact = refused = wrong = 0
+    for n in range(cubes):
+        cube = Cube.random(int(rng.integers(1 << 62)))
+        shots = photoshoot.photo_set(cube, rng)
+        if keep:
+            (folder / f"cube{n:03d}.txt").write_text(cube.facelets + "\n")
+        paths = {}
+        for f, (image, conditions) in shots.items():
+            data = photoshoot.encode(image, conditions)
+            path = folder / f"cube{n:03d}_{f}.{'jpg' if conditions.jpeg_quality else 'png'}"
+            path.write_bytes(data)
+            paths[f] = path
+        yield cube, paths
+
+
+def _saved_sets(folder: Path):
+    """(cube, face → photo file) for each cube a `--save` run left in `folder`."""
+    for text in sorted(folder.glob("cube*.txt")):
+        paths = {f: next(folder.glob(f"{text.stem}_{f}.*")) for f in FACES}
+        yield Cube.from_facelets(text.read_text().strip()), paths
+
+
+def run(cubes: int, seed: int, save: Path | None, verbose: bool = False, photos: Path | None = None) -> int:
+    exact = refused = wrong = warned = warned_wrong = 0
     reasons: collections.Counter[str] = collections.Counter()
     image_times: list[float] = []
     cpu_times: list[float] = []
@@ -44,17 +68,9 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         folder = save or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        for n in range(cubes):
-            cube = Cube.random(int(rng.integers(1 << 62)))
-            shots = photoshoot.photo_set(cube, rng)
-            if save:
-                (folder / f"cube{n:03d}.txt").write_text(cube.facelets + "\n")
-            paths = {}
-            for f, (image, conditions) in shots.items():
-                data = photoshoot.encode(image, conditions)
-                path = folder / f"cube{n:03d}_{f}.{'jpg' if conditions.jpeg_quality else 'png'}"
-                path.write_bytes(data)
-                paths[f] = path
+        sets = _saved_sets(photos) if photos else _photo_sets(cubes, seed, folder, bool(save))
+        n = -1
+        for n, (cube, paths) in enumerate(sets):
             try:
                 found = {}
                 for f in FACES:
@@ -80,21 +96,34 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False) -> int:
                 kind = str(exc).split(":")[0].split(" (")[0][:60]
                 reasons[kind if isinstance(exc, vision.UnreadableFaceletError) else f"invalid cube: {kind}"] += 1
                 continue
-            if reading.facelets == cube.facelets:
+            diff = [vision.facelet_name(k) for k in range(54) if reading.facelets[k] != cube.facelets[k]]
+            if reading.warnings:
+                warned += 1
+                warned_wrong += bool(diff)
+                if verbose or diff:
+                    print(f"  cube {n}: {'wrong' if diff else 'right'}, with a warning: {reading.warnings[0]}",
+                          flush=True)
+            if not diff:
                 exact += 1
-            else:
+            elif not reading.warnings:
                 wrong += 1
-                diff = [vision.facelet_name(k) for k in range(54) if reading.facelets[k] != cube.facelets[k]]
                 print(f"  WRONG without warning: cube {n}: {', '.join(diff)}", flush=True)
             if (n + 1) % 10 == 0:
                 print(f"  {n + 1} cubes: {exact} exact, {refused} refused, {wrong} wrong", flush=True)
     total = time.perf_counter() - started
     t = np.array(image_times)
-    print(f"\n{cubes} cubes ({6 * cubes} photos), seed {seed}, {total:.0f} s in all")
+    cubes = n + 1
+    if not cubes:
+        print("no photo sets", file=sys.stderr)
+        return 2
+    source = f"photos of {photos}" if photos else f"seed {seed}"
+    print(f"\n{cubes} cubes ({6 * cubes} photos), {source}, {total:.0f} s in all")
     print(f"read exactly: {exact}/{cubes} = {100 * exact / cubes:.1f} %")
-    print(f"refused with a named face and sticker (exit 1): {refused}")
+    print(f"refused with a named face and sticker (exit 1): {refused} = {100 * refused / cubes:.1f} %")
     for reason, count in reasons.most_common():
         print(f"    {count} × {reason}")
+    print(f"answered with a warning (a face's way up taken from its picture): {warned}, of which wrong: "
+          f"{warned_wrong}")
     print(f"wrong without a warning: {wrong}")
     if len(t):
         c = np.array(cpu_times)
@@ -166,12 +195,15 @@ def main() -> int:
     ap.add_argument("--cubes", type=int, default=100)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--save", type=Path, help="keep the photos in this folder")
+    ap.add_argument("--photos", type=Path, help="read the photos a --save run kept instead of drawing new ones")
     ap.add_argument("--verbose", action="store_true", help="print every refusal")
     ap.add_argument("--libraries", action="store_true", help="time numpy against OpenCV and scikit-image")
     args = ap.parse_args()
     if args.libraries:
         return libraries(args.seed)
-    return run(args.cubes, args.seed, args.save, args.verbose)
+    if args.photos and not args.photos.is_dir():
+        ap.error(f"--photos {args.photos}: not a directory")
+    return run(args.cubes, args.seed, args.save, args.verbose, args.photos)
 
 
 if __name__ == "__main__":

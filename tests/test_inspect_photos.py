@@ -317,3 +317,82 @@ def test_rotation_order_turns_the_face_clockwise():
     # A face turned a quarter turn clockwise in the image: its top row is the grid's right column.
     assert photo.rotation_order(1).tolist()[:3] == grid[:, 2].tolist()
     assert photo.rotation_order(4).tolist() == list(range(9))
+
+
+# ------------------------------------------------------------------------------------------------
+# Causes of failures found on the benchmark's photo sets, each with a test
+
+
+def test_a_failed_lattice_does_not_use_up_the_face_stickers(tmp_path):
+    """Benchmark cube 1 of seed 21 (`benchmarks/inspect_photos.py --seed 21`), rebuilt from the
+    generator's state before it: two fingers over the top row and a glare patch that joins the
+    middle stickers into one large region. The lattice seeded by that region fails; it used to take
+    the face's real stickers with it ("no cube face found" on face B)."""
+    rng = np.random.default_rng()
+    rng.bit_generator.state = {"bit_generator": "PCG64", "state": {
+        "state": 221282668244254708358469497799911053197, "inc": 309141390015141504862174807861076180645},
+        "has_uint32": 1, "uinteger": 4031373986}
+    cube = Cube.random(int(rng.integers(1 << 62)))
+    args = write_set(tmp_path, cube, rng)
+    res = CliRunner().invoke(main, ["inspect", *args])
+    assert res.exit_code == 0, res.output
+    assert cube.facelets in res.output
+
+
+def _linear_samples(cube: Cube, scheme: str = "classic", cast=(1.0, 1.0, 1.0)) -> np.ndarray:
+    """The 54 stickers' linear RGB under a colour cast (each photo a little brighter than the last)."""
+    colours = photoshoot.SCHEMES[scheme]
+    rgb = np.array([photo.srgb_to_linear(np.array(colours[photoshoot.COLOUR_OF_FACE[ch]], float))
+                    for ch in cube.facelets])
+    exposure = np.repeat(np.linspace(0.6, 0.9, 6), 9)[:, None]   # linear values stay under 1
+    return rgb * np.asarray(cast)[None] * exposure
+
+
+@pytest.mark.parametrize("wash", [0.6, 0.8, 0.9, 1.0])
+def test_a_glare_washed_sticker_is_read_right_or_named(wash):
+    """A yellow sticker washed towards the white centre's colour by glare (on the benchmark a yellow
+    that looked white once made the reader turn two edges over): read right, or named as unsure,
+    never a wrong cube."""
+    for seed in (24, 25, 26):
+        cube = Cube.random(seed)
+        samples = _linear_samples(cube, cast=(1.0, 0.8, 0.55))  # about 3000 K, not white-balanced
+        k = next(k for k in range(54) if k % 9 != 4 and cube.facelets[k] == "D")
+        samples[k] = (1 - wash) * samples[k] + wash * samples[4]
+        try:
+            reading = vision.classify(samples)
+        except vision.UnreadableFaceletError as exc:
+            assert exc.facelets
+            continue
+        assert reading.facelets == cube.facelets
+
+
+def test_balanced_labels_give_every_colour_nine_stickers():
+    """The colour model labels stickers by an assignment with nine places per colour: a class made
+    wide by an overexposed photo cannot take its neighbours' stickers (benchmark cube 39 of seed 24:
+    the white class had taken 18 stickers)."""
+    rng = np.random.default_rng(5)
+    centres = np.array(vision.CENTRE_FACELETS)
+    distance = rng.uniform(0, 10, (54, 6))
+    distance[:, 0] *= 0.1                   # every sticker nearest to class 0
+    labels = vision._balanced_labels(distance, centres, np.ones(54, bool))
+    assert np.bincount(labels, minlength=6).tolist() == [9] * 6
+    assert labels[centres].tolist() == list(range(6))
+
+
+def test_a_face_whose_way_up_the_cube_does_not_settle_is_read_as_shown_with_a_warning(tmp_path):
+    """Benchmark cube 9 of seed 1: its D face turned by a half turn makes a valid cube too (its
+    corners match in pairs), so only the photo's up can tell; the reader reads it as shown and says
+    so (a warning on stderr, `warnings` in --json), instead of answering silently."""
+    cube = Cube.from_facelets("DDDUUUBRFRBLRRDULRDUDRFFLLLBUFFDBFDBLFRBLDRLUBBFFBRULU")
+    rng = np.random.default_rng(1)
+    args = write_set(tmp_path, cube, rng, photoshoot.Conditions.clean(240, 240))
+    res = CliRunner().invoke(main, ["inspect", "--json", *args])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    assert doc["facelets"] == cube.facelets
+    assert any(w.startswith("face D was read with its top at the top") for w in doc["warnings"])
+    d_path = tmp_path / "D.png"
+    Image.open(d_path).rotate(180).save(d_path)   # the D photo taken upside down
+    res = CliRunner().invoke(main, ["inspect", *args])
+    assert res.exit_code == 0
+    assert cube.facelets not in res.output and "warning: face D" in res.output

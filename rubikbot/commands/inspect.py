@@ -119,10 +119,13 @@ def inspect(images: tuple[str, ...], as_json: bool, debug_dir: str | None) -> No
                                    for k in range(54)},
                     "min_confidence": round(float(reading.confidence.min()), 4),
                     "inferred": list(reading.inferred),
+                    "warnings": list(reading.warnings),
                     "quarter_turns": reading.turns,
                     "outlines": {f: [[round(float(v), 1) for v in p] for p in reading.grids[f].outline()]
                                  for f in FACES}})
         return
+    for warning in reading.warnings:
+        click.echo(f"warning: {warning}", err=True)
     console = stdout_console()
     console.print(reading.facelets)
     for k, face in enumerate(FACES):

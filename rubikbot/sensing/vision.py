@@ -25,7 +25,7 @@ a PNG through Pillow.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -97,6 +97,7 @@ class Reading:
     grids: dict = field(default_factory=dict)        # face → photo.Grid where the stickers were found
     turns: dict = field(default_factory=dict)        # face → quarter turns applied to the grid's reading
     inferred: tuple[str, ...] = ()   # stickers no photo showed (too dark, covered): read from the rest of the cube
+    warnings: tuple[str, ...] = ()   # what the reading rests on besides the photos (a face's way up)
 
 
 def facelet_name(k: int) -> str:
@@ -620,7 +621,9 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
     equal = sorted((d, t) for total, d, t in rivals.values() if total - lowest <= settings.orientation_margin)
     choice = equal[0][1]
     # Readings that fit as well (a cube near solved can be a real cube with faces turned): the one
-    # nearest the images' up, if every face where they differ is within `upright_within` of up.
+    # nearest the images' up, if every face where they differ is within `upright_within` of up, with
+    # a warning (the photo may have been taken another way up); otherwise an error.
+    warnings = []
     for _d, other in equal[1:]:
         faces = [f for f in range(6) if other[f] != choice[f]]
         doubtful = [FACES[f] for f in faces if deviations[f][choice[f]] > settings.upright_within]
@@ -630,14 +633,25 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
                 f"face{'s' if len(doubtful) > 1 else ''} {', '.join(doubtful)} can be read turned by a "
                 "quarter turn as well: take the photo with the face's top edge at the top of the picture",
                 names)
+        for f in faces:
+            turn = {1: "a quarter turn clockwise", 2: "a half turn", 3: "a quarter turn anticlockwise"}[
+                (other[f] - choice[f]) % 4]
+            warnings.append(f"face {FACES[f]} was read with its top at the top of its picture; turned by {turn} "
+                            f"it makes a valid cube too: if the photo was taken another way up, retake it with "
+                            f"the face's top edge ({_TOP_OF[FACES[f]]}) at the top")
     samples = np.vstack([found[f].oriented(choice[i])[0] for i, f in enumerate(FACES)])
     spread = np.concatenate([found[f].oriented(choice[i])[1] for i, f in enumerate(FACES)])
     turns = {f: choice[i] for i, f in enumerate(FACES)}
     try:
-        return _classify_linear(samples, spread, settings, {f: found[f].grid for f in FACES}, turns)
+        reading = _classify_linear(samples, spread, settings, {f: found[f].grid for f in FACES}, turns)
+        return replace(reading, warnings=tuple(dict.fromkeys(warnings)))
     except UnreadableFaceletError as exc:
         exc.turns = turns  # where the named stickers are in each image (for drawing them)
         raise
+
+
+_TOP_OF = {"U": "B", "D": "F", "R": "U", "F": "U", "L": "U", "B": "U"}
+"""The neighbouring face at the top of each face in facelet order."""
 
 
 def _oriented_labels(labels: np.ndarray, turns) -> np.ndarray:
