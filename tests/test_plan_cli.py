@@ -29,7 +29,12 @@ def test_plan_with_given_turns_json_round_trips(tmp_path):
     assert set(doc["summary"]) == {"turns", "motions", "primitive_moves", "estimated_time_s", "by_kind"}
     plan = Plan.load(out)
     assert plan.to_dict() == doc
-    validate(plan, load_model())
+    from rubikbot.kinematics.table import load_cached
+    from rubikbot.motion.model import RobotModel
+
+    profile = load_model().profile       # the PR2's default table is the validated one
+    assert any(a.trajectory is not None for a in plan.actions)
+    validate(plan, RobotModel.with_table(profile, "validated", load_cached(profile)))
 
 
 def test_plan_table_output_and_yaml(tmp_path):

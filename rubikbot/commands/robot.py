@@ -46,9 +46,13 @@ def validated_model(profile, workers: int = 1, force: bool = False):
             from rubikbot.kinematics.planning import ompl_modules
             from rubikbot.sensing import SensingConfigError, pretouch_of
 
+            from rubikbot.motion.compiler import compile_table
+            from rubikbot.motion.profile import ProfileError
+
             try:
                 pretouch_of(profile)       # the validator samples the pre-touch scan's poses
-            except SensingConfigError as exc:
+                compile_table(profile)     # its candidates: a start that cannot hold is bad input
+            except (SensingConfigError, ProfileError) as exc:
                 die(str(exc))
             ompl_modules()
             preflight(profile)
