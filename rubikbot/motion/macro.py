@@ -30,20 +30,25 @@ and the cost of the steps it returns replayed on the table.
 from __future__ import annotations
 
 import heapq
-from typing import Callable, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Callable, NamedTuple, Sequence
 
 from rubikbot.cube import MoveLike
 from rubikbot.limits import Budget
-from rubikbot.motion.compiler import AWAY, CLOSED, K_OPEN, K_REORIENT, K_TURN, TransitionTable, status, \
+from rubikbot.motion.compiler import AWAY, CLOSED, K_OPEN, K_REORIENT, K_TURN, N_STATUS, TransitionTable, status, \
     status_grasp
 from rubikbot.motion.grasps import N_GRASPS
 from rubikbot.motion.orientation import (DIRECTION_INDEX, DIRECTIONS, NORMAL_OF, N_ORIENTATIONS,
                                          ROTATION_INDEX, ROTATIONS, apply, matmul, rotation_about)
 from rubikbot.motion.plan import ANGLE_TURNS
 from rubikbot.motion.schedule import (AWAY_CLS, INF, OPENED, Blocks, Close, FreeGraph, GoHome, Open,
-                                      Progress, Reorient, Schedule, ScheduleError, Step, Turn, move_indices)
+                                      Progress, Reorient, Schedule, ScheduleError, Step, Turn, move_indices,
+                                      uniform)
 
-NC = 2 * N_GRASPS * 2            # classes: (holder arm, holder grasp, opened/away)
+if TYPE_CHECKING:
+    from rubikbot.motion.tablemacro import TableMacroPlanner
+
+N_CLASSES = 2 * N_GRASPS * 2     # classes: (holder arm, holder grasp, opened/away)
+NC = N_STATUS * N_STATUS         # more than the classes of any planner: a node is orientation * NC + class
 COMP = tuple(tuple(ROTATION_INDEX[matmul(a, b)] for b in ROTATIONS) for a in ROTATIONS)
 INV = tuple(next(j for j in range(N_ORIENTATIONS) if COMP[i][j] == 0) for i in range(N_ORIENTATIONS))
 ROT_DIR = tuple(tuple(DIRECTION_INDEX[apply(r, v)] for v in DIRECTIONS) for r in ROTATIONS)
@@ -88,7 +93,7 @@ class TurnExit(NamedTuple):
 
 
 class TurnEntry(NamedTuple):
-    """One undominated way to turn from a class's start: reach relative node `origin` (rotation * NC +
+    """One undominated way to turn from a class's start: reach relative node `origin` (rotation * N_CLASSES +
     class) by class moves, then take exit `exit` of that class; ends in (`rotation`, `cls`)."""
 
     cost: float
@@ -119,12 +124,31 @@ class _Back(NamedTuple):
     quarters: tuple[int, ...]
 
 
+def planner(table: TransitionTable, pretouch: bool = True) -> "MacroPlanner | TableMacroPlanner":
+    """The exact programme for `table`: `MacroPlanner` on a uniform table (`schedule.uniform`: the
+    rule compiler's), else `tablemacro.TableMacroPlanner` (per-edge durations, missing edges)."""
+    try:
+        return MacroPlanner(table, pretouch)
+    except NotUniform:
+        from rubikbot.motion.tablemacro import TableMacroPlanner
+
+        return TableMacroPlanner(table, pretouch)
+
+
+class NotUniform(ScheduleError):
+    """The table is not uniform: the compressed programme would misprice it (`planner` chooses)."""
+
+
 class MacroPlanner:
-    """Exact cheapest schedules of face-turn sequences on one table (memoises per class)."""
+    """Exact cheapest schedules of face-turn sequences on one uniform table (memoises per class);
+    `planner` chooses between this and `tablemacro.TableMacroPlanner`."""
 
     use_disk_cache = True
 
     def __init__(self, table: TransitionTable, pretouch: bool = True) -> None:
+        if not uniform(table):
+            raise NotUniform("the compressed turn-macro programme is exact on uniform tables only: "
+                                "use rubikbot.motion.macro.planner(table)")
         self.table = table
         self.graph = FreeGraph(table, pretouch)
         self.pretouch = pretouch
@@ -255,7 +279,7 @@ class MacroPlanner:
             self._classes[c0] = cl
             return cl
         cl = _Class()
-        n = N_ORIENTATIONS * NC
+        n = N_ORIENTATIONS * N_CLASSES
         dist = [INF] * n
         parent: list = [None] * n
         dist[c0] = 0.0
@@ -264,9 +288,9 @@ class MacroPlanner:
             d, rid = heapq.heappop(heap)
             if d > dist[rid]:
                 continue
-            w, c = divmod(rid, NC)
+            w, c = divmod(rid, N_CLASSES)
             for j, mv in enumerate(self.class_moves(c)):
-                rid2 = COMP[mv.rotation][w] * NC + mv.cls
+                rid2 = COMP[mv.rotation][w] * N_CLASSES + mv.cls
                 nd = d + mv.cost
                 if nd < dist[rid2] - EPS:
                     dist[rid2] = nd
@@ -283,12 +307,12 @@ class MacroPlanner:
         for rid, d in enumerate(cl.dist):
             if d == INF:
                 continue
-            w, c = divmod(rid, NC)
+            w, c = divmod(rid, N_CLASSES)
             inv = ROT_DIR[INV[w]]
             for j, ex in enumerate(exits_of(c)):
                 # the key in the class's own frame: the direction seen from rotation w
                 best = raw.setdefault(entry_key(inv[ex.direction], ex.quarters[0]), {})
-                tkey = w * NC + ex.cls
+                tkey = w * N_CLASSES + ex.cls
                 old = best.get(tkey)
                 if old is None or d + ex.cost < old.cost - EPS:
                     best[tkey] = TurnEntry(d + ex.cost, w, ex.cls, rid, j)
@@ -319,7 +343,7 @@ class MacroPlanner:
             order = order[np.concatenate(([True], tgt[order][1:] != tgt[order][:-1]))]   # cheapest per end
             order = order[np.argsort(total[order], kind="stable")]
             order = self._prune_array(order, total, tgt)
-        out = [TurnEntry(float(total[i]), int(tgt[i]) // NC, int(tgt[i]) % NC, int(src[i]), int(exit_[i]))
+        out = [TurnEntry(float(total[i]), int(tgt[i]) // N_CLASSES, int(tgt[i]) % N_CLASSES, int(src[i]), int(exit_[i]))
                for i in order.tolist()]
         cl.runs[key] = out
         return out
@@ -333,13 +357,13 @@ class MacroPlanner:
         kept = 0
         while kept < min(rounds, len(order)):
             a = order[kept]
-            wa, ca = int(tgt[a]) // NC, int(tgt[a]) % NC
+            wa, ca = int(tgt[a]) // N_CLASSES, int(tgt[a]) % N_CLASSES
             row = self._class(ca).dist_array
             if row is None:
                 row = self._class(ca).dist_array = np.asarray(self._class(ca).dist)
             rest = order[kept + 1:]
-            w, c = tgt[rest] // NC, tgt[rest] % NC
-            dominated = total[a] + row[comp[w, inv[wa]] * NC + c] <= total[rest] + EPS
+            w, c = tgt[rest] // N_CLASSES, tgt[rest] % N_CLASSES
+            dominated = total[a] + row[comp[w, inv[wa]] * N_CLASSES + c] <= total[rest] + EPS
             order = np.concatenate((order[:kept + 1], rest[~dominated]))
             kept += 1
         return order
@@ -360,7 +384,7 @@ class MacroPlanner:
         rows = self._run_table.get(key)
         if rows is None:
             src, tgt, cost, exit_ = [], [], [], []
-            for c in range(NC):
+            for c in range(N_CLASSES):
                 yarm, gy, _ = cid_split(c)
                 if not self.graph.close_targets(yarm, gy):
                     continue
@@ -372,8 +396,8 @@ class MacroPlanner:
                 exits = self.run_exits(c, quarters)
                 for w in range(N_ORIENTATIONS):
                     for j in by_direction.get(ROT_DIR[w][direction], ()):
-                        src.append(w * NC + c)
-                        tgt.append(w * NC + exits[j].cls)
+                        src.append(w * N_CLASSES + c)
+                        tgt.append(w * N_CLASSES + exits[j].cls)
                         cost.append(exits[j].cost)
                         exit_.append(j)
             rows = self._run_table[key] = (np.array(src, dtype=np.int64), np.array(tgt, dtype=np.int64),
@@ -411,7 +435,7 @@ class MacroPlanner:
                 todo.extend(it.cls for it in lst if it.cls not in done)
         done |= set(self._classes)
         ids = sorted(done)
-        n = N_ORIENTATIONS * NC
+        n = N_ORIENTATIONS * N_CLASSES
         dist = np.full((len(ids), n), np.inf)
         prid = np.full((len(ids), n), -1, dtype=np.int32)
         pj = np.full((len(ids), n), -1, dtype=np.int32)
@@ -468,7 +492,7 @@ class MacroPlanner:
             cost, w, c = it[0], it[1], it[2]
             lim = cost + EPS
             for k0, kw, row in rows:
-                if k0 + row[COMP[w][INV[kw]] * NC + c] <= lim:
+                if k0 + row[COMP[w][INV[kw]] * N_CLASSES + c] <= lim:
                     break
             else:
                 kept.append(it)
@@ -569,7 +593,7 @@ class MacroPlanner:
         segments = []
         while p > 0:
             _, back, ent = layers[p][key]
-            origin = ent.origin % NC
+            origin = ent.origin % N_CLASSES
             exits = self.run_exits(origin, back.quarters) if back.quarters else self.exits(origin)
             steps = exits[ent.exit].steps
             cl = self._class(back.c)
@@ -577,7 +601,7 @@ class MacroPlanner:
             r = ent.origin
             while cl.parent[r] is not None:
                 prev, j = cl.parent[r]
-                inner.append(self.class_moves(prev % NC)[j].steps)
+                inner.append(self.class_moves(prev % N_CLASSES)[j].steps)
                 r = prev
             inner.reverse()
             segments.append([s for st in inner for s in st] + list(steps))

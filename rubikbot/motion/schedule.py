@@ -16,6 +16,12 @@ close), a trip home (`GoHome`), a gripper letting go (`Open`), a reorientation b
 cheapest schedule; `Schedule.replay` expands the steps into table edges, so every schedule is made of
 table edges and passes the validator.
 
+The compression is exact only on a *uniform* table (`uniform`): every arm move of a kind costs the
+profile's constant and every reposition, transit, approach and retreat the rules allow is there (the
+rule compiler's tables). On other tables (the kinematically validated one: per-edge durations, many
+repositions missing) `rubikbot.motion.tablemacro` schedules over the raw configurations instead, in
+`Primitive` steps (one table edge each).
+
 `Blocks` carries one freedom of the task plan: adjacent turns of opposite faces commute
 (``R L == L R``), so a block of two may be done in either order.
 """
@@ -27,9 +33,9 @@ from functools import cached_property
 from typing import Iterable, NamedTuple, Sequence, Union
 
 from rubikbot.cube import Move, MoveLike
-from rubikbot.motion.compiler import (AWAY, CLOSED, K_APPROACH, K_CLOSE, K_OPEN, K_PRETOUCH, K_REPOSITION,
-                                      K_RETREAT, K_TRANSIT, K_TURN, Edge, TransitionTable, status,
-                                      status_grasp, status_mode)
+from rubikbot.motion.compiler import (AT, AWAY, CLOSED, K_APPROACH, K_CLOSE, K_OPEN, K_PRETOUCH, K_REPOSITION,
+                                      K_RETREAT, K_TRANSIT, K_TURN, N_STATUS, PRE, Edge, TransitionTable,
+                                      status, status_grasp, status_mode)
 from rubikbot.motion.grasps import N_GRASPS
 from rubikbot.motion.orientation import N_ORIENTATIONS
 from rubikbot.motion.plan import ANGLE_TURNS
@@ -99,7 +105,14 @@ class Reorient(NamedTuple):
     edge: int
 
 
-Step = Union[Close, GoHome, Open, Turn, Reorient]
+class Primitive(NamedTuple):
+    """One arm move or gripper action of the table: configuration edge `edge` (the steps of
+    `rubikbot.motion.tablemacro`, which prices every edge on its own)."""
+
+    edge: int
+
+
+Step = Union[Close, GoHome, Open, Turn, Reorient, Primitive]
 
 
 @dataclass(frozen=True)
@@ -166,6 +179,58 @@ class Progress(NamedTuple):
 
 
 # -- the compressed graph ----------------------------------------------------------------------------
+
+def uniform(table: TransitionTable) -> bool:
+    """Whether the compressed graph is exact on `table`: every open, close, approach, retreat,
+    transit and reposition lasts the profile's constant for its kind, and wherever one gripper holds
+    alone the other has every move the compressed steps assume — from home a transit to each pre-grasp
+    pose it may take beside the holder, from a pre-grasp pose a transit home, an approach, and a
+    reposition to each other such pose (unless two transits are quicker), from a contact pose a
+    retreat and a close, and each grasp it can close on beside the holder has its pre-grasp and
+    contact poses."""
+    import numpy as np
+
+    a = table.arrays
+    d = table.profile.durations
+    kind, dur = np.asarray(a["kind"]), np.asarray(a["duration"])
+    for k, want in ((K_TRANSIT, d.transit_s), (K_REPOSITION, d.reposition_s), (K_APPROACH, d.approach_s),
+                    (K_RETREAT, d.retreat_s), (K_CLOSE, d.close_s), (K_OPEN, d.open_s)):
+        if np.any(np.abs(dur[kind == k] - want) > 1e-9):
+            return False
+    configs = np.asarray(a["configs"], dtype=np.int64)
+    n = len(configs)
+    src = np.repeat(np.arange(n), np.diff(np.asarray(a["offsets"])))
+    grip = np.asarray(a["gripper"])
+    modes = np.where(configs == AWAY, 0, (configs - 1) % 3 + 1)
+    via_home = 2 * d.transit_s < d.reposition_s
+    for x in (0, 1):
+        y = 1 - x
+        free = (modes[:, y] == CLOSED) & (modes[:, x] != CLOSED)
+        holder = configs[:, y]
+        pre = free & (modes[:, x] == PRE)
+        n_pre = np.bincount(holder[pre], minlength=N_STATUS)
+
+        def count(k: int) -> np.ndarray:
+            sel = (kind == k) & (grip == x)
+            return np.bincount(src[sel], minlength=n)
+
+        at, away = free & (modes[:, x] == AT), free & (modes[:, x] == 0)
+        need = [(away, K_TRANSIT, n_pre[holder]), (pre, K_TRANSIT, 1), (pre, K_APPROACH, 1),
+                (at, K_RETREAT, 1), (at, K_CLOSE, 1)]
+        if not via_home:
+            need.append((pre, K_REPOSITION, n_pre[holder] - 1))
+        for where, k, want in need:
+            if np.any((count(k) != want)[where]):
+                return False
+        # every grasp x closes on beside a sole holder has its pre-grasp and contact poses there
+        both = (modes[:, x] == CLOSED) & np.isin(configs[:, y], holder[free])
+        closed = list(zip(configs[both, x].tolist(), configs[both, y].tolist()))
+        for where, back in ((pre, 2), (at, 1)):
+            keys = set(zip(configs[where, x].tolist(), holder[where].tolist()))
+            if any((s - back, h) not in keys for s, h in closed):
+                return False
+    return True
+
 
 class FreeGraph:
     """The costs of the macro steps on one table, and which grasps a free gripper may usefully close on
@@ -310,7 +375,7 @@ class Schedule:
                 take(K_TRANSIT, step.arm, -1)
             elif isinstance(step, Open):
                 take(K_OPEN, step.arm)
-            else:  # Turn / Reorient: a configuration edge id
+            else:  # Turn / Reorient / Primitive: a configuration edge id
                 cols = t.columns
                 take(cols.kind[step.edge], cols.gripper[step.edge], edge=step.edge)
         return Replay(tuple(edges), state, tuple(performed))

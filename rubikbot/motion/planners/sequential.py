@@ -20,14 +20,14 @@ _PLANNERS: dict = {}
 
 
 def macro_planner(model, pretouch: bool = True):
-    """The memoised `MacroPlanner` of a model's table."""
-    from rubikbot.motion.macro import MacroPlanner
+    """The memoised exact programme of a model's table (`macro.planner`)."""
+    from rubikbot.motion.macro import planner
 
     table = model.table
     key = (id(table), pretouch)
     mp = _PLANNERS.get(key)
     if mp is None or mp.table is not table:
-        mp = _PLANNERS[key] = MacroPlanner(table, pretouch)
+        mp = _PLANNERS[key] = planner(table, pretouch)
     return mp
 
 
