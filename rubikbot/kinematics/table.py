@@ -71,8 +71,11 @@ class ValidatedTable(TransitionTable):
             progress = 1.0 - progress[::-1]
         pos[:, -1] += roll_offset * ((1.0 - progress) if unwind else 1.0)
         k = ARMS.index(arm)
-        lower, upper = self.joint_limits[k, 0, :len(names)], self.joint_limits[k, 1, :len(names)]
-        if (pos < lower - 1e-6).any() or (pos > upper + 1e-6).any():
+        # a continuous wrist has no limits (the table's home -/+ 2 pi only bound the planner's sampling):
+        # the roll a plan winds up over several turns is kept, not checked
+        limited = len(names) - 1 if self.continuous_roll[k] else len(names)
+        lower, upper = self.joint_limits[k, 0, :limited], self.joint_limits[k, 1, :limited]
+        if (pos[:, :limited] < lower - 1e-6).any() or (pos[:, :limited] > upper + 1e-6).any():
             raise ValueError(f"the {arm} arm's trajectory would leave its joint limits")
         return Trajectory(arm=arm, joints=names, times=tuple(times.tolist()),
                           positions=tuple(tuple(row) for row in pos.tolist()))
