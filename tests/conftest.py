@@ -1,5 +1,5 @@
 """Shared fixtures: the solver tables (built or loaded from the cache once per test session), a
-recorder of progress bars, and Ctrl-C sent to a command running in a subprocess."""
+recorder of progress bars, Ctrl-C sent to a command running in a subprocess, and a small robot."""
 
 from __future__ import annotations
 
@@ -80,3 +80,21 @@ def interrupt():
             time.sleep(0.1)
         return proc.returncode, out, err.decode(), processes(proc.pid, field=2)
     return run
+
+
+@pytest.fixture(scope="session")
+def small_model(tmp_path_factory):
+    """A cheap robot for many examples: the PR2 with each arm reaching two headings (3,116
+    configurations instead of 13,158), so every face is turned after reorientations and handoffs."""
+    import yaml
+
+    from rubikbot.motion.model import load_model
+    from rubikbot.motion.profile import DEFAULT_PROFILE
+
+    doc = yaml.safe_load(DEFAULT_PROFILE.read_text())
+    doc["name"] = "pr2-two-headings"
+    doc["arms"]["left"]["headings"] = ["-y", "+z"]
+    doc["arms"]["right"]["headings"] = ["+y", "-z"]
+    path = tmp_path_factory.mktemp("profile") / "two_headings.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return load_model(str(path))

@@ -486,23 +486,6 @@ def test_joint_prices_the_symmetric_images_of_a_symmetric_cube(model):
 
 # -- exact pricing, for all sequences -----------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def small_model(tmp_path_factory):
-    """A cheap robot for many examples: the PR2 with each arm reaching two headings (3,116
-    configurations instead of 13,158), so every face is turned after reorientations and handoffs."""
-    import yaml
-
-    from rubikbot.motion.profile import DEFAULT_PROFILE
-
-    doc = yaml.safe_load(DEFAULT_PROFILE.read_text())
-    doc["name"] = "pr2-two-headings"
-    doc["arms"]["left"]["headings"] = ["-y", "+z"]
-    doc["arms"]["right"]["headings"] = ["+y", "-z"]
-    path = tmp_path_factory.mktemp("profile") / "two_headings.yaml"
-    path.write_text(yaml.safe_dump(doc))
-    return load_model(str(path))
-
-
 def check_exact_pricing(model, moves, commute: bool, pretouch: bool) -> None:
     """The programme's cost is the cost of the steps it returns replayed on the table (and of the plan
     made of them). Re-ordered, as the joint planner does with a sequence and no cube: its

@@ -62,27 +62,11 @@ def edited(base: TransitionTable, seed: int, drop_reposition: float, drop_transi
 
 
 @pytest.fixture(scope="module")
-def small_rules(tmp_path_factory):
-    """The PR2 with each arm reaching two headings (3,116 configurations), as in test_joint.py."""
-    import yaml
-
-    from rubikbot.motion.profile import DEFAULT_PROFILE
-
-    doc = yaml.safe_load(DEFAULT_PROFILE.read_text())
-    doc["name"] = "pr2-two-headings"
-    doc["arms"]["left"]["headings"] = ["-y", "+z"]
-    doc["arms"]["right"]["headings"] = ["+y", "-z"]
-    path = tmp_path_factory.mktemp("profile") / "two_headings.yaml"
-    path.write_text(yaml.safe_dump(doc))
-    return load_model(str(path))
-
-
-@pytest.fixture(scope="module")
-def edited_model(small_rules, tmp_path_factory):
+def edited_model(small_model):
     """The small robot's table with durations x 0.5-1.5, 70 % of the repositions and 10 % of the
-    transits deleted; its programme's class tables built once (in a private cache directory)."""
-    table = edited(small_rules.table, 7, 0.7, 0.1, 0.5)
-    model = RobotModel.with_table(small_rules.profile, "rules", table)
+    transits deleted; its programme's class tables built once, in memory."""
+    table = edited(small_model.table, 7, 0.7, 0.1, 0.5)
+    model = RobotModel.with_table(small_model.profile, "rules", table)
     macro_planner(model).use_disk_cache = False      # memoised per model: the tests share its tables
     return model
 
@@ -102,11 +86,11 @@ def oracle(edited_model):
     return RawReference(edited_model.table)
 
 
-def test_uniform_tells_the_rules_tables_from_edited_ones(small_rules):
+def test_uniform_tells_the_rules_tables_from_edited_ones(small_model):
     full = load_model().table
-    assert uniform(full) and uniform(small_rules.table)
+    assert uniform(full) and uniform(small_model.table)
     assert isinstance(planner(full), MacroPlanner)
-    base = small_rules.table
+    base = small_model.table
     assert not uniform(edited(base, 1, 0.0, 0.0, 0.2))        # durations differ per edge
     one = np.ones(base.n_edges, dtype=bool)
     one[int(np.flatnonzero(base.arrays["kind"] == K_REPOSITION)[0])] = False
@@ -152,9 +136,9 @@ def test_programme_equals_the_raw_oracle_and_its_replay(edited_model, oracle, mo
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_without_pretouch_and_other_edits(small_rules, seed):
+def test_without_pretouch_and_other_edits(small_model, seed):
     """Other edits (all transits kept, every reposition gone / a few kept), without pre-touch."""
-    table = edited(small_rules.table, 100 + seed, (1.0, 0.3)[seed], 0.0, 0.3)
+    table = edited(small_model.table, 100 + seed, (1.0, 0.3)[seed], 0.0, 0.3)
     mp = TableMacroPlanner(table, pretouch=False)
     mp.use_disk_cache = False
     reference = RawReference(table, pretouch=False)
@@ -198,13 +182,13 @@ def test_quick_pricer_and_joint_planner_on_an_edited_table(edited_model):
     assert joint.stats["joint_cost_s"] == pytest.approx(joint.summary.estimated_time_s, abs=0.01)
 
 
-def test_class_tables_cached_on_disk(small_rules, tmp_path, monkeypatch):
+def test_class_tables_cached_on_disk(small_model, tmp_path, monkeypatch):
     """Built once under a key of the table's version, then loaded by a fresh planner: same entries,
     same schedules; another table (another version) has another entry."""
     from rubikbot import cache
 
     monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path))
-    table = edited(small_rules.table, 11, 0.8, 0.1, 0.4)
+    table = edited(small_model.table, 11, 0.8, 0.1, 0.4)
     moves = [Move.parse(x).index for x in "R U F' D2 L".split()]
     built = TableMacroPlanner(table)
     a = built.schedule(moves)
@@ -220,4 +204,4 @@ def test_class_tables_cached_on_disk(small_rules, tmp_path, monkeypatch):
     b = loaded.schedule(moves)
     assert b.cost == a.cost and b.steps == a.steps
     assert loaded.entries(loaded.start_class()) == built.entries(built.start_class())
-    assert TableMacroPlanner(edited(small_rules.table, 12, 0.8, 0.1, 0.4)).cache_version() != built.cache_version()
+    assert TableMacroPlanner(edited(small_model.table, 12, 0.8, 0.1, 0.4)).cache_version() != built.cache_version()
