@@ -233,3 +233,21 @@ def test_a_plan_on_the_validated_table_carries_chained_trajectories(pr2_table, t
     for name in ("p.json", "p.yaml"):
         plan.save(tmp_path / name)
         assert Plan.load(tmp_path / name) == plan
+
+
+def test_a_continuous_wrist_winds_beyond_its_sampling_bounds(pr2_table):
+    """The PR2's wrist roll is continuous: the home -/+ 2 pi the table stores only bound the planner's
+    sampling, so an arm move shifted by the roll that several turns wound up (2 pi and more) is kept,
+    not refused — the other joints are still checked (a sequential-optimal plan of 'R U F2 D' L B' on
+    the full table winds the right wrist by 2 pi before its last turn)."""
+    from rubikbot.motion.profile import ARMS
+
+    table = pr2_table
+    e = next(e for e in range(table.n_edges) if table.trajectory_code[e] >= 0)
+    base = table.trajectory(e)
+    arm = ARMS.index(base.arm)
+    assert table.continuous_roll[arm]
+    upper = table.joint_limits[arm, 1, len(base.joints) - 1]
+    wound = table.trajectory(e, roll_offset=upper + 2 * math.pi)
+    assert np.array(wound.positions)[:, -1] == pytest.approx(np.array(base.positions)[:, -1] + upper + 2 * math.pi)
+    assert np.array(wound.positions)[:, :-1] == pytest.approx(np.array(base.positions)[:, :-1])
