@@ -290,12 +290,14 @@ class TableMacroPlanner:
         """The packed class tables (loaded from the disk cache, else built and saved once)."""
         if self._arrays is None:
             if self.use_disk_cache:
-                from rubikbot.cache import PROFILE_VERSIONS, load_or_build
+                from rubikbot.cache import PROFILE_VERSIONS, load_or_build, notice_on_stderr
 
                 safe = "".join(ch if ch.isalnum() else "_" for ch in self.table.profile.name)
                 name = f"tablemacro-{safe}-{'pt' if self.pretouch else 'nopt'}"
                 self._arrays = load_or_build(name, self.cache_version(), self._build_arrays,
-                                             versions=PROFILE_VERSIONS, what="the turn-macro tables")
+                                             versions=PROFILE_VERSIONS, notify=notice_on_stderr,
+                                             what=f"the turn-macro tables of the {self.table.profile.name} "
+                                                  "table (once, about a minute)")
             else:
                 self._arrays = self._build_arrays()
             self._index = {c: i for i, c in enumerate(self._arrays["classes"].tolist())}
