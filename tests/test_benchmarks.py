@@ -21,6 +21,7 @@ DOCUMENTED = {
     "pretouch_calibration.py": ["--planners", "--workers"],
     "pybullet_backend.py": ["--trials", "--turns", "--workers", "{solve,inspect,errors}"],
     "view_page.py": ["--states"],
+    "table_macro.py": ["--states"],
     "pybullet_arms.py": ["--robot", "--states", "--trials", "--turns", "--workers", "{solve,errors,video}"],
 }
 
