@@ -11,7 +11,9 @@ the joint planner's parts in docs/joint.md):
 - `plan`         Action, Plan, Summary (JSON/YAML documents)
 - `validate`     validate(plan, model, cube)
 - `schedule`     the compressed graph of schedules, their named steps, Schedule and its replay
-- `macro`        MacroPlanner: the exact programme over face-turn sequences (cached class tables)
+- `macro`        planner(table): the exact programme over face-turn sequences; MacroPlanner on uniform
+                 tables (cached class tables)
+- `tablemacro`   TableMacroPlanner: the same on any table (per-edge durations, missing edges)
 - `costsearch`   pricers of face-turn sequences (ExactPricer, QuickPricer) and the cost-guided search
 - `bounds`       a lower bound on the execution time of any plan under the rules
 - `planners`     registry: planners.get("fsm"), planners.options("joint")

@@ -1,6 +1,8 @@
 """Turn macros: the exact dynamic programme over face-turn sequences (docs/joint.md).
 
-Between two face turns a schedule lives on *free* nodes (see `schedule.py`): one gripper holds the
+`planner(table)` gives the programme of a table: `MacroPlanner` (this module) on a uniform table
+(`schedule.uniform`, the rule compiler's), `tablemacro.TableMacroPlanner` on any other (the
+kinematically validated one). Between two face turns a schedule lives on *free* nodes (see `schedule.py`): one gripper holds the
 cube alone, the other is just opened or at home. After a turn a gripper opens, so each layer of the
 programme ("after i turns") is a set of free nodes ``(orientation, holder arm, holder grasp,
 opened)`` with costs.
