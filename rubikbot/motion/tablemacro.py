@@ -35,7 +35,7 @@ from rubikbot.cube import MoveLike
 from rubikbot.limits import Budget
 from rubikbot.motion.compiler import (K_APPROACH, K_CLOSE, K_OPEN, K_REORIENT, K_REPOSITION, K_RETREAT, K_TRANSIT,
                                       K_TURN, TransitionTable)
-from rubikbot.motion.macro import COMP, EPS, FALLBACK_BEAM, INV, ROT_DIR, TurnEntry, entry_key
+from rubikbot.motion.macro import COMP, EPS, FALLBACK_BEAM, INV, ROT_DIR, TurnEntry
 from rubikbot.motion.orientation import N_ORIENTATIONS, NORMAL_OF, rotate
 from rubikbot.motion.plan import ANGLE_TURNS
 from rubikbot.motion.schedule import (INF, Blocks, FreeGraph, Primitive, Progress, Reorient, Schedule,
