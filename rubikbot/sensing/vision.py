@@ -25,7 +25,7 @@ a PNG through Pillow.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +76,9 @@ class VisionSettings:
     upright_within: float = 35.0     # a face this close to the picture's up is read as shown when it is ambiguous
     orientation_margin: float = 3.0  # −log likelihood by which the chosen face turns must beat any other
     max_cast_drift: float = 0.15     # how far one photo's colour balance may differ from the others'
+    unlike_any: float = 6.0          # a sticker this far (class spreads) from every class ...
+    unlike_units: float = 25.0       # ... and this far in (weighted) CIELAB units is no sticker colour
+    outlier: float = 8.0             # class spreads beyond which a sticker's colour costs no more (glare)
     finder: photo.FinderSettings = field(default_factory=photo.FinderSettings)
 
 
@@ -93,6 +96,8 @@ class Reading:
     confidence: np.ndarray = field(default_factory=lambda: np.ones(54))  # 54: 0..1 per sticker
     grids: dict = field(default_factory=dict)        # face → photo.Grid where the stickers were found
     turns: dict = field(default_factory=dict)        # face → quarter turns applied to the grid's reading
+    inferred: tuple[str, ...] = ()   # stickers no photo showed (too dark, covered): read from the rest of the cube
+    warnings: tuple[str, ...] = ()   # what the reading rests on besides the photos (a face's way up)
 
 
 def facelet_name(k: int) -> str:
@@ -129,11 +134,17 @@ class _ColourModel:
     balanced: np.ndarray   # 54×3 linear RGB after each photo's gain
     costs: np.ndarray      # 54×6: squared distance to each class in class spreads, halved (−log likelihood)
     distance: np.ndarray   # 54×6: distance in class spreads
+    unlike: np.ndarray     # 54: far from every class (left to the cube, like an unseen sticker)
 
 
-def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSettings) -> _ColourModel:
-    """Per-photo gains, white balance and the six class models, estimated together."""
+def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSettings,
+                  unknown: np.ndarray | None = None) -> _ColourModel:
+    """Per-photo gains, white balance and the six class models, estimated together.
+
+    Stickers marked `unknown` (too dark or not one colour) take no part in the estimates, and cost
+    the same whatever colour they are given: the cube's other stickers decide them."""
     x = np.maximum(np.asarray(samples, float), 1e-4)
+    known = np.ones(len(x), bool) if unknown is None else ~np.asarray(unknown, bool)
     n_photos = int(photo_of.max()) + 1
     gains = np.ones((n_photos, 3))
     centres = np.array(CENTRE_FACELETS)
@@ -148,21 +159,17 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
             f = _chromaticity(y / y[centres[white]])
             d = np.linalg.norm(f[:, None, :] - f[centres][None], axis=2)
         else:
-            wb = np.median(y[labels == white], axis=0)
-            f = lab(y / wb * 0.85) * np.array([settings.lightness_weight, 1.0, 1.0])
-            means = np.array([f[labels == c].mean(axis=0) for c in range(6)])
-            resid = np.array([np.sqrt(((f[labels == c] - means[c]) ** 2).sum(axis=1).mean()) for c in range(6)])
-            sigma = np.maximum(resid, settings.min_sigma)
+            colours = lab(y / _white_point(y, labels, white, known))
+            means, sigma = _class_stats(colours, labels, known, settings)
+            f = colours * np.array([settings.lightness_weight, 1.0, 1.0])
             d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
-        new = d.argmin(axis=1)
-        new[centres] = np.arange(6)
-        labels = new
+        labels = _balanced_labels(d, centres, known)
         # Each photo's gain: the median ratio of its stickers to their class's colour (linear RGB):
         # exposure freely, colour within ±max_cast_drift of the other photos (one room, one light).
-        ref = np.array([np.median(y[labels == c], axis=0) for c in range(6)])
+        ref = np.array([np.median(y[known & (labels == c)], axis=0) for c in range(6)])
         ratio = np.log(y / np.maximum(ref[labels], 1e-4))
         for p in range(n_photos):
-            gains[p] *= np.exp(np.median(ratio[photo_of == p], axis=0))
+            gains[p] *= np.exp(np.median(ratio[known & (photo_of == p)], axis=0))
         log_gains = np.log(gains)
         exposure = log_gains.mean(axis=1, keepdims=True)
         cast = log_gains - exposure
@@ -171,16 +178,68 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
         gains = np.exp(exposure + np.clip(cast, -limit, limit) + (log_gains - exposure - cast).mean(axis=0))
         gains /= np.exp(np.log(gains).mean(axis=0))
     y = x / gains[photo_of]
-    wb = np.median(y[labels == white], axis=0)
-    y = y / wb * 0.85
-    f = lab(y) * np.array([settings.lightness_weight, 1.0, 1.0])
-    means = np.array([f[labels == c].mean(axis=0) for c in range(6)])
-    resid = np.array([np.sqrt(((f[labels == c] - means[c]) ** 2).sum(axis=1).mean()) for c in range(6)])
-    sigma = np.maximum(resid, settings.min_sigma)
-    d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
-    costs = 0.5 * d ** 2 + 3 * np.log(sigma)[None]  # Gaussian −log likelihood (3 dimensions)
+    y = y / _white_point(y, labels, white, known)
+    colours = lab(y)
+    f = colours * np.array([settings.lightness_weight, 1.0, 1.0])
+    unlike = np.zeros(len(x), bool)
+    for _pass in range(2):
+        # A sticker far from every class (a finger or a reflection over it, not a sticker colour)
+        # is left out like an unseen one: the second pass fits the classes without it.
+        means, sigma = _class_stats(colours, labels, known & ~unlike, settings)
+        d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
+        unlike = known & (d.min(axis=1) > settings.unlike_any) & ((d * sigma).min(axis=1) > settings.unlike_units)
+        unlike[centres] = False
+    # −log likelihood of a Gaussian per class (3 dimensions) mixed with a flat floor `outlier`
+    # spreads out: one sticker spoilt by glare costs its true colour no more than that floor, so it
+    # cannot outweigh the stickers around it and turn two pieces over.
+    gaussian = 0.5 * d ** 2 + 3 * np.log(sigma)[None]
+    floor = 0.5 * settings.outlier ** 2 + 3 * math.log(settings.min_sigma)
+    costs = -np.logaddexp(-gaussian, -floor)
+    free = ~known | unlike
+    d[free] = 0.0
+    costs[free] = 0.0
     costs[centres] = np.where(np.eye(6, dtype=bool), 0.0, np.inf)
-    return _ColourModel(y, costs, d)
+    return _ColourModel(y, costs, d, unlike)
+
+
+def _balanced_labels(distance: np.ndarray, centres: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Each sticker's class with every class given nine stickers, its centre among them, at the
+    least total squared distance (an assignment problem: 54 stickers to 6 × 9 places). Nearest-class
+    labels would let one wide class take stickers of its neighbours and widen further."""
+    n = len(distance)
+    per = n // 6
+    cost = np.repeat(np.where(known[:, None], distance, 0.0) ** 2, per, axis=1)   # sticker × place
+    cost[centres] = np.inf
+    for c, k in enumerate(centres):
+        cost[k, c * per:(c + 1) * per] = 0.0
+    return _hungarian(cost) // per
+
+
+def _white_point(y: np.ndarray, labels: np.ndarray, white: int, known: np.ndarray) -> np.ndarray:
+    """The linear RGB that the white class is divided by to make it neutral (at 85 % reflectance)."""
+    return np.median(y[known & (labels == white)], axis=0) / 0.85
+
+
+def _class_stats(colours_lab: np.ndarray, labels: np.ndarray, known: np.ndarray,
+                 settings: VisionSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Each class's mean (L* weighted) and spread over its known stickers, robustly: the spread is
+    the RMS distance a Gaussian with the members' median distance from their median would have
+    (a glare-spoilt sticker labelled into a class would otherwise widen it until it swallows a
+    neighbouring colour: orange taking red), floored; the mean is that of the members within three
+    spreads of the median."""
+    f = colours_lab * np.array([settings.lightness_weight, 1.0, 1.0])
+    means, sigma = np.zeros((6, 3)), np.zeros(6)
+    for c in range(6):
+        members = f[known & (labels == c)]
+        middle = np.median(members, axis=0)
+        dist = np.linalg.norm(members - middle, axis=1)
+        sigma[c] = max(_RMS_PER_MEDIAN * float(np.median(dist)), settings.min_sigma)
+        means[c] = members[dist <= 3 * sigma[c]].mean(axis=0)
+    return means, sigma
+
+
+_RMS_PER_MEDIAN = 1.126
+"""RMS over median of the distance of a 3-D Gaussian from its mean (√3 / 1.538)."""
 
 
 # ------------------------------------------------------------------------------------------------
@@ -408,30 +467,35 @@ def classify(samples: np.ndarray, settings: VisionSettings = DEFAULT, spread: np
     return _classify_linear(samples, np.zeros(54) if spread is None else spread, settings)
 
 
-def _check_visible(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings) -> None:
+def _unseen(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings) -> dict[int, str]:
+    """The stickers whose colour the photos do not show, with the reason: too dark (against the
+    photo's own brightest sticker: exposure differs between photos) or not one colour (a finger or
+    glare over most of it). The cube's other stickers decide their colour, or the reading names
+    them as unsure. A sticker outside the picture, or a centre not seen (the centres name the
+    classes), is an error at once."""
     photo_of = np.arange(54) // 9
     outside = [k for k in range(54) if np.isinf(spread[k])]
     if outside:
         raise UnreadableFaceletError(f"facelet{'s' if len(outside) > 1 else ''} {_names(outside)} "
                                      f"{'are' if len(outside) > 1 else 'is'} outside the picture: "
                                      "photograph the whole face", [facelet_name(k) for k in outside])
-    # Brightness relative to the photo's own brightest sticker (exposure differs between photos).
     peak = np.array([samples[photo_of == p].max() for p in range(6)])
     bright = samples.max(axis=1) / peak[photo_of]
-    dark = [k for k in range(54) if bright[k] < settings.min_brightness]
-    if dark:
-        raise UnreadableFaceletError(f"cannot read facelet{'s' if len(dark) > 1 else ''} {_names(dark)}: "
-                                     "too dark (hidden or shadowed)", [facelet_name(k) for k in dark])
-    mixed = [k for k in range(54) if spread[k] > settings.max_spread]
-    if mixed:
-        raise UnreadableFaceletError(f"cannot read facelet{'s' if len(mixed) > 1 else ''} {_names(mixed)}: "
-                                     "not one colour (covered, or glare)", [facelet_name(k) for k in mixed])
+    unseen = {k: "too dark: hidden or shadowed" for k in range(54) if bright[k] < settings.min_brightness}
+    unseen.update({k: "not one colour: covered, or glare" for k in range(54)
+                   if k not in unseen and spread[k] > settings.max_spread})
+    centres = [k for k in CENTRE_FACELETS if k in unseen]
+    if centres:
+        raise UnreadableFaceletError(f"cannot read centre facelet{'s' if len(centres) > 1 else ''} "
+                                     f"{_names(centres)}: {unseen[centres[0]]}", [facelet_name(k) for k in centres])
+    return unseen
 
 
 def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings,
                      grids: dict | None = None, turns: dict | None = None) -> Reading:
-    _check_visible(samples, spread, settings)
-    model = _colour_model(samples, np.arange(54) // 9, settings)
+    unseen = _unseen(samples, spread, settings)
+    model = _colour_model(samples, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)))
+    unseen.update({int(k): "unlike any of the six colours: covered?" for k in np.nonzero(model.unlike)[0]})
     centres = list(CENTRE_FACELETS)
     d = model.distance
     cd = np.array([[d[centres[a], b] for b in range(6)] for a in range(6)]) + np.eye(6) * 99
@@ -462,13 +526,14 @@ def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSe
                                      [facelet_name(k) for k in contradicted])
     unsure = [k for k in range(54) if confidence[k] < settings.min_confidence]
     if unsure:
-        detail = ", ".join(f"{facelet_name(k)} ({FACES[assigned[k]]}, confidence {confidence[k]:.2f})"
-                           for k in unsure)
+        detail = ", ".join(f"{facelet_name(k)} ({FACES[assigned[k]]}, confidence {confidence[k]:.2f}"
+                           f"{'; ' + unseen[k] if k in unseen else ''})" for k in unsure)
         raise UnreadableFaceletError(f"unsure of facelet{'s' if len(unsure) > 1 else ''} {detail}",
                                      [facelet_name(k) for k in unsure])
     Cube.from_facelets(facelets)
     srgb = photo.linear_to_srgb(model.balanced)
-    return Reading(facelets, srgb, own, margins, confidence, grids or {}, turns or {})
+    return Reading(facelets, srgb, own, margins, confidence, grids or {}, turns or {},
+                   tuple(sorted(facelet_name(k) for k in unseen)))
 
 
 def read_faces(images: dict[str, np.ndarray], settings: VisionSettings = DEFAULT) -> Reading:
@@ -499,29 +564,39 @@ def read_samples(found: dict, settings: VisionSettings = DEFAULT) -> Reading:
 
     `found[face]` is one `photo.FaceSamples` or a list of them, best first (the lattices found in
     that photo). The best of each is read first; when that makes no confident, valid cube, each
-    other lattice is tried in its photo's place, and the readings that succeed compete on their
-    lowest confidence. If none succeeds, the first error stands."""
+    other lattice is tried in its photo's place (the faces whose stickers the error names first).
+    The readings that succeed must agree: two different confident cubes are an error naming the
+    faces, never a choice. If none succeeds, the first error stands."""
     options = {f: (v if isinstance(v, list) else [v]) for f, v in found.items()}
     first = {f: options[f][0] for f in FACES}
     try:
         return _read_oriented(first, settings)
     except InvalidCubeError as exc:
         error = exc
-    readings = []
-    for f in FACES:
+    named = {name[0] for name in getattr(error, "facelets", [])}
+    readings: list[tuple[str, Reading]] = []
+    for f in sorted(FACES, key=lambda face: face not in named):
         for alternative in options[f][1:]:
             try:
-                readings.append(_read_oriented({**first, f: alternative}, settings))
+                readings.append((f, _read_oriented({**first, f: alternative}, settings)))
             except InvalidCubeError:
                 continue
     if not readings:
         raise error
-    return max(readings, key=lambda r: float(r.confidence.min()))
+    cubes = {r.facelets for _f, r in readings}
+    if len(cubes) > 1:
+        faces = sorted({f for f, _r in readings}, key=FACES.index)
+        raise UnreadableFaceletError(
+            f"face{'s' if len(faces) > 1 else ''} {', '.join(faces)}: more than one grid of stickers in the "
+            "picture makes a cube: take the photo with only the cube's face in view", [f"{f}5" for f in faces])
+    return max((r for _f, r in readings), key=lambda r: float(r.confidence.min()))
 
 
 def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettings) -> Reading:
     raw = np.vstack([found[f].colours for f in FACES])
-    model = _colour_model(raw, np.arange(54) // 9, settings)
+    raw_spread = np.concatenate([found[f].spread for f in FACES])
+    unseen = _unseen(raw, raw_spread, settings)
+    model = _colour_model(raw, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)))
     labels = model.distance.argmin(axis=1).reshape(6, 9)
     labels[:, 4] = np.arange(6)
     deviations = np.array([found[f].deviations for f in FACES])
@@ -546,7 +621,9 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
     equal = sorted((d, t) for total, d, t in rivals.values() if total - lowest <= settings.orientation_margin)
     choice = equal[0][1]
     # Readings that fit as well (a cube near solved can be a real cube with faces turned): the one
-    # nearest the images' up, if every face where they differ is within `upright_within` of up.
+    # nearest the images' up, if every face where they differ is within `upright_within` of up, with
+    # a warning (the photo may have been taken another way up); otherwise an error.
+    warnings = []
     for _d, other in equal[1:]:
         faces = [f for f in range(6) if other[f] != choice[f]]
         doubtful = [FACES[f] for f in faces if deviations[f][choice[f]] > settings.upright_within]
@@ -556,14 +633,25 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
                 f"face{'s' if len(doubtful) > 1 else ''} {', '.join(doubtful)} can be read turned by a "
                 "quarter turn as well: take the photo with the face's top edge at the top of the picture",
                 names)
+        for f in faces:
+            turn = {1: "a quarter turn clockwise", 2: "a half turn", 3: "a quarter turn anticlockwise"}[
+                (other[f] - choice[f]) % 4]
+            warnings.append(f"face {FACES[f]} was read with its top at the top of its picture; turned by {turn} "
+                            f"it makes a valid cube too: if the photo was taken another way up, retake it with "
+                            f"the face's top edge ({_TOP_OF[FACES[f]]}) at the top")
     samples = np.vstack([found[f].oriented(choice[i])[0] for i, f in enumerate(FACES)])
     spread = np.concatenate([found[f].oriented(choice[i])[1] for i, f in enumerate(FACES)])
     turns = {f: choice[i] for i, f in enumerate(FACES)}
     try:
-        return _classify_linear(samples, spread, settings, {f: found[f].grid for f in FACES}, turns)
+        reading = _classify_linear(samples, spread, settings, {f: found[f].grid for f in FACES}, turns)
+        return replace(reading, warnings=tuple(dict.fromkeys(warnings)))
     except UnreadableFaceletError as exc:
         exc.turns = turns  # where the named stickers are in each image (for drawing them)
         raise
+
+
+_TOP_OF = {"U": "B", "D": "F", "R": "U", "F": "U", "L": "U", "B": "U"}
+"""The neighbouring face at the top of each face in facelet order."""
 
 
 def _oriented_labels(labels: np.ndarray, turns) -> np.ndarray:
