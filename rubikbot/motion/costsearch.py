@@ -8,15 +8,20 @@ bound? Two kinds:
   it that is still the cost of a real schedule); it also returns the `Schedule`.
 * `QuickPricer`: a *cost vector* per prefix — a short list of ``(cost, node)`` pairs, one per macro
   free node (``node = o * NC + class``) reached after some face turns, with the cheapest time found
-  to get there. `QuickPricer.step` extends a vector by one face turn (or one block of two commuting
-  opposite-face turns, in either order), keeping the `beam` cheapest nodes and the `fan` cheapest
-  entries per (face direction, amount). Every price is the cost of a real schedule, so it is an upper
-  bound of the exact optimum; tens of microseconds per turn. Prefixes are memoised, so candidates
-  sharing one (as the two-phase search's solutions do) share the work, and a sequence is given up as
-  soon as cost so far + the cheapest possible remaining turns reaches the bound (branch and bound).
-  Two turns of one face side by side (only a re-ordered user sequence has them, never a solver
-  solution) are priced with an opening between them: an upper bound there even with an unlimited
-  beam.
+  to get there (the `wide` cheapest nodes). `QuickPricer.step` extends a vector by one face turn (or
+  one block of two commuting opposite-face turns, in either order): it expands the `beam` nodes that
+  are cheapest *with the turn* (cost so far + the node's cheapest way to make this turn: a one-turn
+  look-ahead, so that a node cheap now but badly placed for the turn is not expanded), each by its
+  `fan` cheapest entries for the turn. The look-ahead matters because many entries tie (a dozen
+  grasps at one cost) and differ only at a later turn: measured on 40 solver solutions, beam 6 /
+  fan 16 with look-ahead prices 0.4 s above the exact optimum on average (2.7 ms a sequence), where
+  the cheapest 8 nodes x 8 entries without it were 16 s above (1 ms) and 16 x 16 were 2.2 s above
+  (3 ms). Every price is the cost of a real schedule, so it is an upper bound of the exact optimum.
+  Prefixes are memoised, so candidates sharing one (as the two-phase search's solutions do) share
+  the work, and a sequence is given up as soon as cost so far + the cheapest possible remaining
+  turns reaches the bound (branch and bound). Two turns of one face side by side (only a re-ordered
+  user sequence has them, never a solver solution) are priced with an opening between them: an
+  upper bound there even with an unlimited beam.
 
 `cost_search` is a two-phase depth-first search over face turns that carries a cost vector along each
 node (measured, off by default: docs/joint.md).
@@ -60,10 +65,12 @@ class ExactPricer:
 class QuickPricer:
     """Beam-limited pricing of face-turn sequences with shared prefixes on one `MacroPlanner`."""
 
-    def __init__(self, mp: MacroPlanner, beam: int = 4, fan: int = 6, memo_limit: int = 200_000) -> None:
+    def __init__(self, mp: MacroPlanner, beam: int = 6, fan: int = 16, wide: int | None = None,
+                 memo_limit: int = 200_000) -> None:
         self.mp = mp
         self.beam = beam
         self.fan = fan
+        self.wide = max(64, 4 * beam) if wide is None else wide
         self.open_s = mp.open_s
         self.lower = [mp.lower.get(k, INF) for k in (1, 2, 3)]     # by m % 3
         self.min_turn = min(self.lower)
@@ -85,14 +92,21 @@ class QuickPricer:
         return ent
 
     def step_move(self, vec: list, m: int, out: dict) -> None:
-        """Merge into `out` (node -> cost) the nodes reached from `vec` by turning move m."""
+        """Merge into `out` (node -> cost) the nodes reached from `vec` by turning move m: the `beam`
+        nodes of `vec` cheapest with the turn, each by its `fan` cheapest entries."""
         face, k = m // 3, m % 3 + 1
-        get = out.get
+        entries = self.entries
+        ranked = []
         for cost, node in vec:
             o, c = divmod(node, NC)
-            lst = self.entries(c).get(NORMAL_OF[o][face] * 4 + k)
-            if not lst:
-                continue
+            lst = entries(c).get(NORMAL_OF[o][face] * 4 + k)
+            if lst:
+                ranked.append((cost + lst[0][0], cost, o, lst))
+        if len(ranked) > self.beam:
+            ranked.sort()
+            del ranked[self.beam:]
+        get = out.get
+        for _, cost, o, lst in ranked:
             for ecost, w, c2 in lst:
                 nc = cost + ecost
                 key = COMP[w][o] * NC + c2
@@ -102,7 +116,7 @@ class QuickPricer:
         self.steps += 1
 
     def _trim(self, out: dict) -> list:
-        return sorted((v, k) for k, v in out.items())[:self.beam]
+        return sorted((v, k) for k, v in out.items())[:self.wide]
 
     def step(self, vec: list, block: Sequence[int]) -> list:
         """The vector after a block (one move, or two commuting moves in either order)."""
@@ -139,6 +153,26 @@ class QuickPricer:
             if not vec or vec[0][0] + rest[b + 1] >= lim:
                 return INF
         return vec[0][0] - self.open_s
+
+    def walk(self, moves: Sequence[int]) -> tuple[list, list, bool] | None:
+        """(vector before the last block, vector after all of `moves`, whether the last block is a
+        pair): what a search that extends `moves` one turn at a time needs to price as `price`
+        does; None if the robot cannot do them."""
+        blocks = Blocks.of(tuple(moves), True).blocks
+        memo = self._memo
+        before = vec = self.start
+        key: tuple = ()
+        for blk in blocks:
+            key = key + (tuple(moves[i] for i in blk),)
+            nxt = memo.get(key)
+            if nxt is None:
+                nxt = self.step(vec, key[-1])
+                if len(memo) < self.memo_limit:
+                    memo[key] = nxt
+            before, vec = vec, nxt
+            if not vec:
+                return None
+        return before, vec, bool(blocks) and len(blocks[-1]) == 2
 
 
 class _Timeout(Exception):

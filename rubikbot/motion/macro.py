@@ -496,7 +496,7 @@ class MacroPlanner:
         _, yl, yr = t.split(start)
         yarm = 0 if yr == AWAY else 1
         c0 = cid_of(yarm, status_grasp(yl if yarm == 0 else yr), AWAY_CLS)
-        prog = Progress.of(Blocks.of(mv, commute), self.lower)
+        prog = Progress.of(Blocks.of(mv, commute), self.lower, self.graph.lower_after, self.graph.opening)
         nxt, rest = prog.nxt, prog.rest
         goal = len(nxt)
         layers: list[dict[tuple[int, int], tuple]] = [dict() for _ in range(goal + 1)]   # (cost, _Back, entry)

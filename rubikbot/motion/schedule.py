@@ -127,13 +127,20 @@ class Blocks:
 class Progress(NamedTuple):
     """The progress graph of a `Blocks`: node p is (block, mask of its moves done); `nxt[p]` lists
     (move, next progress node); `rest[p]` is an admissible bound on the time still needed; node
-    ``len(nxt)`` is the goal."""
+    ``len(nxt)`` is the goal.
+
+    `lower[k]` bounds any turn of k quarter turns; `after[k]`, if given, bounds one that follows
+    another turn with the gripper opening after it (`opening` seconds at least, not counted after
+    the last turn), which holds unless two turns of one face can follow each other without an
+    opening (a run): so it is used only when no path of the graph has two turns of one face in a
+    row, and then for every turn but the first."""
 
     nxt: list[list[tuple[int, int]]]
     rest: list[float]
 
     @classmethod
-    def of(cls, blocks: Blocks, lower: dict[int, float]) -> "Progress":
+    def of(cls, blocks: Blocks, lower: dict[int, float], after: dict[int, float] | None = None,
+           opening: float = 0.0) -> "Progress":
         pid: dict[tuple[int, int], int] = {}
         prog: list[tuple[int, int]] = []
         for b, blk in enumerate(blocks.blocks):
@@ -155,9 +162,17 @@ class Progress(NamedTuple):
                     m2 = mask | (1 << j)
                     opts.append((mv[i], pid.get((b + 1, 0), goal) if m2 == full else pid[(b, m2)]))
                 nxt.append(opts)
+            runs = any(m // 3 == m2 // 3 for opts in nxt for m, q in opts if q < goal for m2, _ in nxt[q])
+            per_turn = lower if after is None or runs else after
+            for b, mask in prog:
+                blk = blocks.blocks[b]
                 left = [mv[i] for j, i in enumerate(blk) if not mask & (1 << j)]
                 left += [mv[i] for blk2 in blocks.blocks[b + 1:] for i in blk2]
-                rest.append(sum(lower[m % 3 + 1] for m in left))
+                rest.append(sum(per_turn[m % 3 + 1] for m in left))
+            if prog and per_turn is after:
+                # the first turn follows none; the last one's opening is not part of the cost
+                rest = [r - opening for r in rest]
+                rest[0] -= max(after[k] - lower[k] for k in after)
         except KeyError as exc:
             raise ScheduleError(f"the profile allows no wrist roll for a turn of {exc.args[0]} quarter "
                                 "turns") from None
@@ -188,13 +203,22 @@ class FreeGraph:
         self._close_targets: dict[tuple[int, int], list[tuple[int, int]]] = {}
         cols = table.columns
         rolls: dict[int, float] = {}
+        opening = INF
         for kind, duration, angle in zip(cols.kind, cols.duration, cols.angle):
             if kind == K_TURN:
                 k = ANGLE_TURNS[angle]
                 rolls[k] = min(rolls.get(k, INF), duration)
+            elif kind == K_OPEN:
+                opening = min(opening, duration)
         lead = min(self.pre) + self.tail
         self.lower = {k: lead + r for k, r in rolls.items()}
         """An admissible bound per turn, by quarter turns: the cheapest trip to a grasp + the cheapest roll."""
+        self.lower_after = {k: self.pre[OPENED] + self.tail + r + opening for k, r in rolls.items()}
+        self.opening = opening
+        """The cheapest opening of a gripper."""
+        """The same for a turn that follows another with a regrasp between them: the free gripper
+        starts where it just opened (going home first costs more), and a gripper opens after the
+        turn (the programme counts each turn with the opening after it)."""
 
     def close_targets(self, yarm: int, gy: int) -> list[tuple[int, int]]:
         """(grasp g, config) for the free gripper closing on g while `yarm` holds gy — only grasps

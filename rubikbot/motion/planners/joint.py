@@ -31,6 +31,7 @@ from typing import Callable, Iterable, Iterator
 
 from rubikbot.cube import Cube, MoveLike
 from rubikbot.limits import Budget
+from rubikbot.motion.completions import Completions, SegmentModel
 from rubikbot.motion.costsearch import ExactPricer, Pricer, QuickPricer, cost_search
 from rubikbot.motion.macro import MacroPlanner
 from rubikbot.motion.plan import Plan
@@ -40,15 +41,19 @@ from rubikbot.motion.schedule import Schedule, ScheduleError, move_indices
 OPTIONS = frozenset({"time_budget", "max_length", "timeout", "slack", "cost_search_share", "progress"})
 """The keyword options `plan` takes beyond the common ones (the CLI passes only these)."""
 
-SCREEN_BEAM = 8         # quick pricing of every candidate: nodes kept per layer / entries per turn
-SCREEN_FAN = 8
-REFINE_BEAM = 16        # the best REFINE_TOP are priced again with a wider beam
+SCREEN_BEAM = 6         # quick pricing of every candidate: nodes expanded per turn / entries per node /
+SCREEN_FAN = 16         # nodes kept
+SCREEN_WIDE = 16
+REFINE_BEAM = 16        # the best REFINE_TOP are priced again with a wider look-ahead beam
+REFINE_FAN = 64
 REFINE_TOP = 32
-FINAL_TOP = 3           # ... the best FINAL_TOP of those scheduled with a FINAL_BEAM-wide beam
-FINAL_BEAM = 32
-EXACT_RESERVE = 0.15    # exact schedules only while this share of the budget is left
 EXACT_ALL = 64          # with at most this many candidates, all of them exactly while the budget lasts
-SEARCH_SHARE = 0.6      # share of the budget for generating and screening candidates
+SEARCH_SHARE = 0.55     # share of the budget for generating and screening the solver's candidates
+COMPLETION_SHARE = 0.1  # ... then for the phase-2 completions of their prefixes
+MODEL_SHARE = 0.15      # ... then for the two-phase search by the segment model
+COMPLETION_SLACK = 2    # a completion's phase 2 may be this many moves longer than the shortest
+PRICE_SHARE = 0.05     # ... then for pricing what those found, cheapest by the model first
+MODEL_MARGIN = 15.0     # candidates whose segment-model cost is this far above the best model cost are not priced
 SHORTER_SHARE = 0.1     # ... of which the solver's shorter solutions may take this share
 COST_SEARCH_SHARE = 0.0  # share for the cost-guided search after that (measured: no gain; docs/joint.md)
 INF = float("inf")
@@ -63,6 +68,9 @@ class JointStats:
     refined: int = 0
     exact: int = 0
     guided_found: int = 0
+    completion_prefixes: int = 0
+    completions_found: int = 0
+    model_skipped: int = 0
     first_solution_cost_s: float = 0.0
     joint_cost_s: float = 0.0
     planning_s: float = 0.0
@@ -187,39 +195,78 @@ def refine(sequences: Iterable[tuple[int, ...]], pricer: Pricer) -> list[tuple[f
     return sorted((pricer.price(c), c) for c in sequences)
 
 
-def schedule_best(best: Schedule, ranked: list[tuple[int, ...]], beam: ExactPricer, exact: ExactPricer,
-                  budget: Budget, reserve_s: float, exact_s: float, stats: JointStats,
-                  also: list[tuple[int, ...]] = (), done: Iterable[tuple[int, ...]] = ()) -> Schedule:
-    """The cheapest schedule of `best` and the `ranked` sequences: the first `FINAL_TOP` with the beam
-    pricer while another fits in the budget, the winner exactly, then the others exactly (ranked
-    first, then `also`), each while another exact schedule (about `exact_s` seconds) fits before
-    `reserve_s` of the budget is left."""
-    chosen = None
-    beam_s = 0.0
-    for cand in ranked[:FINAL_TOP]:
-        if budget.remaining() < beam_s:
-            break
-        t0 = time.perf_counter()
-        sched = beam.schedule(cand, bound=best.cost)
-        beam_s = time.perf_counter() - t0
-        if sched is not None and sched.cost < best.cost - 1e-9:
-            best, chosen = sched, cand
-    priced = set(done)
-    todo = ([chosen] if chosen is not None else []) + list(ranked) + list(also)
-    for cand in todo:
-        need = 0.0 if cand is chosen else exact_s     # the winner if any time is left, others if they fit
-        if budget.remaining() - need <= reserve_s:
-            break
-        if cand in priced:
+def exact_schedules(first: tuple[int, ...], ranked: list[tuple[float, tuple[int, ...]]], exact: ExactPricer,
+                    budget: Budget, stats: JointStats, also: Iterable[tuple[int, ...]] = ()) -> Schedule:
+    """The cheapest exact schedule found: the best `ranked` sequence's (bounded by its price, which is
+    the cost of a real schedule), then the first solution's (bounded by the best so far: so the plan
+    is never slower than the first solution's exact schedule, i.e. than sequential-optimal), both
+    whatever the budget says; then the other ranked sequences and `also`, each while another exact
+    schedule (as long as the last one took) fits in the budget."""
+    best: Schedule | None = None
+    done: set[tuple[int, ...]] = set()
+    last_s = 0.0
+    todo = ([ranked[0]] if ranked else []) + [(INF, first)] + list(ranked[1:]) + [(INF, c) for c in also]
+    for i, (price, cand) in enumerate(todo):
+        if cand in done:
             continue
-        priced.add(cand)
+        if i >= 2 and budget.remaining() <= last_s:
+            break
+        done.add(cand)
         stats.exact += 1
         t0 = time.perf_counter()
-        sched = exact.schedule(cand, bound=best.cost)
-        exact_s = time.perf_counter() - t0
-        if sched is not None and sched.cost < best.cost - 1e-9:
+        bound = min(price + 1e-6, INF if best is None else best.cost)
+        sched = exact.schedule(cand, bound=bound)
+        if sched is None and best is None:
+            sched = exact.schedule(cand)
+        last_s = time.perf_counter() - t0
+        if sched is not None and (best is None or sched.cost < best.cost - 1e-9):
             best = sched
+    assert best is not None
     return best
+
+
+def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats: JointStats, *,
+           max_length: int, slack: int, cost_search_share: float = 0.0) -> Schedule:
+    """The stages of the module docstring for an unsolved cube whose first solution is in `pool`."""
+    total = budget.remaining()
+    started = time.perf_counter()
+    pricer = QuickPricer(mp, beam=SCREEN_BEAM, fan=SCREEN_FAN, wide=SCREEN_WIDE)
+    screen = Screen(pricer, REFINE_TOP)
+    shortest = min(len(c) for c in pool.moves)
+    completions = Completions(SegmentModel.of(mp.table, mp.pretouch), cube, slack=COMPLETION_SLACK,
+                              max_length=min(max_length + slack, shortest + slack), margin=MODEL_MARGIN)
+    for cand in solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
+                                  search_share=SEARCH_SHARE):
+        completions.add(cand)
+        if completions.model.cost(cand) <= completions.best + MODEL_MARGIN:
+            screen.offer(cand)
+        else:
+            stats.model_skipped += 1
+    found = completions.run(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE) * total
+                                       - time.perf_counter())))
+    stats.completion_prefixes = completions.prefixes
+    found += completions.search(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE) * total
+                                           - time.perf_counter())))
+    until = started + (SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE + PRICE_SHARE) * total
+    for _, cand in sorted(found):
+        if time.perf_counter() > until:
+            break
+        if pool.add(cand) is not None:
+            stats.completions_found += 1
+            screen.offer(cand)
+    if cost_search_share > 0 and screen.sequences():
+        shortest = min(len(c) for c in pool.moves)
+        for price, cand in guided_candidates(pricer, cube, screen.best_price(), cost_search_share,
+                                             shortest + slack):
+            stats.guided_found += 1
+            if pool.add(cand) is not None:
+                screen.push(price, cand)
+    finer = QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_FAN)
+    ranked = refine(screen.sequences(), finer)
+    stats.screened, stats.refined = screen.screened, len(ranked)
+    stats.first_solution_cost_s = round(finer.price(pool.moves[0]), 3)
+    return exact_schedules(pool.moves[0], ranked, ExactPricer(mp), budget, stats,
+                           also=pool.moves if len(pool) <= EXACT_ALL else ())
 
 
 # -- the planner -------------------------------------------------------------------------------------
@@ -252,25 +299,13 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
             pool.add(solve(cube, max_length=max_length, timeout=timeout).moves)
         except NoSolutionError as exc:
             raise PlannerError(str(exc)) from None
-    best, exact_s = first_schedule(mp, pool.moves[0], budget if cube is None else None, progress)
-    stats = JointStats(exact=1, first_solution_cost_s=round(best.cost, 3))
-    if cube is not None and not cube.is_solved():
-        screen = Screen(QuickPricer(mp, beam=SCREEN_BEAM, fan=SCREEN_FAN), REFINE_TOP)
-        for cand in solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
-                                      search_share=SEARCH_SHARE):
-            screen.offer(cand)
-        if cost_search_share > 0 and screen.sequences():
-            shortest = min(len(c) for c in pool.moves)
-            for price, cand in guided_candidates(screen.pricer, cube, screen.best_price(),
-                                                 cost_search_share * time_budget, shortest + slack):
-                stats.guided_found += 1
-                if pool.add(cand) is not None:
-                    screen.push(price, cand)
-        ranked = [c for _, c in refine(screen.sequences(), QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_BEAM))]
-        stats.screened, stats.refined = screen.screened, len(ranked)
-        best = schedule_best(best, ranked, ExactPricer(mp, beam=FINAL_BEAM), ExactPricer(mp), budget,
-                             EXACT_RESERVE * time_budget, exact_s, stats,
-                             also=pool.moves if len(pool) <= EXACT_ALL else [], done=pool.moves[:1])
+    if cube is None or cube.is_solved():
+        best, _ = first_schedule(mp, pool.moves[0], budget if cube is None else None, progress)
+        stats = JointStats(exact=1, first_solution_cost_s=round(best.cost, 3))
+    else:
+        stats = JointStats()
+        best = search(mp, cube, pool, budget, stats, max_length=max_length, slack=slack,
+                      cost_search_share=cost_search_share * time_budget)
     stats.candidates = len(pool)
     stats.joint_cost_s = round(best.cost, 3)
     stats.planning_s = round(time.perf_counter() - started, 3)
