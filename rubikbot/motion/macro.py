@@ -496,7 +496,8 @@ class MacroPlanner:
         _, yl, yr = t.split(start)
         yarm = 0 if yr == AWAY else 1
         c0 = cid_of(yarm, status_grasp(yl if yarm == 0 else yr), AWAY_CLS)
-        prog = Progress.of(Blocks.of(mv, commute), self.lower, self.graph.lower_after, self.graph.opening)
+        g = self.graph
+        prog = Progress.of(Blocks.of(mv, commute), self.lower, g.lower_after, g.opening, g.rolls)
         nxt, rest = prog.nxt, prog.rest
         goal = len(nxt)
         layers: list[dict[tuple[int, int], tuple]] = [dict() for _ in range(goal + 1)]   # (cost, _Back, entry)

@@ -133,14 +133,15 @@ class Progress(NamedTuple):
     another turn with the gripper opening after it (`opening` seconds at least, not counted after
     the last turn), which holds unless two turns of one face can follow each other without an
     opening (a run): so it is used only when no path of the graph has two turns of one face in a
-    row, and then for every turn but the first."""
+    row, and then for every turn but the first. When one has, each turn is bounded by `rolls[k]`
+    (the cheapest wrist roll: the second turn of a run costs no more)."""
 
     nxt: list[list[tuple[int, int]]]
     rest: list[float]
 
     @classmethod
     def of(cls, blocks: Blocks, lower: dict[int, float], after: dict[int, float] | None = None,
-           opening: float = 0.0) -> "Progress":
+           opening: float = 0.0, rolls: dict[int, float] | None = None) -> "Progress":
         pid: dict[tuple[int, int], int] = {}
         prog: list[tuple[int, int]] = []
         for b, blk in enumerate(blocks.blocks):
@@ -163,7 +164,7 @@ class Progress(NamedTuple):
                     opts.append((mv[i], pid.get((b + 1, 0), goal) if m2 == full else pid[(b, m2)]))
                 nxt.append(opts)
             runs = any(m // 3 == m2 // 3 for opts in nxt for m, q in opts if q < goal for m2, _ in nxt[q])
-            per_turn = lower if after is None or runs else after
+            per_turn = (rolls or lower) if runs else lower if after is None else after
             for b, mask in prog:
                 blk = blocks.blocks[b]
                 left = [mv[i] for j, i in enumerate(blk) if not mask & (1 << j)]
@@ -216,6 +217,8 @@ class FreeGraph:
         self.lower_after = {k: self.pre[OPENED] + self.tail + r + opening for k, r in rolls.items()}
         self.opening = opening
         """The cheapest opening of a gripper."""
+        self.rolls = rolls
+        """The cheapest wrist roll by quarter turns."""
         """The same for a turn that follows another with a regrasp between them: the free gripper
         starts where it just opened (going home first costs more), and a gripper opens after the
         turn (the programme counts each turn with the opening after it)."""
