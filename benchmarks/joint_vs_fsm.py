@@ -5,7 +5,8 @@
 Prints, per planner: median / p10 / p90 estimated execution time, motions and regrasps (grasp changes
 that are not turns or reorientations) per turn, planning time median and p95; then the ratios the
 README's targets name and the lower bound of `rubikbot.motion.bounds` as a share of each median.
-Every plan is validated. The one-off table loads (solver tables, turn-macro classes) happen before
+Every plan is validated; the joint planner's CPU time is printed beside its wall time (on a shared
+machine the wall time counts other processes' work). The one-off table loads (solver tables, turn-macro classes) happen before
 the timed runs.
 """
 
@@ -43,15 +44,15 @@ def main() -> None:
         cube = Cube.random(args.seed + i)
         for n in names:
             opts = {"time_budget": args.time_budget} if "time_budget" in planners.options(n) else {}
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             p = planners.get(n)(model, cube, **opts)
-            dt = time.perf_counter() - t0
+            dt, dc = time.perf_counter() - t0, time.process_time() - c0
             validate(p, model, cube)
             if n == "joint":
                 stats.append(dict(p.stats))
             s = p.summary
             regrasps = s.motions - s.turns - sum(1 for a in p.actions if a.kind == "reorient")
-            rows[n].append((s.estimated_time_s, s.motions / s.turns, regrasps / s.turns, dt, s.turns))
+            rows[n].append((s.estimated_time_s, s.motions / s.turns, regrasps / s.turns, dt, s.turns, dc))
         print(f"state {i}: " + ", ".join(f"{n} {rows[n][-1][0]:.1f}s" for n in names), flush=True)
     print()
     print(f"{args.states} random states, robot pr2, joint time budget {args.time_budget:g} s")
@@ -78,8 +79,10 @@ def main() -> None:
     print(f"joint strictly faster than sequential-optimal on {sum(r < 1 - 1e-9 for r in ratios_s)} of "
           f"{len(ratios_s)} states, slower on {worse} (target 0)")
     plan_s = [x[3] for x in rows["joint"]]
+    cpu_s = [x[5] for x in rows["joint"]]
     print(f"joint planning time: median {statistics.median(plan_s):.2f} s (target <= 2 s at a 2 s budget), "
-          f"p95 {pct(plan_s, .95):.2f} s (target <= 5 s)")
+          f"p95 {pct(plan_s, .95):.2f} s (target <= 5 s); CPU time median {statistics.median(cpu_s):.2f} s, "
+          f"p95 {pct(cpu_s, .95):.2f} s")
     print(f"joint candidates per state: median {statistics.median(x['candidates'] for x in stats):g}, "
           f"p10 {pct([x['candidates'] for x in stats], .1):g}, p90 {pct([x['candidates'] for x in stats], .9):g}; "
           f"exact schedules per state: median {statistics.median(x['exact'] for x in stats):g}")

@@ -281,13 +281,19 @@ class Completions:
             f = cost + add + rest
             if f <= self.best + self.margin:
                 kids.append((f, m, tw2, fl2, sl2, seg2, cost + add))
+        self._descend(kids, moves, own, lambda f, m, tw2, fl2, sl2, seg2, cost2: self._phase1(
+            frame, tw2, fl2, sl2, T.corners_move[c * 18 + m], T.u_edges_move[ue * 18 + m],
+            T.d_edges_move[de * 18 + m], togo - 1, m // 3, moves, cost2, seg2))
+
+    def _descend(self, kids: list[tuple], moves: list, own: tuple[int, ...], visit) -> None:
+        """Visit the children (model lower bound, view move, ...) cheapest first while they can come
+        within `margin` of the best, with the child's move appended to `moves`."""
         kids.sort(key=lambda k: k[0])
-        for f, m, tw2, fl2, sl2, seg2, cost2 in kids:
-            if f > self.best + self.margin:
+        for kid in kids:
+            if kid[0] > self.best + self.margin:
                 break
-            moves.append(own[m])
-            self._phase1(frame, tw2, fl2, sl2, T.corners_move[c * 18 + m], T.u_edges_move[ue * 18 + m],
-                         T.d_edges_move[de * 18 + m], togo - 1, m // 3, moves, cost2, seg2)
+            moves.append(own[kid[1]])
+            visit(*kid)
             moves.pop()
 
     def _dfs(self, frame: Frame, c: int, ud: int, sl: int, left: int, last: int, moves: list,
@@ -321,10 +327,5 @@ class Completions:
             f = cost + add + (h if h > h2 else h2) * per_move
             if f <= lim:
                 kids.append((f, m, c2, u2, s2, seg2, cost + add))
-        kids.sort(key=lambda k: k[0])
-        for f, m, c2, u2, s2, seg2, cost2 in kids:
-            if f > self.best + self.margin:
-                break
-            moves.append(own[m])
-            self._dfs(frame, c2, u2, s2, left, m // 3, moves, cost2, seg2)
-            moves.pop()
+        self._descend(kids, moves, own, lambda f, m, c2, u2, s2, seg2, cost2: self._dfs(
+            frame, c2, u2, s2, left, m // 3, moves, cost2, seg2))

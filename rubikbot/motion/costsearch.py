@@ -29,7 +29,7 @@ node (measured, off by default: docs/joint.md).
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence
+from typing import Iterator, Protocol, Sequence
 
 from rubikbot.limits import Budget
 from rubikbot.motion.macro import COMP, NC, MacroPlanner
@@ -138,29 +138,17 @@ class QuickPricer:
         rest = [0.0] * (len(blocks) + 1)
         for b in range(len(blocks) - 1, -1, -1):
             rest[b] = rest[b + 1] + sum(lower[moves[i] % 3] for i in blocks[b])
-        memo = self._memo
-        vec = self.start
-        key: tuple = ()
         lim = bound + self.open_s
-        for b, blk in enumerate(blocks):
-            key = key + (tuple(moves[i] for i in blk),)
-            nxt = memo.get(key)
-            if nxt is None:
-                nxt = self.step(vec, key[-1])
-                if len(memo) < self.memo_limit:
-                    memo[key] = nxt
-            vec = nxt
+        vec = self.start
+        for b, (_, vec) in enumerate(self._vectors(moves, blocks)):
             if not vec or vec[0][0] + rest[b + 1] >= lim:
                 return INF
         return vec[0][0] - self.open_s
 
-    def walk(self, moves: Sequence[int]) -> tuple[list, list, bool] | None:
-        """(vector before the last block, vector after all of `moves`, whether the last block is a
-        pair): what a search that extends `moves` one turn at a time needs to price as `price`
-        does; None if the robot cannot do them."""
-        blocks = Blocks.of(tuple(moves), True).blocks
+    def _vectors(self, moves: Sequence[int], blocks) -> Iterator[tuple[list, list]]:
+        """(vector before, vector after) each block, memoised by prefix."""
         memo = self._memo
-        before = vec = self.start
+        vec = self.start
         key: tuple = ()
         for blk in blocks:
             key = key + (tuple(moves[i] for i in blk),)
@@ -169,7 +157,16 @@ class QuickPricer:
                 nxt = self.step(vec, key[-1])
                 if len(memo) < self.memo_limit:
                     memo[key] = nxt
-            before, vec = vec, nxt
+            yield vec, nxt
+            vec = nxt
+
+    def walk(self, moves: Sequence[int]) -> tuple[list, list, bool] | None:
+        """(vector before the last block, vector after all of `moves`, whether the last block is a
+        pair): what a search that extends `moves` one turn at a time needs to price as `price`
+        does; None if the robot cannot do them."""
+        blocks = Blocks.of(tuple(moves), True).blocks
+        before = vec = self.start
+        for before, vec in self._vectors(moves, blocks):
             if not vec:
                 return None
         return before, vec, bool(blocks) and len(blocks[-1]) == 2
