@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rubikbot.cube import Cube, Move
+from rubikbot.cube import Cube
 from rubikbot.limits import Budget
 from rubikbot.motion import planners
 from rubikbot.motion.bounds import cheapest_next_turn, gap_formulas, turns_cost

@@ -17,6 +17,10 @@ the next face is not one of the two perpendicular faces the current holder can s
 * a phase-2 part may be up to `slack` moves longer than the shortest (a longer sequence with fewer
   holder changes can be faster).
 
+`Completions.search` does the same over phase 1 too: a two-phase search of the six views (three
+axes, of the cube and of its inverse: a sequence and its reverse cost the same in the model), spread
+over phase-1 lengths and views.
+
 Measured (docs/joint.md): over the solver's candidates of a state the model and the robot's price
 correlate at 0.65-0.74, and the robot's best was the model's best in 4 of 4 states, while pricing by
 the robot inside the search costs ~30 times as much per node.
@@ -230,7 +234,7 @@ class Completions:
         length from the view's exact phase-1 distance to `phase1_slack` more, each view and length
         in turn with an equal share of what is left of `budget`, every path into H completed by the
         phase-2 search of `run` (cut at the best model cost + `margin`). Returns what `run` does."""
-        T, S = self.T, self.S
+        S = self.S
         before = set(self.found)
         slices = []
         for level in range(phase1_slack + 1):

@@ -1,25 +1,28 @@
 """The joint task-motion planner (planner `joint`; docs/joint.md, "joint").
 
 The search runs over cube states x robot states with execution time as the cost, in stages, each a
-function below:
+function below (`search` runs them for a cube):
 
-1. `first_schedule`: the solver's first solution (and `turns`, if given) scheduled exactly, with its
-   commuting re-orderings, so the plan is never slower than sequential-optimal;
-2. `solver_candidates`: candidate face-turn sequences from the solver — its successively shorter
-   solutions, then many different solutions up to the shortest length + `slack` (longer ones are kept
-   when their motions are cheaper); for a symmetric cube also the images of the first and the shorter
-   solutions under the cube's symmetries (the solver skips them as duplicates; the robot is not
-   symmetric);
-3. `Screen`: every candidate is priced as it arrives by a quick `Pricer` (branch and bound against the
-   `REFINE_TOP`-th best price so far); optionally (`cost_search_share` > 0, off by default: it found
-   nothing the candidates did not) the cost-guided search adds more;
-4. `refine`: the best screened are priced again by a finer pricer;
-5. `schedule_best`: the most promising are scheduled with a beam, the winner exactly, then further
-   candidates exactly (best refined first) while the budget lasts — with few candidates (short
-   scrambles) that is all of them, so the plan is the exact optimum over the candidates.
+1. `solver_candidates`: the solver's first solution (and `turns`, if given), its successively shorter
+   solutions, then many different solutions up to the shortest length + `slack`; for a symmetric cube
+   also the images of the first and the shorter solutions under the cube's symmetries (the solver
+   skips them as duplicates; the robot is not symmetric);
+2. each candidate is priced by the segment model of `rubikbot.motion.bounds`
+   (`completions.SegmentModel`), and by the robot (`Screen`, a quick look-ahead `Pricer`) only if it is
+   the first or a shorter solution or within `MODEL_MARGIN` of the best model cost (measured: the
+   model ranks candidates as the robot does, at a tiny fraction of the cost);
+3. `Completions.run`: other phase-2 completions of the candidates' prefixes, by the model;
+4. `Completions.search`: a two-phase search of the six views by the model, spread over phase-1 depths
+   and views; what 3 and 4 find is priced by the robot, cheapest by the model first (optionally,
+   `cost_search_share` > 0, off by default, the cost-guided search adds more);
+5. `refine`: the best screened are priced again by a finer pricer;
+6. `exact_schedules`: the best is scheduled exactly, then the first sequence exactly, bounded by it —
+   so the plan is never slower than the first sequence's exact schedule —, then further candidates
+   exactly while the budget lasts — with few candidates (short scrambles) all of them, so the plan is
+   the exact optimum over the candidates.
 
-The pricers are `costsearch.Pricer`s and the candidate source is an iterator: changing either is an
-edit of this file's `plan`. Statistics come back on the plan (`Plan.stats`).
+The pricers are `costsearch.Pricer`s and the candidate sources are iterators: changing either is an
+edit of this file's `search`. Statistics come back on the plan (`Plan.stats`).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from __future__ import annotations
 import heapq
 import time
 from dataclasses import asdict, dataclass
-from typing import Callable, Iterable, Iterator
+from typing import Callable, Iterable, Iterator, NamedTuple
 
 from rubikbot.cube import Cube, MoveLike
 from rubikbot.limits import Budget
@@ -142,9 +145,17 @@ def first_schedule(mp: MacroPlanner, moves: tuple[int, ...], budget: Budget | No
     return best, time.perf_counter() - t0
 
 
+class SolverCandidate(NamedTuple):
+    """A candidate from the solver: `alternative` if it came from `alternatives` (not the first
+    solution, a shorter one or a symmetric image of those)."""
+
+    moves: tuple[int, ...]
+    alternative: bool
+
+
 def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_length: int, slack: int,
-                      search_share: float) -> Iterator[tuple[int, ...]]:
-    """New candidates for `cube` as the solver finds them (see the module docstring, stage 2), until
+                      search_share: float) -> Iterator[SolverCandidate]:
+    """New candidates for `cube` as the solver finds them (see the module docstring, stage 1), until
     `search_share` of `budget`'s time is used; those already in `pool` at the start are yielded first
     (with their symmetric images)."""
     from rubikbot.solver import alternatives, solutions
@@ -154,12 +165,12 @@ def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_lengt
     total = budget.remaining()
     maps = symmetry_move_maps(cube)[1:]       # a symmetric cube: the symmetric images too
 
-    def with_images(cand: tuple[int, ...]) -> Iterator[tuple[int, ...]]:
-        yield cand
+    def with_images(cand: tuple[int, ...]) -> Iterator[SolverCandidate]:
+        yield SolverCandidate(cand, False)
         for g in maps:
             image = pool.add(tuple(g[m] for m in cand))
             if image is not None:
-                yield image
+                yield SolverCandidate(image, False)
 
     for cand in list(pool.moves):
         yield from with_images(cand)
@@ -176,7 +187,7 @@ def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_lengt
                             timeout=max(0.05, until - time.perf_counter()), budget=solver):
         cand = pool.add(sol.moves)
         if cand is not None:
-            yield cand
+            yield SolverCandidate(cand, True)
 
 
 def guided_candidates(pricer: QuickPricer, cube: Cube, bound: float, seconds: float,
@@ -235,11 +246,11 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
     shortest = min(len(c) for c in pool.moves)
     completions = Completions(SegmentModel.of(mp.table, mp.pretouch), cube, slack=COMPLETION_SLACK,
                               max_length=min(max_length + slack, shortest + slack), margin=MODEL_MARGIN)
-    for cand in solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
-                                  search_share=SEARCH_SHARE):
+    for cand, alternative in solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
+                                               search_share=SEARCH_SHARE):
         completions.add(cand)
-        if completions.model.cost(cand) <= completions.best + MODEL_MARGIN:
-            screen.offer(cand)
+        if not alternative or completions.model.cost(cand) <= completions.best + MODEL_MARGIN:
+            screen.offer(cand)        # the first and the shorter solutions always (sequential-optimal's)
         else:
             stats.model_skipped += 1
     found = completions.run(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE) * total
