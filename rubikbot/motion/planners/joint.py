@@ -16,11 +16,10 @@ function below (`search` runs them for a cube):
    and views; what 3 and 4 find is priced by the robot, cheapest by the model first (optionally,
    `cost_search_share` > 0, off by default, the cost-guided search adds more);
 5. `refine`: the best screened are priced again by a finer pricer;
-6. the first sequence is scheduled exactly before stage 1 (bounded by its look-ahead price), so the
-   plan is never slower than that; the stages share the budget left after reserving `EXACT_RESERVE`
-   times as long for the end, where `exact_schedules` schedules the best exactly, then further
-   candidates exactly while the budget lasts — with few candidates (short scrambles) all of them, so
-   the plan is the exact optimum over the candidates.
+6. `exact_schedules`: the best is scheduled exactly, then the first sequence exactly, bounded by it —
+   so the plan is never slower than the first sequence's exact schedule —, then further candidates
+   exactly while the budget lasts — with few candidates (short scrambles) all of them, so the plan is
+   the exact optimum over the candidates.
 
 The pricers are `costsearch.Pricer`s and the candidate sources are iterators: changing either is an
 edit of this file's `search`. Statistics come back on the plan (`Plan.stats`).
@@ -52,10 +51,9 @@ REFINE_BEAM = 16        # the best REFINE_TOP are priced again with a wider look
 REFINE_FAN = 64
 REFINE_TOP = 32
 EXACT_ALL = 64          # with at most this many candidates, all of them exactly while the budget lasts
-SEARCH_SHARE = 0.55     # share of the budget for generating and screening the solver's candidates
-COMPLETION_SHARE = 0.1  # ... then for the phase-2 completions of their prefixes
-MODEL_SHARE = 0.15      # ... then for the two-phase search by the segment model
-EXACT_RESERVE = 1.5     # the search stages leave this many times the first exact schedule's time
+SEARCH_SHARE = 0.5      # share of the budget for generating and screening the solver's candidates
+COMPLETION_SHARE = 0.08 # ... then for the phase-2 completions of their prefixes
+MODEL_SHARE = 0.12      # ... then for the two-phase search by the segment model
 COMPLETION_SLACK = 2    # a completion's phase 2 may be this many moves longer than the shortest
 PRICE_SHARE = 0.05     # ... then for pricing what those found, cheapest by the model first
 MODEL_MARGIN = 15.0     # candidates whose segment-model cost is this far above the best model cost are not priced
@@ -208,52 +206,47 @@ def refine(sequences: Iterable[tuple[int, ...]], pricer: Pricer) -> list[tuple[f
     return sorted((pricer.price(c), c) for c in sequences)
 
 
-def exact_schedules(best: Schedule, ranked: list[tuple[float, tuple[int, ...]]], exact: ExactPricer,
-                    budget: Budget, stats: JointStats, also: Iterable[tuple[int, ...]] = (),
-                    last_s: float = 0.0) -> Schedule:
-    """The cheapest of `best` and the exact schedules of the `ranked` sequences (the first whatever
-    the budget says, bounded by its price, which is the cost of a real schedule, and by `best`), then
-    of the others and of `also`, each while another exact schedule (as long as the last one took,
-    `last_s` at the start) fits in the budget."""
-    done: set[tuple[int, ...]] = {best.moves}
-    todo = list(ranked) + [(INF, c) for c in also]
+def exact_schedules(first: tuple[int, ...], ranked: list[tuple[float, tuple[int, ...]]], exact: ExactPricer,
+                    budget: Budget, stats: JointStats, also: Iterable[tuple[int, ...]] = ()) -> Schedule:
+    """The cheapest exact schedule found: the best `ranked` sequence's (bounded by its price, which is
+    the cost of a real schedule), then the first solution's (bounded by the best so far: so the plan
+    is never slower than the first solution's exact schedule, i.e. than sequential-optimal), both
+    whatever the budget says; then the other ranked sequences and `also`, each while another exact
+    schedule (as long as the last one took) fits in the budget."""
+    best: Schedule | None = None
+    done: set[tuple[int, ...]] = set()
+    last_s = 0.0
+    todo = ([ranked[0]] if ranked else []) + [(INF, first)] + list(ranked[1:]) + [(INF, c) for c in also]
     for i, (price, cand) in enumerate(todo):
         if cand in done:
             continue
-        if i > 0 and budget.remaining() <= last_s:
+        if i >= 2 and budget.remaining() <= last_s:
             break
         done.add(cand)
         stats.exact += 1
         t0 = time.perf_counter()
-        sched = exact.schedule(cand, bound=min(price + 1e-6, best.cost))
+        bound = min(price + 1e-6, INF if best is None else best.cost)
+        sched = exact.schedule(cand, bound=bound)
+        if sched is None and best is None:
+            sched = exact.schedule(cand)
         last_s = time.perf_counter() - t0
-        if sched is not None and sched.cost < best.cost - 1e-9:
+        if sched is not None and (best is None or sched.cost < best.cost - 1e-9):
             best = sched
+    assert best is not None
     return best
 
 
 def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats: JointStats, *,
            max_length: int, slack: int, cost_search_share: float = 0.0) -> Schedule:
     """The stages of the module docstring for an unsolved cube whose first solution is in `pool`."""
-    exact = ExactPricer(mp)
-    finer = QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_FAN)
-    t0 = time.perf_counter()
-    first = pool.moves[0]
-    try:
-        best = exact.schedule(first, bound=finer.price(first) + 1e-6) or exact.schedule(first)
-    except ScheduleError as exc:
-        raise PlannerError(str(exc)) from None
-    exact_s = time.perf_counter() - t0
-    stats.exact, stats.first_solution_cost_s = 1, round(best.cost, 3)
-    # the stages share what is left after an exact schedule as long as this one (the winner's, at the end)
-    total = max(0.0, budget.remaining() - EXACT_RESERVE * exact_s)
+    total = budget.remaining()
     started = time.perf_counter()
     pricer = QuickPricer(mp, beam=SCREEN_BEAM, fan=SCREEN_FAN, wide=SCREEN_WIDE)
     screen = Screen(pricer, REFINE_TOP)
     shortest = min(len(c) for c in pool.moves)
     completions = Completions(SegmentModel.of(mp.table, mp.pretouch), cube, slack=COMPLETION_SLACK,
                               max_length=min(max_length + slack, shortest + slack), margin=MODEL_MARGIN)
-    for cand, alternative in solver_candidates(cube, pool, Budget(total), max_length=max_length, slack=slack,
+    for cand, alternative in solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
                                                search_share=SEARCH_SHARE):
         completions.add(cand)
         if not alternative or completions.model.cost(cand) <= completions.best + MODEL_MARGIN:
@@ -279,10 +272,12 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
             stats.guided_found += 1
             if pool.add(cand) is not None:
                 screen.push(price, cand)
+    finer = QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_FAN)
     ranked = refine(screen.sequences(), finer)
     stats.screened, stats.refined = screen.screened, len(ranked)
-    return exact_schedules(best, ranked, exact, budget, stats, also=pool.moves if len(pool) <= EXACT_ALL else (),
-                           last_s=exact_s)
+    stats.first_solution_cost_s = round(finer.price(pool.moves[0]), 3)
+    return exact_schedules(pool.moves[0], ranked, ExactPricer(mp), budget, stats,
+                           also=pool.moves if len(pool) <= EXACT_ALL else ())
 
 
 # -- the planner -------------------------------------------------------------------------------------
