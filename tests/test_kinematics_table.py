@@ -242,7 +242,7 @@ def test_a_plan_on_the_validated_table_carries_chained_trajectories(pr2_table, t
 
 
 def test_one_heading_validated_from_scratch_agrees_with_the_shipped_table(pr2_table):
-    """The validator run now on the grasps of one heading (+z, from above) keeps, of every
+    """The validator run now on the grasps of one heading (-y, the start grasp's) keeps, of every
     configuration both tables know, the same joint configuration as the shipped table: the shipped
     file is what this code computes."""
     from rubikbot.kinematics.table import ValidatedTable
@@ -250,11 +250,11 @@ def test_one_heading_validated_from_scratch_agrees_with_the_shipped_table(pr2_ta
     from rubikbot.motion.grasps import GRASPS
 
     profile = load_profile()
-    small = ValidatedTable(profile, run_validation(profile, workers=1, headings=(4,)).arrays)
+    small = ValidatedTable(profile, run_validation(profile, workers=1, headings=(3,)).arrays)
     compared = 0
     for arm in ("left", "right"):
         for g in GRASPS:
-            if g.heading != 4:
+            if g.heading != 3:
                 continue
             for mode in (1, 2):
                 mine, shipped = small.configuration(arm, 3 * g.index + mode), pr2_table.configuration(arm, 3 * g.index + mode)
