@@ -172,7 +172,9 @@ def test_inspection_tour_is_searched_once_per_model(model, tmp_path, monkeypatch
     calls = []
     table = model.table
     # a real (short) tour: the first grasp-changing edge out of the start state and back
-    edge = next(e for e in table.successors(table.start_state) if e.kind not in (ins.K_TURN, ins.K_PRETOUCH))
+    from rubikbot.motion.compiler import K_PRETOUCH, K_TURN
+
+    edge = next(e for e in table.successors(table.start_state) if e.kind not in (K_TURN, K_PRETOUCH))
     there = table.action(table.start_state, edge.edge)
     back_state, back = ins._nearest(table, edge.target, lambda s: s == table.start_state, 0.0, 10_000)
     tour = ["show F", there] + [table.action(s, e.edge) for s, e in back]

@@ -233,7 +233,7 @@ def test_pybullet_reads_the_cube_then_plans_and_executes(tmp_path):
     assert d["inspection_time_s"] > 10
     assert d["time_s"]["mean"] == pytest.approx(d["inspection_time_s"] + d["simulated_time_s"], abs=0.05)
     # physics against the dry-run estimate of the same plan
-    assert d["estimated_time_s"] == pytest.approx(d["plan"]["estimated_time_s"])
+    assert d["estimated_time_s"] == pytest.approx(d["plan"]["estimated_time_s"], abs=0.001)  # rounded to ms
     assert abs(d["simulated_time_s"] - d["estimated_time_s"]) <= 0.1 * d["estimated_time_s"]
     assert d["wall_time_s"] > 0
     frames = sorted(rec.glob("frame_*.png"))
