@@ -107,7 +107,14 @@ def test_cluster_local_study_cli_and_ctrl_c_or_sigterm_leave_no_process(tmp_path
     children = parent.children(recursive=True)
     assert len(children) >= 2  # the workers (and their nannies)
     proc.send_signal(signum)
-    _, err = proc.communicate(timeout=90)
+    try:
+        _, err = proc.communicate(timeout=90)
+    except subprocess.TimeoutExpired:   # never leave the study and its workers running
+        for p in [parent, *children]:
+            if p.is_running():
+                p.kill()
+        proc.communicate()
+        raise
     assert proc.returncode == code and "Traceback" not in err and "interrupted:" in err, err
     assert "leaked" not in err and "BrokenPipeError" not in err
     time.sleep(2)

@@ -237,7 +237,13 @@ def test_serve(plan_file):
             urllib.request.urlopen(url + "other", timeout=30)
     finally:
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=30) == 0
+        try:
+            code = proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:   # never leave the server running for the tests after
+            proc.kill()
+            proc.wait()
+            raise
+    assert code == 0
 
 
 # -- the page in a real browser --------------------------------------------------------------------
