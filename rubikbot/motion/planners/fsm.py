@@ -175,10 +175,10 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         raise PlannerError(f"the profile allows no wrist roll for {move}")
 
     def turn_steps(state: int, turner_arm: int, g: Grasp, move: Move) -> list[Step]:
-        holder_grasp = b.grasp(1 - turner_arm, state)
-        assert holder_grasp is not None
-        return (b.go_to(turner_arm, g, state) + [Step(turner_arm, "turn", g, angle_for(move), move.face)]
-                + b.release(turner_arm, g.rolled(angle_for(move))))
+        """The turner's trip to `g`, the turn, and its way home (the table decides if they exist)."""
+        angle = angle_for(move)
+        return (b.go_to(turner_arm, g, state) + [Step(turner_arm, "turn", g, angle, move.face)]
+                + b.release(turner_arm, g.rolled(angle)))
 
     turners: dict[tuple[int, int, int], Grasp | None] = {}
     served: dict[tuple[int, int, int, int], bool] = {}
