@@ -95,6 +95,29 @@ def test_mimic_fingers_open_and_close_symmetrically(model):
         robot.close()
 
 
+def test_ik_near_a_joint_limit_uses_the_rest_of_the_arm(model):
+    """A pose the unconstrained solution from the current configuration reaches only with the wrist
+    flex 3 mrad past its limit (a reorientation of the inspection tour with the cube 1 mm off): the
+    solver holds the wrist at the limit and the other joints make up for it."""
+    from rubikbot.backends.pybullet.robot import ArmRobot, robot_description
+    from rubikbot.backends.pybullet.world import World
+
+    with World() as w:
+        robot = ArmRobot(w, robot_description(model.profile))
+        arm = robot.arms["right"]
+        kin = robot.kin
+        near = np.array([-0.197, 0.562, -1.154, -1.89, -2.085, -2.09, 5.505])
+        flex = arm.desc.joints.index("r_wrist_flex_joint")
+        past = near.copy()
+        past[flex] = arm.limits.lower[flex] - 0.003
+        target = kin.fk(arm.kin_joints, past, arm.kin_tool)
+        sol = kin.ik(arm.kin_joints, arm.kin_tool, *target, [near, arm.home], arm.limits, random_seeds=0)
+        assert sol.ok and arm.limits.within(sol.q), sol
+        assert sol.position_error_m < 1e-4 and sol.rotation_error_rad < 1e-3
+        assert np.abs(sol.q - near).max() < 0.2     # a nearby configuration, not another branch
+        robot.close()
+
+
 def test_video_round_trip(tmp_path):
     from rubikbot.backends.pybullet.video import VideoWriter, read_frames
 

@@ -70,6 +70,26 @@ def _rotation_vector(r: np.ndarray) -> np.ndarray:
     return v / (2 * math.sin(angle)) * angle
 
 
+def refine_within_limits(forward: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+                         jacobian: Callable[[np.ndarray], np.ndarray], q: np.ndarray, goal_position: np.ndarray,
+                         goal_rotation: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                         iterations: int = 60) -> np.ndarray:
+    """Damped least squares toward a tool pose, every step clamped to [lower, upper], so that a joint
+    held at its limit leaves the rest of the arm to make up the difference. `forward(q)` gives the
+    tool's (position, rotation matrix) with the arm put at q, `jacobian(q)` the 6 x n world-frame
+    Jacobian at the configuration `forward` last set."""
+    for _ in range(iterations):
+        position, rotation = forward(q)
+        dp = goal_position - position
+        dr = _rotation_vector(goal_rotation @ rotation.T)
+        if np.linalg.norm(dp) < POSITION_TOLERANCE_M / 10 and np.linalg.norm(dr) < ANGLE_TOLERANCE_RAD / 10:
+            break
+        jac = jacobian(q)
+        step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), np.concatenate([dp, dr]))
+        q = np.clip(q + step, lower, upper)
+    return q
+
+
 class ArmIK:
     """IK and FK of one arm of a loaded robot (the robot's joints are used as scratch space)."""
 
@@ -132,24 +152,20 @@ class ArmIK:
     def _refine(self, q: np.ndarray, target: ToolPose, iterations: int = 60) -> np.ndarray:
         """Damped least squares on the arm's columns of the Jacobian, clamped to the limits."""
         pb = self.pb
-        goal_p = np.array(target.position)
-        goal_r = _rotation(target.quaternion)
         zeros = [0.0] * len(self.dofs)
-        for _ in range(iterations):
+
+        def forward(q):
             pose = self.forward(q)
-            dp = goal_p - np.array(pose.position)
-            dr = _rotation_vector(goal_r @ _rotation(pose.quaternion).T)
-            if np.linalg.norm(dp) < POSITION_TOLERANCE_M / 10 and np.linalg.norm(dr) < ANGLE_TOLERANCE_RAD / 10:
-                break
+            return np.array(pose.position), _rotation(pose.quaternion)
+
+        def jacobian(q):
             jt, jr = pb.calculateJacobian(self.arm.body, self.arm.tool_link, self.local_tool, self._all_positions(),
                                           zeros, zeros, physicsClientId=self.c)
-            jac = np.vstack([self.base_rotation @ np.array(jt)[:, self.arm_columns],
-                             self.base_rotation @ np.array(jr)[:, self.arm_columns]])
-            err = np.concatenate([dp, dr])
-            lam = 1e-3
-            step = jac.T @ np.linalg.solve(jac @ jac.T + lam * np.eye(6), err)
-            q = np.clip(q + step, self.lower, self.upper)
-        return q
+            return np.vstack([self.base_rotation @ np.array(jt)[:, self.arm_columns],
+                              self.base_rotation @ np.array(jr)[:, self.arm_columns]])
+
+        return refine_within_limits(forward, jacobian, q, np.array(target.position), _rotation(target.quaternion),
+                                    self.lower, self.upper, iterations)
 
     def solve(self, target: ToolPose, seeds: Sequence[Sequence[float]],
               accept: Callable[[np.ndarray], bool] | None = None) -> np.ndarray | None:

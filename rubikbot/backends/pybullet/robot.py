@@ -23,6 +23,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from rubikbot.backends.pybullet import geometry as g
+from rubikbot.kinematics.ik import refine_within_limits
 
 
 @dataclass(frozen=True)
@@ -152,6 +153,8 @@ class KinematicModel:
         candidates = [np.asarray(s, float) for s in seeds]
         lo = np.where(limits.bounded, limits.lower, -math.pi)
         hi = np.where(limits.bounded, limits.upper, math.pi)
+        lo_clamp = np.where(limits.bounded, limits.lower, -np.inf)
+        hi_clamp = np.where(limits.bounded, limits.upper, np.inf)
         best = IkSolution(reference, math.inf, math.inf, False)
         k = 0
         while k < len(candidates) + random_seeds:
@@ -169,11 +172,32 @@ class KinematicModel:
                 if e_pos < tolerance_m and e_rot < tolerance_rad:
                     break
             ok = e_pos < tolerance_m and e_rot < tolerance_rad and limits.within(q)
+            if not ok:  # a joint past its limit (or no convergence): the rest of the arm makes up for it
+                q = refine_within_limits(lambda q: self.fk(joints, q, link), lambda q: self._jacobian(joints, link),
+                                         np.clip(q, lo_clamp, hi_clamp), np.asarray(position, float),
+                                         np.asarray(rotation, float), lo_clamp, hi_clamp)
+                pos, rot = self.fk(joints, q, link)
+                e_pos = float(np.linalg.norm(pos - np.asarray(position)))
+                e_rot = g.rotation_angle(rot @ np.asarray(rotation).T)
+                ok = e_pos < tolerance_m and e_rot < tolerance_rad and limits.within(q)
             if ok:
                 return IkSolution(q, e_pos, e_rot, True)
             if limits.within(q) and e_pos + 0.05 * e_rot < best.position_error_m + 0.05 * best.rotation_error_rad:
                 best = IkSolution(q, e_pos, e_rot, False)
         return best
+
+    def _jacobian(self, joints: Sequence[int], link: int) -> np.ndarray:
+        """The world-frame 6 x len(joints) Jacobian of `link`'s frame origin in the current configuration."""
+        p = self.p
+        state = p.getLinkState(self.body, link, computeForwardKinematics=1)
+        inverse = p.invertTransform(state[0], state[1])   # calculateJacobian wants the point in the COM frame
+        local = p.multiplyTransforms(inverse[0], inverse[1], state[4], state[5])[0]
+        q_all = [p.getJointState(self.body, j)[0] for j in self.movable]
+        zeros = [0.0] * len(self.movable)
+        jt, jr = p.calculateJacobian(self.body, link, local, q_all, zeros, zeros)
+        base = g.matrix_from_quat(p.getBasePositionAndOrientation(self.body)[1])
+        cols = [self.position[j] for j in joints]
+        return np.vstack([base @ np.array(jt)[:, cols], base @ np.array(jr)[:, cols]])
 
     def close(self) -> None:
         try:
