@@ -168,16 +168,17 @@ def test_inspection_tour_is_searched_once_per_model(model, tmp_path, monkeypatch
     from rubikbot.motion.plan import Action
 
     monkeypatch.setenv("RUBIKBOT_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(ins, "_TOURS", {})
+    ins.forget_tours()
     calls = []
     table = model.table
     # a real (short) tour: the first grasp-changing edge out of the start state and back
     from rubikbot.motion.compiler import K_PRETOUCH, K_TURN
+    from rubikbot.motion.reach import cheapest_way
 
     edge = next(e for e in table.successors(table.start_state) if e.kind not in (K_TURN, K_PRETOUCH))
     there = table.action(table.start_state, edge.edge)
-    back_state, back = ins._nearest(table, edge.target, lambda s: s == table.start_state, 0.0, 10_000)
-    tour = ["show F", there] + [table.action(s, e.edge) for s, e in back]
+    back = cheapest_way(table, edge.target, lambda s: s == table.start_state, max_states=10_000)
+    tour = ["show F", there] + [table.action(s, e.edge) for s, e in back.path]
 
     def search(t, pretouch=True, max_nodes=0):
         calls.append(pretouch)
@@ -187,17 +188,17 @@ def test_inspection_tour_is_searched_once_per_model(model, tmp_path, monkeypatch
     first = ins.cached_inspection(table, pretouch=True)
     assert first == tour and calls == [True]
     assert ins.cached_inspection(table, pretouch=True) == tour and calls == [True]   # memory
-    ins._TOURS.clear()
+    ins.forget_tours()
     assert ins.cached_inspection(table, pretouch=True) == tour and calls == [True]   # disk
     assert all(isinstance(a, (str, Action)) for a in first)
     ins.cached_inspection(table, pretouch=False)  # its own entry, not a stale version of the other
     assert calls == [True, False]
-    ins._TOURS.clear()
+    ins.forget_tours()
     ins.cached_inspection(table, pretouch=True)
     assert calls == [True, False]
     # a cached tour that does not replay on the table is searched again
-    ins._TOURS.clear()
+    ins.forget_tours()
     tour[1] = Action(gripper=there.gripper, kind="turn", face="U", angle=90, duration_s=1.0)
-    monkeypatch.setattr(ins, "_replays", lambda t, steps: steps == tour)
+    monkeypatch.setattr(ins, "replays", lambda t, steps: steps == tour)
     ins.cached_inspection(table, pretouch=True)
     assert calls == [True, False, True]

@@ -105,6 +105,11 @@ def _decode(items: list) -> list:
     return [item if isinstance(item, str) else Action.from_dict(item) for item in items]
 
 
+def forget_tours() -> None:
+    """Forget the tours memoised in this process (the on-disk cache keeps them)."""
+    _TOURS.clear()
+
+
 def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: int = 200_000,
                       use_disk: bool = True) -> list:
     """`plan_inspection(table, pretouch)`, searched once per robot model: memoised in this process and
@@ -136,7 +141,7 @@ def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: 
             steps = _decode(json.loads(bytes(np.asarray(arrays["tour"], dtype=np.uint8)).decode()))
         except (KeyError, ValueError, TypeError):
             steps = None
-        if steps is not None and not _replays(table, steps):
+        if steps is not None and not replays(table, steps):
             steps = None
     if steps is None:
         steps = plan_inspection(table, pretouch=pretouch, max_nodes=max_nodes)
@@ -144,7 +149,7 @@ def cached_inspection(table: TransitionTable, pretouch: bool = True, max_nodes: 
     return list(steps)
 
 
-def _replays(table: TransitionTable, steps: list) -> bool:
+def replays(table: TransitionTable, steps: list) -> bool:
     """Whether the tour's actions are transitions of `table` from its start state back to it."""
     state = table.start_state
     for step in steps:
