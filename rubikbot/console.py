@@ -63,15 +63,43 @@ def is_interactive() -> bool:
     return sys.stderr.isatty()
 
 
+class ProgressLines:
+    """`advance(n)` off a terminal: once `every_s` seconds have passed since the start or the last
+    line, one line on stderr with the count, the percentage and the time so far (long work in a log
+    shows that it moves; short work prints nothing)."""
+
+    every_s = 60.0
+
+    def __init__(self, description: str, total: int) -> None:
+        import time
+
+        self.description = description
+        self.total = total
+        self.done = 0
+        self.clock = time.monotonic
+        self.start = self.last = self.clock()
+
+    def __call__(self, n: int = 1) -> None:
+        self.done += n
+        now = self.clock()
+        if now - self.last < self.every_s:
+            return
+        self.last = now
+        minutes, seconds = divmod(int(now - self.start), 60)
+        click.echo(f"{self.description}: {self.done:,}/{self.total:,} ({100 * self.done // self.total} %), "
+                   f"{minutes}:{seconds:02d} so far", err=True)
+
+
 @contextmanager
 def progress(description: str, total: int | None, enabled: bool | None = None) -> Iterator[Any]:
-    """A rich progress bar on stderr when it is a terminal; a no-op advance function otherwise.
-    `total=None` is work of unknown length (a pulsing bar). Yields `advance(n=1)`.
+    """A rich progress bar on stderr when it is a terminal; off a terminal (a CI log, a pipe), a line
+    on stderr at most once a minute (`ProgressLines`). `total=None` is work of unknown length (a
+    pulsing bar on a terminal, nothing otherwise). Yields `advance(n=1)`.
     """
     if enabled is None:
         enabled = is_interactive()
     if not enabled:
-        yield lambda n=1: None
+        yield ProgressLines(description, total) if total else (lambda n=1: None)
         return
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 

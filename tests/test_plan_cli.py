@@ -207,6 +207,26 @@ def test_planning_shows_progress(progress_calls):
                                                ["planning sequential-optimal", None], ["planning joint", None]]
 
 
+def test_long_work_off_a_terminal_says_once_a_minute_how_far_it_is(capsys, monkeypatch):
+    """A study or a batch in a CI log: no bar, but a line on stderr each minute (none for short work)."""
+    from rubikbot import console
+
+    monkeypatch.setattr(console, "is_interactive", lambda: False)
+    now = [100.0]
+    with console.progress("study s: 1,000 trials", 1000) as step:
+        step.clock = lambda: now[0]
+        step.start = step.last = now[0]
+        for k in range(1000):
+            now[0] += 0.25            # 250 s in all: a line at 60, 120, 180 and 240 s
+            step()
+    with console.progress("quick", 10) as quick:
+        for _ in range(10):
+            quick()
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == [f"study s: 1,000 trials: {n}/1,000 ({n // 10} %), {m}:00 so far"
+                     for n, m in ((240, 1), (480, 2), (720, 3), (960, 4))]
+
+
 def test_an_indeterminate_bar_shows_no_none_count(monkeypatch):
     """progress(..., total=None) on a terminal: no '0/None' where the count would be."""
     import io
