@@ -38,16 +38,22 @@ class PoseError:
         return self.position_m <= position_m and self.angle_rad <= angle_rad
 
 
-def quaternion_angle(a: Sequence[float], b: Sequence[float]) -> float:
-    """The angle (radians) of the rotation between two unit quaternions."""
+def relative_quaternion(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
+    """conj(a) * b (x, y, z, w): the rotation b seen in the frame of a (exactly b when a is the
+    identity)."""
     ax, ay, az, aw = a
     bx, by, bz, bw = b
-    # the vector part of conj(a) * b: 2 asin |v| is precise for small angles (acos of the dot is not)
-    v = np.array([aw * bx - ax * bw - ay * bz + az * by,
-                  aw * by + ax * bz - ay * bw - az * bx,
-                  aw * bz - ax * by + ay * bx - az * bw])
-    w = aw * bw + ax * bx + ay * by + az * bz
-    return 2.0 * math.atan2(float(np.linalg.norm(v)), abs(w))
+    return (aw * bx - ax * bw - ay * bz + az * by,
+            aw * by + ax * bz - ay * bw - az * bx,
+            aw * bz - ax * by + ay * bx - az * bw,
+            aw * bw + ax * bx + ay * by + az * bz)
+
+
+def quaternion_angle(a: Sequence[float], b: Sequence[float]) -> float:
+    """The angle (radians) of the rotation between two unit quaternions."""
+    x, y, z, w = relative_quaternion(a, b)
+    # 2 atan2(|v|, |w|) of conj(a) * b is precise for small angles (acos of the dot is not)
+    return 2.0 * math.atan2(float(np.linalg.norm([x, y, z])), abs(w))
 
 
 def _rotation(q: Sequence[float]) -> np.ndarray:
@@ -109,7 +115,9 @@ class ArmIK:
         inverse = pb.invertTransform(state[0], state[1])
         self.local_tool = pb.multiplyTransforms(inverse[0], inverse[1], state[4], state[5])[0]
         # calculateJacobian answers in the body's base frame; the refinement works in the world frame
-        self.base_rotation = _rotation(pb.getBasePositionAndOrientation(body, physicsClientId=self.c)[1])
+        base_position, self.base_quaternion = pb.getBasePositionAndOrientation(body, physicsClientId=self.c)
+        self.base_position = np.array(base_position)
+        self.base_rotation = _rotation(self.base_quaternion)
 
     def _all_positions(self) -> list[float]:
         pb = self.pb
@@ -130,17 +138,27 @@ class ArmIK:
         q = np.asarray(q)
         return bool(np.all(q >= self.lower - 1e-9) and np.all(q <= self.upper + 1e-9))
 
+    def _in_base_frame(self, target: ToolPose) -> tuple[list[float], tuple[float, float, float, float]]:
+        """`target` in the frame of the body's base (its centre of mass), the frame
+        `calculateInverseKinematics` takes its target in: given world coordinates it misses by the
+        base's pose (measured on a Panda whose base is turned a quarter turn about z: 90 degrees and
+        0.15 m, even when started at an exact solution). In float64 (pybullet's own transforms round
+        to float32); for a base at the world origin, unrotated (the PR2), the target is unchanged."""
+        position = self.base_rotation.T @ (np.array(target.position) - self.base_position)
+        return position.tolist(), relative_quaternion(self.base_quaternion, target.quaternion)
+
     def _pybullet_ik(self, target: ToolPose, seed: np.ndarray) -> np.ndarray:
         """pybullet's damped IK from `seed`; joints other than the arm's are damped still. Its own
         null-space limit handling is not used (it fails to converge on the PR2 chain); limits are
         enforced by the refinement."""
         pb = self.pb
         set_configuration(pb, self.arm, seed, self.c)
+        position, quaternion = self._in_base_frame(target)
         damping = [10.0] * len(self.dofs)
         for col in self.arm_columns:
             damping[col] = 1e-3
         solution = pb.calculateInverseKinematics(
-            self.arm.body, self.arm.tool_link, target.position, target.quaternion, jointDamping=damping,
+            self.arm.body, self.arm.tool_link, position, quaternion, jointDamping=damping,
             currentPositions=self._all_positions(), maxNumIterations=200, residualThreshold=1e-8,
             physicsClientId=self.c)
         q = np.array([solution[col] for col in self.arm_columns])
