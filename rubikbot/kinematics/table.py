@@ -53,10 +53,28 @@ class ValidatedTable(TransitionTable):
         q = self._status_q[ARMS.index(arm), gripper_status, :len(self.joint_names[arm])]
         return None if np.isnan(q).any() else np.array(q)
 
-    def trajectory(self, e: int, roll_offset: float = 0.0, unwind: bool = False) -> Trajectory | None:
+    def trajectory(self, e: int, roll_offset: float = 0.0, unwind: bool = False,
+                   reverse_roll: bool = False) -> Trajectory | None:
         """The trajectory of configuration edge e (None for open, close, pre-touch); `roll_offset` is
-        added to the arm's last joint, constantly, or fading to 0 along the move with `unwind` (see
-        `attach_trajectories`)."""
+        added to the arm's last joint, constantly, or fading to 0 along the move with `unwind`;
+        `reverse_roll` rolls a half turn the other way round (see `attach_trajectories`)."""
+        found = self._joint_path(e, roll_offset, unwind, reverse_roll)
+        if found is None:
+            return None
+        arm, times, pos = found
+        if not self._within_limits(arm, pos):
+            raise ValueError(f"the {arm} arm's trajectory would leave its joint limits")
+        return Trajectory(arm=arm, joints=self.joint_names[arm], times=tuple(times.tolist()),
+                          positions=tuple(tuple(row) for row in pos.tolist()))
+
+    def fits(self, e: int, roll_offset: float = 0.0, reverse_roll: bool = False) -> bool:
+        """Whether edge e's trajectory, its last joint shifted by `roll_offset` (and rolled the other
+        way round with `reverse_roll`), stays within the arm's joint limits."""
+        found = self._joint_path(e, roll_offset, False, reverse_roll)
+        return found is None or self._within_limits(found[0], found[2])
+
+    def _joint_path(self, e: int, roll_offset: float, unwind: bool,
+                    reverse_roll: bool) -> tuple[str, np.ndarray, np.ndarray] | None:
         code = self.trajectory_code[e]
         if code < 0:
             return None
@@ -71,16 +89,18 @@ class ValidatedTable(TransitionTable):
             times = times[-1] - times[::-1]
             pos = pos[::-1]
             progress = 1.0 - progress[::-1]
+        if reverse_roll:   # the last joint mirrored about where it starts: the same roll, the other way
+            pos[:, -1] = 2.0 * pos[0, -1] - pos[:, -1]
         pos[:, -1] += roll_offset * ((1.0 - progress) if unwind else 1.0)
+        return arm, times, pos
+
+    def _within_limits(self, arm: str, pos: np.ndarray) -> bool:
         k = ARMS.index(arm)
         # a continuous wrist has no limits (the table's home -/+ 2 pi only bound the planner's sampling):
         # the roll a plan winds up over several turns is kept, not checked
-        limited = len(names) - 1 if self.continuous_roll[k] else len(names)
+        limited = pos.shape[1] - 1 if self.continuous_roll[k] else pos.shape[1]
         lower, upper = self.joint_limits[k, 0, :limited], self.joint_limits[k, 1, :limited]
-        if (pos[:, :limited] < lower - 1e-6).any() or (pos[:, :limited] > upper + 1e-6).any():
-            raise ValueError(f"the {arm} arm's trajectory would leave its joint limits")
-        return Trajectory(arm=arm, joints=names, times=tuple(times.tolist()),
-                          positions=tuple(tuple(row) for row in pos.tolist()))
+        return not ((pos[:, :limited] < lower - 1e-6).any() or (pos[:, :limited] > upper + 1e-6).any())
 
 
 SHIPPED = Path(__file__).parent / "shipped"
@@ -157,7 +177,9 @@ def attach_trajectories(plan: Plan, table: ValidatedTable) -> Plan:
     grasp. The parallel jaws are symmetric under a half turn, so the same grasp is held; the
     following trajectories of that arm are shifted by that roll so each starts exactly where the
     previous one ended. A continuous wrist keeps the offset; a limited one unwinds it during the next
-    transit or reposition (the validation reserved the time for it and checked the limits).
+    transit or reposition (the validation reserved the time for it and checked the limits), and rolls
+    a half turn the other way round where the stored way would leave its limits (the action's angle
+    stays the table's: the same half turn).
     """
     from dataclasses import replace
 
@@ -175,7 +197,11 @@ def attach_trajectories(plan: Plan, table: ValidatedTable) -> Plan:
             # a wrist that is not continuous unwinds a half-turn offset during a free-space move
             unwind = (not table.continuous_roll[ARMS.index(action.gripper)]
                       and action.kind in ("transit", "reposition"))
-            traj = table.trajectory(e, offset[action.gripper], unwind)
+            # a half turn is the same turn either way round: a limited wrist at the far end of its
+            # range rolls it back the other way (the validator checked both ways fit)
+            reverse = (action.kind in ("turn", "reorient") and abs(action.angle or 0) == 180
+                       and not table.fits(e, offset[action.gripper]))
+            traj = table.trajectory(e, offset[action.gripper], unwind, reverse)
             if unwind:
                 offset[action.gripper] = 0.0
             if traj is None:  # pragma: no cover - every arm move of a validated table has one

@@ -297,7 +297,7 @@ class Worker:
             if q is None:
                 return ItemResult(item, "no_ik")
             end = q.copy()
-            end[-1] += math.radians(angle)
+            end[-1] += self._roll(item.arm, q[-1], angle)
             if not self._roll_ends_at(item.arm, end, GRASPS[g].rolled(angle)):
                 return ItemResult(item, "no_ik")
             if not (handle.lower[-1] <= end[-1] <= handle.upper[-1]):
@@ -336,10 +336,26 @@ class Worker:
     def _limited_roll(self, arm: str) -> bool:
         return not self.robot.arm(arm).continuous[-1]
 
+    def _roll(self, arm: str, start: float, angle: int) -> float:
+        """The wrist roll (radians) of a turn or reorientation by `angle` degrees from a wrist at
+        `start`. A half turn is the same turn either way round: a wrist with limits rolls it the way
+        its limits leave room for (the positive way if both do); `attach_trajectories` picks the way
+        again from where the wrist actually is."""
+        delta = math.radians(angle)
+        if abs(angle) == 180 and self._limited_roll(arm):
+            handle = self.robot.arm(arm)
+            if not handle.lower[-1] <= start + delta <= handle.upper[-1]:
+                delta = -delta
+        return delta
+
     def _variant_within_limits(self, item: Item, path) -> bool:
         """For a wrist that is not continuous: a contact-phase move of a span-C grasp (approach,
-        turn, reorient) must also fit its limits from the half-turn variant a turn can leave it in."""
+        turn, reorient) must also fit its limits from the half-turn variant a turn can leave it in.
+        A half-turn roll always does: from the variant it rolls back the other way, over wrist angles
+        within the limits (`_roll`)."""
         if item.kind not in ("approach", "turn", "reorient") or GRASPS[item.key[0]].span != "C":
+            return True
+        if item.kind != "approach" and abs(item.key[1]) == 180:
             return True
         handle = self.robot.arm(item.arm)
         lo, hi = handle.lower[-1], handle.upper[-1]
