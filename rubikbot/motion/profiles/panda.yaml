@@ -4,10 +4,10 @@
 # forward, +y to the left, +z up; the left arm stands at +y facing -y, the right at -y facing +y.
 name: panda-pair
 description: >-
-  Two Franka Emika Panda arms with their parallel grippers, mounted 0.9 m apart facing each other, the
-  cube held between them 0.5 m above their bases (at 0.35 m neither arm reaches straight ahead: its
-  IK misses by 9 mm). The rules and constants are the PR2's; reach, collisions and arm-move
-  durations come from the kinematic validation.
+  Two Franka Emika Panda arms with their parallel grippers, on one table 1.0 m apart facing each
+  other, the cube held between them 0.5 m above the table top (each base 0.5 m from the cube). The
+  rules and constants are the PR2's; reach, collisions and arm-move durations come from the
+  kinematic validation (docs/kinematics.md, "The Panda pair").
 
 arms:
   left:
@@ -103,7 +103,8 @@ pretouch:
 # The kinematic model (docs/kinematics.md). Each arm is its own URDF body at its own base pose.
 kinematics:
   cube:
-    position: [0.45, 0.0, 0.5]
+    position: [0.45, 0.0, 0.5]   # 0.5 m from each base: at 0.45 m the arm pointing straight at the cube
+                                 # is so folded that its pre-grasp hits its own links (docs/kinematics.md)
     edge_m: 0.057
   speed_scale: 0.35
   acceleration_rad_s2: 2.0
@@ -112,7 +113,7 @@ kinematics:
   arms:
     left:
       urdf: "pybullet_data:franka_panda/panda.urdf"
-      base: {position: [0.45, 0.45, 0.0], quaternion: [0.0, 0.0, -0.7071067811865476, 0.7071067811865476]}
+      base: {position: [0.45, 0.5, 0.0], quaternion: [0.0, 0.0, -0.7071067811865476, 0.7071067811865476]}
       joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
       tool_link: panda_grasptarget
       tool_axes: {approach: "+z", pinch: "+y"}
@@ -125,7 +126,7 @@ kinematics:
       contact_links: [panda_leftfinger, panda_rightfinger]
     right:
       urdf: "pybullet_data:franka_panda/panda.urdf"
-      base: {position: [0.45, -0.45, 0.0], quaternion: [0.0, 0.0, 0.7071067811865476, 0.7071067811865476]}
+      base: {position: [0.45, -0.5, 0.0], quaternion: [0.0, 0.0, 0.7071067811865476, 0.7071067811865476]}
       joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]
       tool_link: panda_grasptarget
       tool_axes: {approach: "+z", pinch: "+y"}
