@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from validated_checks import configurations_agree_with_a_fresh_validation, replay_transitions
 from rubikbot.motion.plan import ARM_TRAJECTORY_KINDS, Plan
 from rubikbot.motion.profile import load_profile
 
@@ -35,139 +36,12 @@ def monkeypatch_module():
     mp.undo()
 
 
-class Replay:
-    """An independent check of trajectories: the URDF loaded afresh with pybullet's own self-collision
-    (not the validator's proxies), one `performCollisionDetection` per point; pairs the SRDF
-    disables, and pairs touching at home, are not collisions; closed pads may touch the cube."""
-
-    def __init__(self, profile) -> None:
-        import xml.etree.ElementTree as ET
-
-        from rubikbot.kinematics.robot import _pybullet, quiet_native_output
-
-        pb = self.pb = _pybullet()
-        kin = self.kin = profile.kinematics
-        with quiet_native_output():
-            self.c = c = pb.connect(pb.DIRECT)
-            self.body = pb.loadURDF(str(kin.urdf), kin.base.position, kin.base.quaternion, useFixedBase=True,
-                                    flags=pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
-                                    physicsClientId=c)
-        joints = {pb.getJointInfo(self.body, j, physicsClientId=c)[1].decode(): j
-                  for j in range(pb.getNumJoints(self.body, physicsClientId=c))}
-        self.link_name = {j: pb.getJointInfo(self.body, j, physicsClientId=c)[12].decode()
-                          for j in range(pb.getNumJoints(self.body, physicsClientId=c))}
-        self.link_name[-1] = pb.getBodyInfo(self.body, physicsClientId=c)[0].decode()
-        self.link_of = {v: k for k, v in self.link_name.items()}
-        for name, value in kin.fixed_joints.items():
-            pb.resetJointState(self.body, joints[name], value, physicsClientId=c)
-        self.arm_joints = {a.name: [joints[j] for j in a.joints] for a in kin.arms}
-        self.grip_joints = {a.name: [joints[j] for j in a.gripper.joints] for a in kin.arms}
-        self.contact = {a.name: {self.link_of[l] for l in a.contact_links} for a in kin.arms}
-        half = kin.cube_edge_m / 2
-        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[half] * 3, physicsClientId=c)
-        self.cube = pb.createMultiBody(0, shape, basePosition=kin.cube.position, physicsClientId=c)
-        self.disabled = set()
-        if kin.srdf is not None:
-            for d in ET.parse(kin.srdf).getroot().iter("disable_collisions"):
-                if d.get("link1") in self.link_of and d.get("link2") in self.link_of:
-                    self.disabled.add(frozenset((self.link_of[d.get("link1")], self.link_of[d.get("link2")])))
-        for a in kin.arms:
-            self.set(a.name, a.home, a.gripper.open)
-        self.disabled |= {frozenset((p[3], p[4])) for p in self._contacts() if p[2] == self.body}
-
-    def set(self, arm: str, q, grip: float) -> None:
-        for j, v in zip(self.arm_joints[arm], q):
-            self.pb.resetJointState(self.body, j, float(v), physicsClientId=self.c)
-        for j in self.grip_joints[arm]:
-            self.pb.resetJointState(self.body, j, grip, physicsClientId=self.c)
-
-    def _contacts(self):
-        self.pb.performCollisionDetection(physicsClientId=self.c)
-        return [p for p in self.pb.getContactPoints(physicsClientId=self.c) if p[8] < 0]
-
-    def collisions(self, closed_arms=()) -> list:
-        out = []
-        pads = set().union(*(self.contact[a] for a in closed_arms)) if closed_arms else set()
-        for p in self._contacts():
-            if p[1] == p[2] == self.body:
-                if frozenset((p[3], p[4])) not in self.disabled:
-                    out.append((self.link_name[p[3]], self.link_name[p[4]], p[8]))
-            elif self.cube in (p[1], p[2]):
-                link = p[3] if p[1] == self.body else p[4]
-                if link not in pads:
-                    out.append((self.link_name[link], "cube", p[8]))
-        return out
-
-
-def _poses(table, state):
-    """Each arm's configuration and jaw opening in a table state (gripper statuses)."""
-    _, left, right = table.split(state)
-    out = {}
-    for arm, status in zip(("left", "right"), (left, right)):
-        q = table.configuration(arm, status)
-        closed = status != 0 and (status - 1) % 3 == 2
-        out[arm] = (q, closed, status)
-    return out
-
-
 def test_every_kept_trajectory_replays_within_limits_and_collision_free(pr2_table):
     """A random sample of 520 arm-move transitions, each replayed at 10 points per segment in a fresh
-    pybullet world: joint limits, velocity limits x the speed scale, no collision."""
-    from rubikbot.motion.plan import KINDS
-
-    table = pr2_table
-    profile = table.profile
-    kin = profile.kinematics
-    replay = Replay(profile)
-    from rubikbot.kinematics.robot import load_robot
-
-    handles = {a.name: a for a in load_robot(kin).arms}
-    rng = np.random.default_rng(11)
-    moves = [e for e, code in enumerate(table.trajectory_code) if code >= 0]
-    sources = np.searchsorted(np.asarray(table.offsets), np.arange(table.n_edges), side="right") - 1
-    picked = rng.choice(len(moves), size=min(520, len(moves)), replace=False)
-    assert len(picked) >= 500
-    checked = 0
-    kinds = set()
-    for i in picked:
-        e = moves[i]
-        state = int(sources[e])        # orientation 0: trajectories do not depend on it
-        kind, arm_index, *_ = table.edge(e)
-        arm = ("left", "right")[arm_index]
-        other = ("left", "right")[1 - arm_index]
-        traj = table.trajectory(e)
-        handle = handles[arm]
-        oq, oclosed, _ = _poses(table, state)[other]
-        replay.set(other, oq, kin.arm(other).gripper.closed if oclosed else kin.arm(other).gripper.open)
-        closed = KINDS[kind] in ("turn", "reorient")
-        grip = kin.arm(arm).gripper.closed if closed else kin.arm(arm).gripper.open
-        pos = np.array(traj.positions)
-        times = np.array(traj.times)
-        lower, upper = np.array(handle.lower), np.array(handle.upper)
-        assert (pos >= lower - 1e-6).all() and (pos <= upper + 1e-6).all(), (KINDS[kind], e)
-        vel = np.abs(np.diff(pos, axis=0)) / np.diff(times)[:, None]
-        limit = np.array(handle.velocity) * kin.speed_scale
-        assert (vel <= limit * (1 + 1e-6)).all(), (KINDS[kind], e, vel.max(axis=0), limit)
-        closed_arms = ([arm] if closed else []) + ([other] if oclosed else [])
-        for a, b in zip(pos, pos[1:]):
-            for f in np.linspace(0, 1, 10, endpoint=False):
-                q = a + (b - a) * f
-                replay.set(arm, q, grip)
-                if KINDS[kind] == "reorient":     # the cube turns with the holder
-                    from rubikbot.kinematics.poses import quaternion_of, rotation_about
-                    from rubikbot.motion.grasps import GRASPS
-
-                    g = GRASPS[table.edge(e)[4]]
-                    replay.pb.resetBasePositionAndOrientation(
-                        replay.cube, kin.cube.position, quaternion_of(rotation_about(g.h, q[-1] - pos[0][-1])),
-                        physicsClientId=replay.c)
-                hits = replay.collisions(closed_arms)
-                assert not hits, (KINDS[kind], table.describe(state), hits)
-        replay.pb.resetBasePositionAndOrientation(replay.cube, kin.cube.position, (0, 0, 0, 1),
-                                                  physicsClientId=replay.c)
-        checked += 1
-        kinds.add(KINDS[kind])
-    assert checked >= 500
+    pybullet world (tests/validated_checks.py): joint limits, velocity limits x the speed scale, no
+    collision."""
+    replayed, kinds = replay_transitions(pr2_table, 520, seed=11)
+    assert replayed == 520
     assert {"transit", "reposition", "approach", "retreat"} <= kinds
 
 
@@ -245,24 +119,7 @@ def test_one_heading_validated_from_scratch_agrees_with_the_shipped_table(pr2_ta
     """The validator run now on the grasps of one heading (-y, the start grasp's) keeps, of every
     configuration both tables know, the same joint configuration as the shipped table: the shipped
     file is what this code computes."""
-    from rubikbot.kinematics.table import ValidatedTable
-    from rubikbot.kinematics.validate import run_validation
-    from rubikbot.motion.grasps import GRASPS
-
-    profile = load_profile()
-    small = ValidatedTable(profile, run_validation(profile, workers=1, headings=(3,)).arrays)
-    compared = 0
-    for arm in ("left", "right"):
-        for g in GRASPS:
-            if g.heading != 3:
-                continue
-            for mode in (1, 2):
-                mine, shipped = small.configuration(arm, 3 * g.index + mode), pr2_table.configuration(arm, 3 * g.index + mode)
-                assert (mine is None) == (shipped is None), (arm, g.id, mode)
-                if mine is not None:
-                    assert mine == pytest.approx(shipped, abs=1e-9), (arm, g.id, mode)
-                    compared += 1
-    assert compared >= 20
+    assert configurations_agree_with_a_fresh_validation(pr2_table, heading=3) >= 20
 
 
 def test_a_continuous_wrist_winds_beyond_its_sampling_bounds(pr2_table):

@@ -318,10 +318,14 @@ class Worker:
         if self._limited_roll(item.arm) and not self._variant_within_limits(item, path):
             return ItemResult(item, "no_ik")
         reserve = 0.0
-        if self._limited_roll(item.arm) and item.kind in ("transit", "reposition") and any(
-                st != AWAY and GRASPS[(st - 1) // 3].span == "C" for st in self._end_statuses(item)):
+        unwinding = self._unwinding_ends(item) if self._limited_roll(item.arm) else ()
+        if unwinding:
             reserve = math.pi  # a wrist half a turn off after a turn unwinds during this move
         timing = self.timing(item.arm, path, reserve)
+        for at_start in unwinding:
+            reason = self._sweep_unwinding(sc, item.arm, timing, at_start, gripper, wanted, hit)
+            if reason is not None:
+                return ItemResult(item, reason)
         blocked = frozenset(hit | ends)
         return ItemResult(item, "kept", blocked, np.array(path), timing.times, timing.positions, timing.progress,
                           planned)
@@ -335,6 +339,40 @@ class Worker:
 
     def _limited_roll(self, arm: str) -> bool:
         return not self.robot.arm(arm).continuous[-1]
+
+    def _unwinding_ends(self, item: Item) -> tuple[bool, ...]:
+        """For a free-space move of a wrist that is not continuous: which ends (True: the path's
+        start, False: its end) may carry a half-turn offset that a turn left there (span-C grasps),
+        to unwind along the move when the move leaves from that end."""
+        if item.kind not in ("transit", "reposition"):
+            return ()
+        return tuple(at_start for at_start, st in zip((True, False), self._end_statuses(item))
+                     if st != AWAY and GRASPS[(st - 1) // 3].span == "C")
+
+    def _sweep_unwinding(self, sc, arm: str, timing, at_start: bool, gripper: float, wanted: set[int],
+                         hit: set[int]) -> str | None:
+        """Check the move as `attach_trajectories` runs it with the wrist half a turn off at one end
+        (`at_start`: the path's start, else its end) unwinding along the way: within the joint limits
+        (else "no_ik") and free of the body and the cube (else "collision"); the other arm's poses it
+        hits are added to `hit`. None: every such variant is fine."""
+        from rubikbot.kinematics.planning import densify
+
+        handle = self.robot.arm(arm)
+        lo, hi = np.array(handle.lower), np.array(handle.upper)
+        fade = (1.0 - timing.progress) if at_start else timing.progress
+        end = timing.positions[0 if at_start else -1, -1]
+        for offset in (math.pi, -math.pi):
+            if not lo[-1] - 1e-9 <= end + offset <= hi[-1] + 1e-9:
+                continue   # the wrist cannot stand half a turn off this way at that end
+            points = timing.positions.copy()
+            points[:, -1] += offset * fade
+            if (points < lo - 1e-6).any() or (points > hi + 1e-6).any():
+                return "no_ik"
+            static, more = self._sweep(sc, densify(points), gripper, False, None, wanted - hit)
+            if static:
+                return "collision"
+            hit |= more
+        return None
 
     def _roll(self, arm: str, start: float, angle: int) -> float:
         """The wrist roll (radians) of a turn or reorientation by `angle` degrees from a wrist at
