@@ -70,6 +70,26 @@ def test_held_cube_survives_the_other_arms_turn(turn_run):
     assert give is not None and give["max"] < 2.0
 
 
+def test_arms_stay_on_the_joint_paths_the_motion_planner_checked():
+    """On the validated table, with the error model on: every free-space move ends on the IK solution
+    nearest the plan's own end configuration (the jaws half turned where the plan keeps a turn's
+    roll) and every contact move starts from the plan's configurations, so the arm never swings to
+    another branch of its IK on the way (it used to, with tracking errors of 50-150 mm)."""
+    from rubikbot import backends
+    from rubikbot.kinematics.table import attach_trajectories
+    from rubikbot.motion.model import load_model
+
+    validated = load_model(None, table="validated")
+    cube, plan = _plan(validated, "R U F'")
+    plan = attach_trajectories(plan, validated.table)
+    with backends.get("pybullet")(validated, errors=True) as b:
+        report = b.run(plan, cube, seed=5)
+    assert report.success, (report.failure_cause, report.extras.get("failure_detail"))
+    tracking = report.extras["arm_tracking_error_mm"]
+    assert tracking["max"] < 5.0, tracking
+    assert abs(report.extras["simulated_time_s"] - plan.summary.estimated_time_s) < 0.05 * plan.summary.estimated_time_s
+
+
 def test_mimic_fingers_open_and_close_symmetrically(model):
     from rubikbot.backends.pybullet.robot import ArmRobot, robot_description
     from rubikbot.backends.pybullet.world import World

@@ -55,6 +55,7 @@ WEAK_GRIP_FORCE = 0.02                  # N, a grip too near the edge to carry t
 TURN_GRIP_FORCE = 40.0                  # N, a turner's pads on a layer: plenty to turn a free layer,
                                         # and they slip (not the cube) when the layer is blocked
 TURN_MISS_DEG = 20.0                    # a layer this far short of the commanded roll did not turn
+HALF_TURN_ABOUT_H = np.diag([1.0, -1.0, -1.0])   # a gripper frame (h, p, t) turned half a turn about h
 UNREACHABLE = "unreachable pose"        # a failure cause: the arm's IK has no solution in its limits
 _SPAN_LATERAL = {"L": -1.0, "C": 0.0, "R": 1.0, "LC": -0.5, "CR": 0.5}
 
@@ -77,6 +78,9 @@ class _Hand:
         self.roll_correction = 0.0
         self.grip_force = 0.0
         self.wrong_layer = False        # the last close pressed a cubie of a neighbouring layer
+        self.half_turned = False
+        """The jaws are held half a turn about h from the grasp's frame (the same grasp for symmetric
+        jaws): the plan's wrist keeps the roll of a face turn."""
 
 
 @dataclass
@@ -271,7 +275,7 @@ class PybulletBackend(Backend):
             grasp = GRASPS[gi]
             hand.grasp = grasp
             try:
-                hand.mount.place(self._true_grasp_pose(grasp))
+                hand.mount.place(self._true_grasp_pose(grasp), near=self._planned_configuration(name, grasp))
             except Unreachable as exc:
                 raise ValueError(f"the start grasp {grasp.id}: {exc}") from None
             hand.gripper.reset_jaws(1.5 * self.pitch + 0.0005)
@@ -290,6 +294,18 @@ class PybulletBackend(Backend):
         w.sim_time = 0.0
         run.sim_t0 = 0.0
         self._record(force=True)
+
+    def _planned_configuration(self, arm: str, grasp: Grasp) -> np.ndarray | None:
+        """The arm's configuration closed on `grasp` as the validated table stores it (None for a
+        table without kinematics)."""
+        from rubikbot.kinematics.table import ValidatedTable
+        from rubikbot.kinematics.validate import CLOSED, status
+
+        table = self.model.table
+        if not isinstance(table, ValidatedTable):
+            return None
+
+        return table.configuration(arm, status(CLOSED, grasp.index))
 
     def _build_hands(self) -> dict[str, _Hand]:
         """The two grippers: on the robot's arms (loaded here) or floating beside the cube."""
@@ -341,6 +357,8 @@ class PybulletBackend(Backend):
 
     def _target_pose(self, hand: _Hand) -> tuple[np.ndarray, np.ndarray]:
         pos, frame = self._grasp_pose(hand.grasp, self._state().belief[0], self._belief_delta())
+        if hand.half_turned:
+            frame = frame @ HALF_TURN_ABOUT_H
         if hand.roll_correction:
             frame = g.axis_angle(frame[:, 0], hand.roll_correction) @ frame
         return pos + hand.correction + hand.error, frame
@@ -369,7 +387,7 @@ class PybulletBackend(Backend):
                 hand.mount.dwell(action.duration_s, then=lambda: self._pretouch(hand))
                 sensing = action.duration_s
             elif kind == "approach":
-                self._approach(hand, action.duration_s)
+                self._approach(hand, action.duration_s, action.trajectory)
             elif kind == "close":
                 cause = self._close(hand, action.duration_s)
             elif kind == "turn":
@@ -379,7 +397,7 @@ class PybulletBackend(Backend):
             elif kind == "open":
                 cause = self._open(hand, action.duration_s)
             elif kind == "retreat":
-                self._retreat(hand, action.duration_s)
+                self._retreat(hand, action.duration_s, action.trajectory)
         except Unreachable as exc:
             cause = UNREACHABLE
             run.failure_detail = f"{action}: {exc}"
@@ -414,6 +432,9 @@ class PybulletBackend(Backend):
             hand.grasp = grasp
             hand.error = self.errors.sample_transit(self._state().rng) / 1000.0 if self.use_errors \
                 else np.zeros(3)
+            hand.half_turned = False
+            if trajectory is not None:
+                hand.half_turned = hand.mount.ends_half_turned(trajectory, self._target_pose(hand)[1])
             pos, frame = self._target_pose(hand)
             hand.mount.transit((pos - frame[:, 0] * STANDOFF, frame), action.duration_s, trajectory)
 
@@ -427,7 +448,9 @@ class PybulletBackend(Backend):
             return
         run = self._state()
         grasp = hand.grasp
-        geom = pt.GraspGeometry(depth=int(grasp.depth), lateral=_SPAN_LATERAL[grasp.span])
+        # the scan is in the gripper's own frame: half turned, its t axis (and the span offset) flip
+        side = -1.0 if hand.half_turned else 1.0
+        geom = pt.GraspGeometry(depth=int(grasp.depth), lateral=side * _SPAN_LATERAL[grasp.span])
         origins, directions = pt.scan_rays(self.sensing)
         k, b, _ = origins.shape
         # the gripper's real grasp pose: where it would close if it went straight in from here
@@ -442,7 +465,7 @@ class PybulletBackend(Backend):
         readings = self.errors.sample_readings(dist, run.rng) if self.use_errors else \
             np.where((dist >= self.errors.sensor.range_mm[0]) & (dist <= self.errors.sensor.range_mm[1]),
                      dist, np.nan)
-        frame = _frame(grasp)
+        frame = _frame(grasp) @ HALF_TURN_ABOUT_H if hand.half_turned else _frame(grasp)
         prior = pt.prior_in_gripper(run.cov, self._gripper_cov(), frame)
         est = pt.estimate(readings, geom, self.sensing, self.errors.cubie_mm, self.errors.sensor.noise_mm,
                           prior)
@@ -460,25 +483,25 @@ class PybulletBackend(Backend):
         q[3:, 3:] = np.eye(3) * 1e-8
         return q
 
-    def _move_linear(self, hand: _Hand, start, end, rot_start, rot_end, seconds: float) -> None:
+    def _move_linear(self, hand: _Hand, start, end, rot_start, rot_end, seconds: float, trajectory=None) -> None:
         axis, angle = _axis_angle_of(rot_end @ rot_start.T)
 
         def path(a: float):
             rot = g.axis_angle(axis, angle * a) @ rot_start if angle > 1e-9 else rot_end
             return start + (end - start) * a, rot
 
-        hand.mount.follow(path, seconds)
+        hand.mount.follow(path, seconds, trajectory)
 
-    def _approach(self, hand: _Hand, duration: float) -> None:
+    def _approach(self, hand: _Hand, duration: float, trajectory=None) -> None:
         if self.use_errors:
             hand.error = hand.error + self.errors.sample_approach(self._state().rng) / 1000.0
         target, frame = self._target_pose(hand)
         pos, rot = hand.mount.path_start()
-        self._move_linear(hand, pos, target, rot, frame, duration)
+        self._move_linear(hand, pos, target, rot, frame, duration, trajectory)
 
-    def _retreat(self, hand: _Hand, duration: float) -> None:
+    def _retreat(self, hand: _Hand, duration: float, trajectory=None) -> None:
         pos, rot = hand.mount.path_start()
-        self._move_linear(hand, pos, pos - rot[:, 0] * STANDOFF, rot, rot, duration)
+        self._move_linear(hand, pos, pos - rot[:, 0] * STANDOFF, rot, rot, duration, trajectory)
 
     def _close(self, hand: _Hand, duration: float) -> str | None:
         grip = hand.gripper
@@ -570,7 +593,7 @@ class PybulletBackend(Backend):
             for k, (h, pos0, _rel) in enumerate(before):
                 give[k] = max(give[k], float(np.linalg.norm(h.gripper.pose()[0] - pos0)))
 
-        self._roll_wrist(hand, roll, action.duration_s, watch if before else None)
+        self._roll_wrist(hand, roll, action.duration_s, watch if before else None, action.trajectory)
         self.world.step(self._steps(0.1))
         hand.turned = True
         hand.grasp = hand.grasp.rolled(action.angle)
@@ -596,7 +619,7 @@ class PybulletBackend(Backend):
         run.expected = run.expected.apply(str(action.move))
         return None
 
-    def _roll_wrist(self, hand: _Hand, angle: float, duration: float, watch=None) -> None:
+    def _roll_wrist(self, hand: _Hand, angle: float, duration: float, watch=None, trajectory=None) -> None:
         pos, rot = hand.mount.target
         axis = rot[:, 0]
 
@@ -605,7 +628,7 @@ class PybulletBackend(Backend):
                 watch()
             return pos, g.axis_angle(axis, angle * a) @ rot
 
-        hand.mount.follow(path, duration)
+        hand.mount.follow(path, duration, trajectory)
         if watch is not None:
             watch()
 
@@ -617,7 +640,7 @@ class PybulletBackend(Backend):
         pos, rot = hand.mount.target
         axis = rot[:, 0]
         rel0 = self._cube_in_pads(hand)
-        self._roll_wrist(hand, roll, action.duration_s)
+        self._roll_wrist(hand, roll, action.duration_s, trajectory=action.trajectory)
         r = g.axis_angle(axis, math.radians(action.angle))
         bpos, brot = run.belief
         run.belief = (pos + r @ (bpos - pos), r @ brot)
@@ -713,11 +736,11 @@ class PybulletBackend(Backend):
         `rubikbot.sensing.vision.UnreadableFaceletError` (names the facelet) or InvalidCubeError when
         the images do not give a valid cube, RuntimeError when a motion of the tour fails.
         """
-        from rubikbot.backends.pybullet.inspection import cached_inspection
+        from rubikbot.backends.pybullet.inspection import cached_inspection, with_trajectories
         from rubikbot.sensing import vision
 
         run = self._state()
-        steps = cached_inspection(self.model.table, pretouch=self.use_pretouch)
+        steps = with_trajectories(self.model.table, cached_inspection(self.model.table, pretouch=self.use_pretouch))
         images: dict[str, np.ndarray] = {}
         actions: list[Action] = []
         t0 = self.world.sim_time

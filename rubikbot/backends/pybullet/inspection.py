@@ -105,6 +105,20 @@ def _decode(items: list) -> list:
     return [item if isinstance(item, str) else Action.from_dict(item) for item in items]
 
 
+def with_trajectories(table: TransitionTable, steps: list) -> list:
+    """The tour with the validated table's joint trajectory on every arm action (the arms then move
+    as the motion planner checked them); unchanged for a table without kinematics."""
+    from rubikbot.kinematics.table import ValidatedTable, attach_trajectories
+    from rubikbot.motion.plan import Plan
+
+    if not isinstance(table, ValidatedTable):
+        return steps
+    actions = [step for step in steps if not isinstance(step, str)]
+    moved = iter(attach_trajectories(Plan(planner="inspection", robot=table.profile.name, turns=(),
+                                          actions=tuple(actions)), table).actions)
+    return [step if isinstance(step, str) else next(moved) for step in steps]
+
+
 def forget_tours() -> None:
     """Forget the tours memoised in this process (the on-disk cache keeps them)."""
     _TOURS.clear()

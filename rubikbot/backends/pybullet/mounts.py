@@ -17,7 +17,7 @@ of the tool, e.g. an approach or a wrist roll, stepped in physics), `pose` (wher
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -52,7 +52,7 @@ class FloatingMount:
         """Where a contact move starts: the gripper's actual pose."""
         return self.gripper.pose()
 
-    def place(self, pose: Pose | None) -> None:
+    def place(self, pose: Pose | None, near: np.ndarray | None = None) -> None:
         self.gripper.teleport(*(pose or self.home))
 
     def transit(self, pose: Pose | None, seconds: float, trajectory=None) -> None:
@@ -61,12 +61,17 @@ class FloatingMount:
         self.world.step(2)
         self.world.advance_clock(max(0.0, seconds - 2 * dt))
 
+    def ends_half_turned(self, trajectory, frame: np.ndarray) -> bool:
+        """Whether a planned move ends with the jaws half a turn about h from `frame` (no plan
+        trajectories move a floating gripper)."""
+        return False
+
     def dwell(self, seconds: float, then: Callable[[], None]) -> None:
         """Stay put for `seconds` (counted, not stepped), doing `then` at the start."""
         then()
         self.world.advance_clock(seconds)
 
-    def follow(self, path: CartesianPath, seconds: float) -> None:
+    def follow(self, path: CartesianPath, seconds: float, trajectory=None) -> None:
         n = max(1, int(round(seconds / self.world.settings.time_step)))
         grip = self.gripper
         count = [0]
@@ -83,6 +88,7 @@ class ArmMount:
 
     waypoint_s = 0.05          # IK waypoints of a Cartesian path this far apart in time
     sample_every = 12          # tracking error sampled every this many physics steps
+    same_branch_rad = 0.2      # a contact move follows the plan's configurations when it starts this near them
 
     def __init__(self, world, gripper: Gripper, arm: Arm) -> None:
         self.world = world
@@ -102,15 +108,17 @@ class ArmMount:
         from the current command)."""
         return self._target
 
-    def solve(self, pose: Pose) -> np.ndarray:
-        sol = self.arm.ik(*pose)
+    def solve(self, pose: Pose, near: np.ndarray | None = None) -> np.ndarray:
+        """Joints for the pose, the solution nearest `near` (default: the current command) first."""
+        sol = self.arm.ik(*pose, near=near)
         if not sol.ok:
             raise Unreachable(f"the {self.arm.name} arm cannot reach the pose at {np.round(pose[0], 3).tolist()} "
                               f"(IK error {sol.position_error_m * 1000:.1f} mm within the joint limits)")
         return sol.q
 
-    def place(self, pose: Pose | None) -> None:
-        q = self.arm.home if pose is None else self.solve(pose)
+    def place(self, pose: Pose | None, near: np.ndarray | None = None) -> None:
+        """Put the arm at the pose at once (scene set-up), the IK solution nearest `near` first."""
+        q = self.arm.home if pose is None else self.solve(pose, near=near)
         self.arm.reset(q)
         self._target = self.arm.commanded_pose()
         p = self.world.p
@@ -122,15 +130,27 @@ class ArmMount:
 
     def transit(self, pose: Pose | None, seconds: float, trajectory=None) -> None:
         """A free-space move: the plan's joint trajectory when it has one (its final configuration
-        blended into the IK solution of the actual target), else a minimum-jerk joint path."""
-        goal = self.arm.home if pose is None else self.solve(pose)
+        blended into the IK solution of the actual target nearest it, so that the arm stays on the
+        branch the motion planner checked), else a minimum-jerk joint path."""
         start = self.arm.command.copy()
-        if trajectory is not None:
-            path = _blended(trajectory, self.arm.desc.joints, start, goal)
-        else:
+        if trajectory is None:
+            goal = self.arm.home if pose is None else self.solve(pose)
             path = joint_path(start, goal)
+        else:
+            planned = self._planned(trajectory)
+            # without a pose the move ends where the planner ends it (home, or home with the jaws
+            # rolled half a turn: the same grasp for symmetric jaws)
+            goal = planned.qs[-1] if pose is None else self.solve(pose, near=planned.qs[-1])
+            path = _blended(planned, start, goal)
         self._run(path, seconds)
         self._target = self.arm.commanded_pose() if pose is None else pose
+
+    def ends_half_turned(self, trajectory, frame: np.ndarray) -> bool:
+        """Whether the plan's trajectory ends with the jaws half a turn about h from `frame`: after a
+        face turn the planner keeps the wrist's roll (the symmetric jaws hold the same grasp either
+        way), so the move's target is then `frame` turned half a turn, not a roll the plan never made."""
+        planned_rotation = self.arm.grip_pose_at(self._planned(trajectory).qs[-1])[1]
+        return float(planned_rotation[:, 1] @ frame[:, 1]) < 0.0
 
     def dwell(self, seconds: float, then: Callable[[], None]) -> None:
         """Hold the commanded configuration for `seconds` in physics (the arm settles), then `then`."""
@@ -138,17 +158,26 @@ class ArmMount:
         self._run(lambda a: (q, np.zeros_like(q)), seconds)
         then()
 
-    def follow(self, path: CartesianPath, seconds: float) -> None:
+    def follow(self, path: CartesianPath, seconds: float, trajectory=None) -> None:
         """A contact move: IK at waypoints along the Cartesian path, joint targets interpolated
-        between them, every physics step under position/velocity control."""
+        between them, every physics step under position/velocity control. With the plan's joint
+        trajectory of the move, each waypoint's IK starts from the planned configuration there, so
+        that the redundant joints stay where the motion planner checked them."""
         k = max(1, int(round(seconds / self.waypoint_s)))
         qs = [self.arm.command.copy()]
+        planned = None if trajectory is None else self._planned(trajectory)
+        if planned is not None and np.abs(planned.qs[0] - qs[0]).max() > self.same_branch_rad:
+            planned = None   # the arm is elsewhere in its null space: seeding from the plan would jump
         for i in range(1, k + 1):
-            sol = self.arm.ik(*path(i / k), near=qs[-1], random_seeds=0)
+            sol = None
+            if planned is not None:
+                sol = self.arm.ik(*path(i / k), near=planned.at(i / k)[0], random_seeds=0)
+            if sol is None or not sol.ok:
+                sol = self.arm.ik(*path(i / k), near=qs[-1], random_seeds=0)
             if not sol.ok:
                 raise Unreachable(f"the {self.arm.name} arm cannot follow its contact path "
                                   f"(IK error {sol.position_error_m * 1000:.1f} mm at {i}/{k})")
-            qs.append(sol.q)
+            qs.append(self.arm.limits.wrap_near(sol.q, qs[-1]))
         table = np.array(qs)
 
         def at(a: float):
@@ -159,6 +188,19 @@ class ArmMount:
 
         self._run(at, seconds)
         self._target = path(1.0)
+
+    def _planned(self, trajectory) -> "PlannedPath":
+        """The plan's joint trajectory in this arm's joint order, its continuous joints counted from
+        the turn the arm is on (so that following it adds no full turn), and a continuous wrist roll
+        (the last joint) from the half turn it is on: the symmetric jaws are the same either way, as
+        in the planner's own bookkeeping (`rubikbot.kinematics.table.attach_trajectories`)."""
+        order = [list(trajectory.joints).index(j) for j in self.arm.desc.joints]
+        qs = np.asarray(trajectory.positions, dtype=float)[:, order]
+        continuous = ~self.arm.limits.bounded
+        shift = _whole_turns(self.arm.command - qs[0], continuous)
+        if continuous[-1]:
+            shift[-1] = np.pi * np.round((self.arm.command[-1] - qs[0, -1]) / np.pi)
+        return PlannedPath(np.asarray(trajectory.times, dtype=float), qs + shift)
 
     def _run(self, path, seconds: float) -> None:
         dt = self.world.settings.time_step
@@ -177,30 +219,41 @@ class ArmMount:
         arm.tracking.add(arm.tracking_error())
 
 
-def _blended(trajectory, joints, start: np.ndarray, goal: np.ndarray):
-    """q(a) of a plan trajectory (times, positions; its joints put in the arm's order) rescaled to
-    [0, 1], started from where the arm is and ended at `goal`: the differences at both ends are
-    blended in with minimum-jerk weights."""
+def _whole_turns(difference: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """The whole turns (multiples of 2 pi) nearest `difference` on continuous joints, 0 elsewhere."""
+    return np.where(continuous, 2 * np.pi * np.round(difference / (2 * np.pi)), 0.0)
+
+
+class PlannedPath(NamedTuple):
+    """A planned joint path: positions `qs` (one row per time, in the arm's joint order) at `times`."""
+
+    times: np.ndarray
+    qs: np.ndarray
+
+    def at(self, a: float) -> tuple[np.ndarray, np.ndarray]:
+        """(q, dq/da) at the fraction a in [0, 1] of its duration, linear between samples."""
+        times, qs = self.times, self.qs
+        if len(times) < 2:
+            return qs[0], np.zeros_like(qs[0])
+        span = times[-1] - times[0] if times[-1] > times[0] else 1.0
+        u = (times - times[0]) / span
+        a = min(1.0, max(0.0, a))
+        i = min(max(int(np.searchsorted(u, a, side="right") - 1), 0), len(u) - 2)
+        du = max(u[i + 1] - u[i], 1e-12)
+        f = (a - u[i]) / du
+        return qs[i] + (qs[i + 1] - qs[i]) * f, (qs[i + 1] - qs[i]) / du
+
+
+def _blended(planned: PlannedPath, start: np.ndarray, goal: np.ndarray):
+    """q(a) of a planned joint path rescaled to [0, 1], started from where the arm is and ended at
+    `goal`: the differences at both ends are blended in with minimum-jerk weights."""
     from rubikbot.backends.pybullet.robot import smooth
 
-    times = np.asarray(trajectory.times, dtype=float)
-    order = [list(trajectory.joints).index(j) for j in joints]
-    qs = np.asarray(trajectory.positions, dtype=float)[:, order]
-    span = times[-1] - times[0] if times[-1] > times[0] else 1.0
-    u = (times - times[0]) / span
-    d_start = start - qs[0]
-    d_end = goal - qs[-1]
+    d_start = start - planned.qs[0]
+    d_end = goal - planned.qs[-1]
 
     def at(a: float):
-        a = min(1.0, max(0.0, a))
-        i = int(np.searchsorted(u, a, side="right") - 1)
-        i = min(max(i, 0), len(u) - 2) if len(u) > 1 else 0
-        if len(u) > 1:
-            f = (a - u[i]) / max(u[i + 1] - u[i], 1e-12)
-            q = qs[i] + (qs[i + 1] - qs[i]) * f
-            dq = (qs[i + 1] - qs[i]) / max(u[i + 1] - u[i], 1e-12)
-        else:
-            q, dq = qs[0], np.zeros_like(qs[0])
+        q, dq = planned.at(a)
         s, ds = smooth(a)
         return q + d_start * (1 - s) + d_end * s, dq + (d_end - d_start) * ds
 

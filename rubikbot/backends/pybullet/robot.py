@@ -264,7 +264,11 @@ class Arm:
 
     def commanded_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """The gripper frame where the commanded joints would put it."""
-        return self._grip_of_tool(*self.robot.kin.fk(self.kin_joints, self.command, self.kin_tool))
+        return self.grip_pose_at(self.command)
+
+    def grip_pose_at(self, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """The gripper frame where the joints at `q` would put it."""
+        return self._grip_of_tool(*self.robot.kin.fk(self.kin_joints, q, self.kin_tool))
 
     def _grip_of_tool(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return pos + rot @ self.grip_offset, rot @ self.grip_axes
