@@ -65,12 +65,25 @@ def _random_moves(n: int, seed: int) -> str:
     return " ".join(montecarlo.random_turns(n, seed))
 
 
+def _model(robot: str | None):
+    """The profile's model on the table `plan` and `simulate` use by default: the validated one for
+    a profile with kinematics (its plans then carry the arms' joint trajectories)."""
+    from rubikbot.motion.model import load_model
+    from rubikbot.motion.profile import load_profile
+
+    return load_model(robot, table="rules" if load_profile(robot).kinematics is None else "validated")
+
+
 def _errors_plan(model, pretouch: bool, s: int, turns: int, planner_name: str = "fsm"):
+    from rubikbot.kinematics.table import ValidatedTable, attach_trajectories
     from rubikbot.motion.planners import get as planner
 
     seq = _random_moves(turns, s)
     cube = Cube.from_scramble(format_moves(invert_moves(seq)))
-    return cube, planner(planner_name)(model, cube=None, turns=seq, pretouch=pretouch)
+    plan = planner(planner_name)(model, cube=None, turns=seq, pretouch=pretouch)
+    if isinstance(model.table, ValidatedTable):
+        plan = attach_trajectories(plan, model.table)
+    return cube, plan
 
 
 _OPEN: dict = {}
@@ -79,9 +92,7 @@ _OPEN: dict = {}
 def _errors_trial(robot: str | None, pretouch: bool, s: int, turns: int, planner_name: str):
     from rubikbot import backends
     from rubikbot.backends.pybullet.robot import robot_description
-    from rubikbot.motion.model import load_model
-
-    model = load_model(robot)
+    model = _model(robot)
     cube, plan = _errors_plan(model, pretouch, s, turns, planner_name)
     b = _OPEN.get(pretouch)
     if b is None:
@@ -100,9 +111,8 @@ def errors(args) -> None:
     from concurrent.futures import ProcessPoolExecutor
 
     from rubikbot import montecarlo
-    from rubikbot.motion.model import load_model
 
-    model = load_model(args.robot)
+    model = _model(args.robot)
     summary = []
     for pretouch in (False, True):
         t0 = time.perf_counter()
@@ -120,7 +130,8 @@ def errors(args) -> None:
         d_done, d_ok, d_n = [], 0, 0
         for s in range(args.trials):
             cube, plan = _errors_plan(model, pretouch, s, args.turns, args.planner)
-            spec = montecarlo.TrialSpec.make("dryrun", plan, cube.facelets, args.robot, {"errors": True})
+            spec = montecarlo.TrialSpec.make("dryrun", plan, cube.facelets, args.robot, {"errors": True},
+                                             table=model.table_kind)
             for r in montecarlo.run_trials(spec, args.dryrun_seeds, s):
                 d_done.append(r.turns_completed)
                 d_ok += r.success
@@ -137,9 +148,8 @@ def video(args) -> None:
     from rubikbot import backends
     from rubikbot.backends.pybullet.robot import robot_description
     from rubikbot.backends.pybullet.video import read_frames
-    from rubikbot.motion.model import load_model
 
-    model = load_model(args.robot)
+    model = _model(args.robot)
     cube, plan = _errors_plan(model, True, 3, args.turns, args.planner)
     walls = {}
     with tempfile.TemporaryDirectory() as tmp:
