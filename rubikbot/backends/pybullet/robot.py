@@ -140,10 +140,11 @@ class KinematicModel:
            random_seeds: int = 12, rng: np.random.Generator | None = None) -> "IkSolution":
         """Joint values of `joints` putting `link` at the pose, within `limits`.
 
-        Damped least squares (pybullet's IK with every other joint damped so that only the arm moves),
-        refined from each seed in turn, then from random configurations inside the limits; the first
-        solution within tolerance and limits wins (the seeds first, so the arm stays near where it is).
-        Continuous joints are wrapped to the turn nearest the first seed."""
+        From each seed in turn: first damped least squares on the arm's Jacobian clamped to the
+        limits, straight from the seed (the nearest solution: the arm stays on its branch); then
+        pybullet's IK with every other joint damped so that only the arm moves, refined the same way;
+        then from random configurations inside the limits. The first solution within tolerance and
+        limits wins. Continuous joints are wrapped to the turn nearest the first seed."""
         p = self.p
         target_q = g.quat_from_matrix(rotation)
         cols = [self.position[j] for j in joints]
@@ -155,6 +156,19 @@ class KinematicModel:
         hi = np.where(limits.bounded, limits.upper, math.pi)
         lo_clamp = np.where(limits.bounded, limits.lower, -np.inf)
         hi_clamp = np.where(limits.bounded, limits.upper, np.inf)
+        goal_position, goal_rotation = np.asarray(position, float), np.asarray(rotation, float)
+
+        def refined(q: np.ndarray) -> tuple[np.ndarray, float, float]:
+            q = refine_within_limits(lambda q: self.fk(joints, q, link), lambda q: self._jacobian(joints, link),
+                                     np.clip(q, lo_clamp, hi_clamp), goal_position, goal_rotation,
+                                     lo_clamp, hi_clamp)
+            pos, rot = self.fk(joints, q, link)
+            return q, float(np.linalg.norm(pos - goal_position)), g.rotation_angle(rot @ goal_rotation.T)
+
+        for seed in candidates:
+            q, e_pos, e_rot = refined(seed)
+            if e_pos < tolerance_m and e_rot < tolerance_rad and limits.within(q):
+                return IkSolution(limits.wrap_near(q, reference), e_pos, e_rot, True)
         best = IkSolution(reference, math.inf, math.inf, False)
         k = 0
         while k < len(candidates) + random_seeds:
@@ -173,12 +187,7 @@ class KinematicModel:
                     break
             ok = e_pos < tolerance_m and e_rot < tolerance_rad and limits.within(q)
             if not ok:  # a joint past its limit (or no convergence): the rest of the arm makes up for it
-                q = refine_within_limits(lambda q: self.fk(joints, q, link), lambda q: self._jacobian(joints, link),
-                                         np.clip(q, lo_clamp, hi_clamp), np.asarray(position, float),
-                                         np.asarray(rotation, float), lo_clamp, hi_clamp)
-                pos, rot = self.fk(joints, q, link)
-                e_pos = float(np.linalg.norm(pos - np.asarray(position)))
-                e_rot = g.rotation_angle(rot @ np.asarray(rotation).T)
+                q, e_pos, e_rot = refined(q)
                 ok = e_pos < tolerance_m and e_rot < tolerance_rad and limits.within(q)
             if ok:
                 return IkSolution(q, e_pos, e_rot, True)
