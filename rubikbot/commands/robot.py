@@ -10,8 +10,8 @@ import click
 from rubikbot.console import EXIT_FAILED, die
 
 TABLE_HELP = ("Transition table: 'validated' (checked by IK, collisions and the arm motion planner; the "
-              "default for a profile with a kinematics section, shipped for the bundled PR2) or 'rules' "
-              "(compiled from the profile's rules; the default otherwise).")
+              "default for a profile with a kinematics section, shipped for the bundled PR2 and Panda pair) "
+              "or 'rules' (compiled from the profile's rules; the default otherwise).")
 
 
 def table_of_plan(plan) -> str:
