@@ -73,11 +73,13 @@ def _rotation_vector(r: np.ndarray) -> np.ndarray:
 def refine_within_limits(forward: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                          jacobian: Callable[[np.ndarray], np.ndarray], q: np.ndarray, goal_position: np.ndarray,
                          goal_rotation: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                         iterations: int = 60) -> np.ndarray:
+                         iterations: int = 60, free_blocked: bool = False) -> np.ndarray:
     """Damped least squares toward a tool pose, every step clamped to [lower, upper], so that a joint
     held at its limit leaves the rest of the arm to make up the difference. `forward(q)` gives the
     tool's (position, rotation matrix) with the arm put at q, `jacobian(q)` the 6 x n world-frame
-    Jacobian at the configuration `forward` last set."""
+    Jacobian at the configuration `forward` last set. `free_blocked`: a joint at a limit that the
+    step would push past is left out of that step's least squares (an active set), so the other
+    joints take the whole correction instead of a clamped share of it."""
     for _ in range(iterations):
         position, rotation = forward(q)
         dp = goal_position - position
@@ -85,7 +87,13 @@ def refine_within_limits(forward: Callable[[np.ndarray], tuple[np.ndarray, np.nd
         if np.linalg.norm(dp) < POSITION_TOLERANCE_M / 10 and np.linalg.norm(dr) < ANGLE_TOLERANCE_RAD / 10:
             break
         jac = jacobian(q)
-        step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), np.concatenate([dp, dr]))
+        error = np.concatenate([dp, dr])
+        step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), error)
+        if free_blocked:
+            blocked = ((q <= lower + 1e-9) & (step < 0)) | ((q >= upper - 1e-9) & (step > 0))
+            if blocked.any():
+                jac = jac * ~blocked
+                step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), error)
         q = np.clip(q + step, lower, upper)
     return q
 

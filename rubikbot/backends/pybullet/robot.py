@@ -141,9 +141,9 @@ class KinematicModel:
         """Joint values of `joints` putting `link` at the pose, within `limits`.
 
         From each seed in turn: first damped least squares on the arm's Jacobian clamped to the
-        limits, straight from the seed (the nearest solution: the arm stays on its branch); then
+        limits, straight from the seed (the nearest solution: the arm stays on its branch), then
         pybullet's IK with every other joint damped so that only the arm moves, refined the same way;
-        then from random configurations inside the limits. The first solution within tolerance and
+        then the same from random configurations inside the limits. The first solution within tolerance and
         limits wins. Continuous joints are wrapped to the turn nearest the first seed."""
         p = self.p
         target_q = g.quat_from_matrix(rotation)
@@ -161,19 +161,19 @@ class KinematicModel:
         def refined(q: np.ndarray) -> tuple[np.ndarray, float, float]:
             q = refine_within_limits(lambda q: self.fk(joints, q, link), lambda q: self._jacobian(joints, link),
                                      np.clip(q, lo_clamp, hi_clamp), goal_position, goal_rotation,
-                                     lo_clamp, hi_clamp)
+                                     lo_clamp, hi_clamp, free_blocked=True)
             pos, rot = self.fk(joints, q, link)
             return q, float(np.linalg.norm(pos - goal_position)), g.rotation_angle(rot @ goal_rotation.T)
 
-        for seed in candidates:
-            q, e_pos, e_rot = refined(seed)
-            if e_pos < tolerance_m and e_rot < tolerance_rad and limits.within(q):
-                return IkSolution(limits.wrap_near(q, reference), e_pos, e_rot, True)
         best = IkSolution(reference, math.inf, math.inf, False)
         k = 0
         while k < len(candidates) + random_seeds:
             q = candidates[k] if k < len(candidates) else rng.uniform(lo, hi)
             k += 1
+            if k <= len(candidates):  # the solution nearest a given seed first
+                near, e_pos, e_rot = refined(q)
+                if e_pos < tolerance_m and e_rot < tolerance_rad and limits.within(near):
+                    return IkSolution(limits.wrap_near(near, reference), e_pos, e_rot, True)
             for _ in range(12):
                 self.set(joints, q)
                 sol = p.calculateInverseKinematics(self.body, link, list(map(float, position)), target_q,
