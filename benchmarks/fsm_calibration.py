@@ -5,7 +5,11 @@ Paper (§II): "Executing 20 cube rotations requires approximately 34 motions ove
 20 moves, plan with the FSM and print the distribution (median, p10, p90) of motions, primitive arm
 moves and estimated time, each normalised to 20 face turns.
 
-    python benchmarks/fsm_calibration.py [--n 100] [--robot FILE] [--no-pretouch] [--json]
+    python benchmarks/fsm_calibration.py [--n 100] [--robot FILE] [--table rules|validated] [--no-pretouch] [--json]
+
+`--table validated` plans on the kinematically validated table (the shipped one for the PR2); the
+default is the rules table. Motions are also broken down into turns, reorientations and grasp changes
+(handoffs and regrasps), as `rubikbot.motion.plan.count_motions` counts them.
 
 The target: about 34 motions per 20 turns (29-39) and 7-8 minutes per 20 turns.
 """
@@ -35,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=100, help="number of random states (default 100)")
     ap.add_argument("--seed", type=int, default=0, help="first seed of Cube.random (default 0)")
     ap.add_argument("--robot", default=None, help="robot profile (default: PR2)")
+    ap.add_argument("--table", choices=("rules", "validated"), default="rules",
+                    help="transition table: rules (default) or validated (needs a kinematics section)")
     ap.add_argument("--no-pretouch", action="store_true", help="plan without pre-touch scans")
     ap.add_argument("--timeout", type=float, default=30.0, help="solver seconds per state")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
@@ -47,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     from rubikbot.motion.validate import validate
     from rubikbot.solver import solve
 
-    model = load_model(args.robot)
+    model = load_model(args.robot, table=args.table)
     fsm = planners.get("fsm")
     rows = []
     solve_s = plan_s = 0.0
@@ -64,9 +70,12 @@ def main(argv: list[str] | None = None) -> int:
             plan_s += t2 - t1
             s = plan.summary
             per20 = 20.0 / max(1, s.turns)
+            reorients = sum(a.kind == "reorient" for a in plan.actions)
             rows.append({"turns": s.turns, "motions": s.motions, "primitive_moves": s.primitive_moves,
                          "time_s": s.estimated_time_s, "motions_per20": s.motions * per20,
                          "primitive_per20": s.primitive_moves * per20, "minutes_per20": s.estimated_time_s * per20 / 60,
+                         "reorientations_per20": reorients * per20,
+                         "grasp_changes_per20": (s.motions - s.turns - reorients) * per20,
                          "by_kind": dict(s.by_kind)})
             advance()
 
@@ -80,9 +89,11 @@ def main(argv: list[str] | None = None) -> int:
         for kind, sec in r["by_kind"].items():
             kinds[kind] = kinds.get(kind, 0.0) + sec * 20.0 / max(1, r["turns"]) / len(rows)
     result = {
-        "robot": model.name, "states": len(rows), "pretouch": not args.no_pretouch,
+        "robot": model.name, "table": args.table, "states": len(rows), "pretouch": not args.no_pretouch,
         "machine": f"{platform.machine()}, Python {platform.python_version()}",
         "turns": dist("turns"), "motions_per_20_turns": dist("motions_per20"),
+        "reorientations_per_20_turns": dist("reorientations_per20"),
+        "grasp_changes_per_20_turns": dist("grasp_changes_per20"),
         "primitive_moves_per_20_turns": dist("primitive_per20"), "minutes_per_20_turns": dist("minutes_per20"),
         "seconds_by_kind_per_20_turns": {k: round(v, 1) for k, v in sorted(kinds.items(), key=lambda kv: -kv[1])},
         "solver_seconds_per_state": solve_s / len(rows), "planner_ms_per_plan": 1000 * plan_s / len(rows),
@@ -91,11 +102,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(result, indent=1))
         return 0
-    print(f"FSM calibration: robot {result['robot']}, {len(rows)} random states solved in <= 20 moves, "
+    print(f"FSM calibration: robot {result['robot']}, {result['table']} table, {len(rows)} random states solved in <= 20 moves, "
           f"pre-touch {'on' if result['pretouch'] else 'off'} ({result['machine']})")
     print(f"{'per 20 face turns':<28}{'median':>9}{'p10':>9}{'p90':>9}{'mean':>9}   paper")
     for label, key, paper in (("face turns per solution", "turns", ""),
                               ("motions", "motions_per_20_turns", "~34 (29-39)"),
+                              ("  reorientations", "reorientations_per_20_turns", ""),
+                              ("  grasp changes", "grasp_changes_per_20_turns", ""),
                               ("primitive arm moves", "primitive_moves_per_20_turns", ""),
                               ("estimated minutes", "minutes_per_20_turns", "7-8")):
         d = result[key]

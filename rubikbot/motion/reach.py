@@ -17,31 +17,25 @@ class Way(NamedTuple):
     cost: float
 
 
-def cheapest_way(table: TransitionTable, start: int, goal: Callable[[int], bool], *, pretouch_s: float = 0.0,
-                 rank: Callable[[int], int] | None = None, slack_s: float = 0.0,
-                 max_states: int | None = None, leave_start: bool = False) -> Way | None:
-    """Dijkstra over `table` from `start` with no face turn, each approach costing `pretouch_s` more
-    (its pre-touch scan). Of the states `goal` accepts and at most `slack_s` dearer than the cheapest
-    of them, the one `rank` puts highest, the cheapest among equals (without `rank`: the cheapest).
-    `leave_start`: the start itself does not count. None if no accepted state is reached (within
-    `max_states` states settled, when given)."""
+def _search(table: TransitionTable, start: int, goal: Callable[[int], bool], *, pretouch_s: float,
+            slack_s: float, max_states: int | None, leave_start: bool, first_only: bool
+            ) -> tuple[list[tuple[float, int]], dict[int, tuple[int, Edge]]]:
+    """Dijkstra from `start` with no face turn; the (cost, state) of every accepted state at most
+    `slack_s` dearer than the cheapest one, in order of cost (only the first with `first_only`), and
+    the back pointers of the search. Accepted states are not expanded."""
     best = {start: 0.0}
     back: dict[int, tuple[int, Edge]] = {}
     heap = [(0.0, start)]
-    chosen: tuple[int, float, int] | None = None        # (rank, cost, state)
-    cheapest = float("inf")
+    accepted: list[tuple[float, int]] = []
     while heap:
         cost, s = heapq.heappop(heap)
         if cost > best[s]:
             continue
-        if cost > cheapest + slack_s:
+        if accepted and cost > accepted[0][0] + slack_s:
             break
         if (s != start or not leave_start) and goal(s):
-            cheapest = min(cheapest, cost)
-            r = rank(s) if rank is not None else 0
-            if chosen is None or r > chosen[0]:
-                chosen = (r, cost, s)
-            if rank is None:
+            accepted.append((cost, s))
+            if first_only:
                 break
             continue
         if max_states is not None and len(best) > max_states:
@@ -54,11 +48,44 @@ def cheapest_way(table: TransitionTable, start: int, goal: Callable[[int], bool]
                 best[e.target] = c
                 back[e.target] = (s, e)
                 heapq.heappush(heap, (c, e.target))
-    if chosen is None:
-        return None
-    s, path = chosen[2], []
+    return accepted, back
+
+
+def _way(start: int, end: int, cost: float, back: dict[int, tuple[int, Edge]]) -> Way:
+    s, path = end, []
     while s in back and s != start:
         prev, e = back[s]
         path.append((prev, e))
         s = prev
-    return Way(chosen[2], tuple(reversed(path)), chosen[1])
+    return Way(end, tuple(reversed(path)), cost)
+
+
+def cheapest_way(table: TransitionTable, start: int, goal: Callable[[int], bool], *, pretouch_s: float = 0.0,
+                 rank: Callable[[int], int] | None = None, slack_s: float = 0.0,
+                 max_states: int | None = None, leave_start: bool = False) -> Way | None:
+    """Dijkstra over `table` from `start` with no face turn, each approach costing `pretouch_s` more
+    (its pre-touch scan). Of the states `goal` accepts and at most `slack_s` dearer than the cheapest
+    of them, the one `rank` puts highest, the cheapest among equals (without `rank`: the cheapest).
+    `leave_start`: the start itself does not count. None if no accepted state is reached (within
+    `max_states` states settled, when given)."""
+    accepted, back = _search(table, start, goal, pretouch_s=pretouch_s, slack_s=slack_s, max_states=max_states,
+                             leave_start=leave_start, first_only=rank is None)
+    if not accepted:
+        return None
+    chosen = accepted[0]
+    if rank is not None:
+        top = rank(chosen[1])
+        for cost, s in accepted[1:]:
+            r = rank(s)
+            if r > top:
+                chosen, top = (cost, s), r
+    return _way(start, chosen[1], chosen[0], back)
+
+
+def ways_within(table: TransitionTable, start: int, goal: Callable[[int], bool], *, slack_s: float,
+                pretouch_s: float = 0.0, max_states: int | None = None) -> list[Way]:
+    """The cheapest way (as in `cheapest_way`) to each state `goal` accepts that is at most `slack_s`
+    dearer than the cheapest of them, cheapest first; empty if none is reached."""
+    accepted, back = _search(table, start, goal, pretouch_s=pretouch_s, slack_s=slack_s, max_states=max_states,
+                             leave_start=False, first_only=False)
+    return [_way(start, s, cost, back) for cost, s in accepted]

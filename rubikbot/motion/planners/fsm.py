@@ -23,6 +23,8 @@ checks it again.
 
 from __future__ import annotations
 
+import math
+
 from typing import Callable, Iterable, NamedTuple
 
 from rubikbot.cube import Cube, Move, MoveLike, parse_moves
@@ -30,10 +32,10 @@ from rubikbot.motion import rules
 from rubikbot.motion.compiler import (AWAY, CLOSED, GRASPS_BY_ID, KIND, TransitionTable, status, status_grasp,
                                       status_mode)
 from rubikbot.motion.grasps import GRASPS, Grasp
-from rubikbot.motion.orientation import normal_of
-from rubikbot.motion.plan import GRIPPERS, Action, Plan
+from rubikbot.motion.orientation import FACE_AT, normal_of
+from rubikbot.motion.plan import GRIPPERS, Action, Plan, count_motions
 from rubikbot.motion.planners import PlannerError
-from rubikbot.motion.reach import cheapest_way
+from rubikbot.motion.reach import cheapest_way, ways_within
 
 
 OPTIONS = frozenset({"max_length", "timeout"})
@@ -43,6 +45,9 @@ TURN_ANGLES = {1: (90,), 3: (-90,), 2: (180, -180)}
 REORIENT_SLACK_S = 6.0
 """Where the fsm must change the cube's orientation, it may spend this much more than the cheapest
 way for an orientation that serves more of the following turns."""
+DETOUR_SLACK_S = 12.0
+"""Where the paper's programme does not fit the table, the ways at most this much dearer than the
+cheapest are each played out to the end of the sequence (`_Fsm.detour`)."""
 
 
 class Step(NamedTuple):
@@ -114,6 +119,20 @@ class _Builder:
     def orientation(self, state: int | None = None) -> int:
         return self.table.split(self.state if state is None else state)[0]
 
+    def fork(self, state: int | None = None) -> "_Builder":
+        """A builder from `state` (default: the current one) with no actions yet, to try a
+        continuation on."""
+        trial = _Builder(self.table, self.pretouch)
+        trial.state = self.state if state is None else state
+        return trial
+
+    def ways(self, goal: Callable[[int], bool], slack_s: float) -> list[list[Step]]:
+        """The steps of every way without a face turn to a state `goal` accepts, at most `slack_s`
+        dearer than the cheapest (`rubikbot.motion.reach.ways_within`), cheapest first."""
+        found = ways_within(self.table, self.state, goal, slack_s=slack_s,
+                            pretouch_s=self.table.pretouch_s if self.pretouch else 0.0)
+        return [[self._step(state, e.edge) for state, e in way.path] for way in found]
+
     def cheapest_way(self, goal: Callable[[int], bool], rank: Callable[[int], int] | None = None,
                      slack_s: float = 0.0) -> list[Step] | None:
         """Steps without a face turn from the current state to a state `goal` accepts
@@ -150,7 +169,6 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
          timeout: float = 10.0) -> Plan:
     """An FSM motion plan for `turns` (default: the solver's solution of `cube`)."""
     profile = model.profile
-    table: TransitionTable = model.table
     if not profile.fsm:
         raise PlannerError(f"{profile.source}: the profile has no fsm section (holder arms and grasps)")
     if turns is None:
@@ -160,106 +178,206 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
 
         turns = solve(cube, max_length=max_length, timeout=timeout).moves
     moves = parse_moves(turns)
-    arm_of = {f: GRIPPERS.index(arm) for arm, spec in profile.fsm.items() for f in spec.faces}
-    holders = {GRIPPERS.index(arm): [GRASPS[g] for g in spec.grasps] for arm, spec in profile.fsm.items()}
-    rl = profile.rules
-    b = _Builder(table, pretouch)
-    start_holders = [a for a in (0, 1) if status_mode(b.status(a)) == CLOSED]
-    if len(start_holders) != 1:
+    b = _Builder(model.table, pretouch)
+    if len([a for a in (0, 1) if status_mode(b.status(a)) == CLOSED]) != 1:
         raise PlannerError("the fsm planner starts from one gripper holding the cube and the other at home")
+    fsm = _Fsm(profile, b, moves)
+    for i in range(len(moves)):
+        fsm.advance(b, i, lookahead=True)
+    facelets = cube.facelets if cube is not None else None
+    return Plan(planner="fsm", robot=profile.name, turns=tuple(str(m) for m in moves),
+                actions=tuple(b.actions), scramble=scramble, facelets=facelets)
 
-    def angle_for(move: Move) -> int:
+
+class _Fsm:
+    """The FSM's rules for one turn sequence over one table: which arm holds for a move, which
+    grasps serve it, the programme that brings the cube to one of them, and the turn itself."""
+
+    def __init__(self, profile, b: _Builder, moves: list[Move]) -> None:
+        self.profile = profile
+        self.table = b.table
+        self.b = b                      # for the table queries that take an explicit state
+        self.moves = moves
+        self.rl = profile.rules
+        self.arm_of = {f: GRIPPERS.index(arm) for arm, spec in profile.fsm.items() for f in spec.faces}
+        self.holders = {GRIPPERS.index(arm): [GRASPS[g] for g in spec.grasps] for arm, spec in profile.fsm.items()}
+        self.start_orientation = b.orientation()
+        self._turners: dict[tuple[int, int, int], Grasp | None] = {}
+        self._served: dict[tuple[int, int, int, int], bool] = {}
+        self._rest: dict[tuple[int, int], tuple[float, float]] = {}
+        self._arms: dict[tuple[int, str], int] = {}
+
+    def arm_for(self, move: Move, state: int) -> int:
+        """The holder arm of a move (constraint 4): the arm of the face that lay, in the start
+        orientation, where the move's face lies in `state` (the same face while the cube has not
+        been reoriented)."""
+        key = (state // self.table.n_configs, move.face)
+        arm = self._arms.get(key)
+        if arm is None:
+            arm = self._arms[key] = self.arm_of[FACE_AT[self.start_orientation][normal_of(key[0], move.face)]]
+        return arm
+
+    def angle_for(self, move: Move) -> int:
         for angle in TURN_ANGLES[move.turns]:
-            if angle in rl.turn_angles:
+            if angle in self.rl.turn_angles:
                 return angle
         raise PlannerError(f"the profile allows no wrist roll for {move}")
 
-    def turn_steps(state: int, turner_arm: int, g: Grasp, move: Move) -> list[Step]:
+    def turn_steps(self, state: int, turner_arm: int, g: Grasp, move: Move) -> list[Step]:
         """The turner's trip to `g`, the turn, and its way home (the table decides if they exist)."""
-        angle = angle_for(move)
-        return (b.go_to(turner_arm, g, state) + [Step(turner_arm, "turn", g, angle, move.face)]
-                + b.release(turner_arm, g.rolled(angle)))
+        angle = self.angle_for(move)
+        return (self.b.go_to(turner_arm, g, state) + [Step(turner_arm, "turn", g, angle, move.face)]
+                + self.b.release(turner_arm, g.rolled(angle)))
 
-    turners: dict[tuple[int, int, int], Grasp | None] = {}
-    served: dict[tuple[int, int, int, int], bool] = {}
-
-    def turner_for(state: int, turner_arm: int, move: Move) -> Grasp | None:
+    def turner_for(self, state: int, turner_arm: int, move: Move) -> Grasp | None:
         """The first turner grasp (constraint 2) whose trip, turn and way home the table has."""
         key = (state, turner_arm, move.index)
-        if key not in turners:
-            n = normal_of(b.orientation(state), move.face)
-            turners[key] = next((g for g in GRASPS if rules.can_turn(g, n, rl)
-                                 and b.end_state(turn_steps(state, turner_arm, g, move), state) is not None), None)
-        return turners[key]
+        if key not in self._turners:
+            n = normal_of(self.b.orientation(state), move.face)
+            self._turners[key] = next(
+                (g for g in GRASPS if rules.can_turn(g, n, self.rl)
+                 and self.b.end_state(self.turn_steps(state, turner_arm, g, move), state) is not None), None)
+        return self._turners[key]
 
-    def serves(g: Grasp, move: Move, arm: int, state: int | None = None) -> bool:
-        key = (g.index, move.index, arm, b.orientation(state))
-        if key not in served:
+    def serves(self, g: Grasp, move: Move, arm: int, state: int) -> bool:
+        """Whether `arm` holding alone on `g` (in the orientation of `state`) lets the other arm turn
+        the move's face and go home."""
+        key = (g.index, move.index, arm, self.b.orientation(state))
+        if key not in self._served:
             held = None
             if rules.can_hold_for_turn(g, normal_of(key[3], move.face)):
-                held = b.holding(arm, g, state)
-            served[key] = held is not None and turner_for(held, 1 - arm, move) is not None
-        return served[key]
+                held = self.b.holding(arm, g, state)
+            self._served[key] = held is not None and self.turner_for(held, 1 - arm, move) is not None
+        return self._served[key]
 
-    def ready(move: Move) -> Callable[[int], bool]:
+    def ready(self, move: Move) -> Callable[[int], bool]:
         """Whether in a state the move's holder arm holds alone, on a grasp that serves the move in
         that state's orientation, and the other gripper is at home."""
-        arm = arm_of[move.face]
-        configs, n = table.configs, table.n_configs
+        configs, n = self.table.configs, self.table.n_configs
 
         def goal(s: int) -> bool:
+            arm = self.arm_for(move, s)
             pair = configs[s % n]
             held = pair[arm]
             if pair[1 - arm] != AWAY or status_mode(held) != CLOSED:
                 return False
-            return serves(GRASPS[status_grasp(held)], move, arm, s)
+            return self.serves(GRASPS[status_grasp(held)], move, arm, s)
         return goal
 
-    def served_ahead(i: int, s: int) -> int:
+    def served_ahead(self, i: int, s: int) -> int:
         """How many of the moves after the i-th can be turned in the orientation of state s, one
         after the other, before one needs a change of orientation."""
         count = 0
-        for m in moves[i + 1:]:
-            arm = arm_of[m.face]
-            if not any(serves(g, m, arm, s) for g in holders[arm]):
+        for m in self.moves[i + 1:]:
+            arm = self.arm_for(m, s)
+            if not any(self.serves(g, m, arm, s) for g in self.holders[arm]):
                 break
             count += 1
         return count
 
-    for i, move in enumerate(moves):
-        holder_arm = arm_of[move.face]
-        candidates = [g for g in holders[holder_arm] if serves(g, move, holder_arm)]
+    def programme(self, b: _Builder, i: int) -> list[Step] | None:
+        """The paper's programme (stay, regrasp, hand over) that brings the i-th move's holder arm
+        onto one of its grasps serving the move, from where `b` is; None if the table has none."""
+        move = self.moves[i]
+        holder_arm = self.arm_for(move, b.state)
+        candidates = [g for g in self.holders[holder_arm] if self.serves(g, move, holder_arm, b.state)]
         # prefer the grasp that also serves the most of the following turns of this holder
         upcoming = []
-        for m in moves[i + 1:]:
-            if arm_of[m.face] != holder_arm:
+        for m in self.moves[i + 1:]:
+            if self.arm_for(m, b.state) != holder_arm:
                 break
             upcoming.append(m)
 
-        def lookahead(g: Grasp) -> int:
+        def lookahead_count(g: Grasp) -> int:
             count = 0
             for m in upcoming:
-                if not serves(g, m, holder_arm):
+                if not self.serves(g, m, holder_arm, b.state):
                     break
                 count += 1
             return count
 
-        steps = _paper_programme(b, profile, holders, holder_arm, sorted(candidates, key=lookahead, reverse=True))
-        if steps is None:
-            # the paper's handoff and regrasp cannot bring a serving grasp here (the face lies where
-            # no turner reaches it, or the table lacks a step): the cheapest way the table has
-            steps = b.cheapest_way(ready(move), rank=lambda s: served_ahead(i, s), slack_s=REORIENT_SLACK_S)
-            if steps is None:
-                raise PlannerError(f"the robot's table offers no way to turn {move.face} from "
-                                   f"[{table.describe(b.state)}]")
-        b.do(steps)
-        turner = turner_for(b.state, 1 - holder_arm, move)
-        assert turner is not None
-        b.do(turn_steps(b.state, 1 - holder_arm, turner, move))   # constraint 1: back home after the turn
+        return _paper_programme(b, self.profile, self.holders, holder_arm,
+                                sorted(candidates, key=lookahead_count, reverse=True))
 
-    facelets = cube.facelets if cube is not None else None
-    return Plan(planner="fsm", robot=profile.name, turns=tuple(str(m) for m in moves),
-                actions=tuple(b.actions), scramble=scramble, facelets=facelets)
+    def advance(self, b: _Builder, i: int, lookahead: bool) -> None:
+        """Turn the i-th move from where `b` is, and send the turner home.
+
+        The paper's programme where the table has it. Where it has none (the face lies where no
+        turner reaches it, or the table lacks a step), a way found by search: with `lookahead` the
+        best of `detour`, without it the cheapest way to an orientation that serves the most of
+        the following moves. With `lookahead` the move before one the programme cannot serve is
+        a detour too, so that the way to the next orientation may start a move early (a
+        reorientation that takes the place of a handoff, a holder left on a grasp that reorients)."""
+        move = self.moves[i]
+        steps = self.programme(b, i)
+        if lookahead and (steps is None or self.forced_next(b, i, steps)):
+            steps = self.detour(b, i, steps)
+        elif steps is None:
+            steps = b.cheapest_way(self.ready(move), rank=lambda s: self.served_ahead(i, s),
+                                   slack_s=REORIENT_SLACK_S)
+        if steps is None:
+            raise PlannerError(f"the robot's table offers no way to turn {move.face} from "
+                               f"[{self.table.describe(b.state)}]")
+        b.do(steps)
+        self.turn(b, i)
+
+    def forced_next(self, b: _Builder, i: int, steps: list[Step]) -> bool:
+        """Whether after these steps and the i-th move the paper's programme cannot serve the next."""
+        if i + 1 >= len(self.moves):
+            return False
+        trial = b.fork()
+        trial.do(steps)
+        self.turn(trial, i)
+        return self.programme(trial, i + 1) is None
+
+    def turn(self, b: _Builder, i: int) -> None:
+        """The i-th move's turn from a state ready for it, and the turner's way home (constraint 1)."""
+        move = self.moves[i]
+        holder_arm = self.arm_for(move, b.state)
+        turner = self.turner_for(b.state, 1 - holder_arm, move)
+        assert turner is not None
+        b.do(self.turn_steps(b.state, 1 - holder_arm, turner, move))
+
+    def detour(self, b: _Builder, i: int, programme: list[Step] | None = None) -> list[Step] | None:
+        """Of the paper's `programme` (when there is one) and the ways within `DETOUR_SLACK_S` of the
+        cheapest to a state ready for the i-th move, the one after which the FSM turns the rest of
+        the sequence in the fewest motions, then the least time (each candidate played out to the
+        end, later detours without this lookahead); None if there is none."""
+        best: tuple[tuple[float, float], list[Step]] | None = None
+        ways = b.ways(self.ready(self.moves[i]), slack_s=DETOUR_SLACK_S)
+        for way in ([programme] if programme is not None else []) + ways:
+            trial = b.fork()
+            trial.do(way)
+            self.turn(trial, i)
+            motions, seconds = self.rest(trial.state, i + 1)
+            score = (count_motions(trial.actions) + motions,
+                     round(sum(a.duration_s for a in trial.actions) + seconds, 6))
+            if best is None or score < best[0]:
+                best = (score, way)
+        return None if best is None else best[1]
+
+    def rest(self, state: int, i: int) -> tuple[float, float]:
+        """(motions, seconds) the FSM without lookahead takes for the moves from the i-th on, from
+        `state` (a sole holder, the other gripper at home); infinite where it finds no way. Memoised:
+        a move's programme ends with the turner at home, so the counts of consecutive moves add up."""
+        walked: list[tuple[tuple[int, int], tuple[int, float]]] = []
+        tail = (0.0, 0.0)
+        while i < len(self.moves):
+            known = self._rest.get((state, i))
+            if known is not None:
+                tail = known
+                break
+            trial = self.b.fork(state)
+            try:
+                self.advance(trial, i, lookahead=False)
+            except PlannerError:
+                tail = self._rest[(state, i)] = (math.inf, math.inf)
+                break
+            walked.append(((state, i), (count_motions(trial.actions), sum(a.duration_s for a in trial.actions))))
+            state, i = trial.state, i + 1
+        for key, (motions, seconds) in reversed(walked):
+            tail = self._rest[key] = (tail[0] + motions, tail[1] + seconds)
+        return tail
 
 
 def _sole_holds(profile, holders, arm: int) -> list[Grasp]:
