@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import heapq
+import math
 from typing import Callable, NamedTuple
 
 from rubikbot.motion.compiler import K_APPROACH, K_PRETOUCH, K_TURN, Edge, TransitionTable
@@ -89,3 +90,30 @@ def ways_within(table: TransitionTable, start: int, goal: Callable[[int], bool],
     accepted, back = _search(table, start, goal, pretouch_s=pretouch_s, slack_s=slack_s, max_states=max_states,
                              leave_start=False, first_only=False)
     return [_way(start, s, cost, back) for cost, s in accepted]
+
+
+def unturnable_directions(table: TransitionTable) -> frozenset[int]:
+    """The world directions (indices of `orientation.DIRECTIONS`) where the table turns no face: a
+    face lying there must be brought elsewhere by a reorientation before it can be turned."""
+    c = table.columns
+    turned = {c.direction[e] for e in range(table.n_edges) if c.kind[e] == K_TURN}
+    return frozenset(d for d in range(6) if d not in turned)
+
+
+def fewest_reorientations(table: TransitionTable, moves, orientation: int | None = None) -> float:
+    """A lower bound on the reorientations any plan on `table` needs for `moves` (`Move`s) from
+    `orientation` (default: the table's start): the fewest changes of orientation, each to any of
+    the 24, such that no move's face lies where the table turns none when it is turned. (A dynamic
+    programme over the orientations; one reorientation turns the cube about one axis, so real plans
+    may need more.) Infinite if a move's face cannot be turned in any orientation."""
+    from rubikbot.motion.orientation import N_ORIENTATIONS, normal_of
+
+    dead = unturnable_directions(table)
+    start = table.split(table.start_state)[0] if orientation is None else orientation
+    fewest = [0 if o == start else 1 for o in range(N_ORIENTATIONS)]
+    for move in moves:
+        floor = min(fewest)
+        # stay where the face can be turned, or change once (from the cheapest) to such an orientation
+        fewest = [min(f, floor + 1) if normal_of(o, move.face) not in dead else math.inf
+                  for o, f in enumerate(fewest)]
+    return min(fewest)

@@ -6,11 +6,15 @@ Constraints 1-4 of the paper, exactly:
    turns one face gripping it at its centre (depth 1, span C) and rolling its wrist;
 3. the cube keeps its orientation with respect to the holder (no reorientation) — unless the table
    cannot turn a face where it lies: a robot whose arms cannot reach a face in the working pose (the
-   real PR2 cannot grip the face pointing away from it, docs/kinematics.md) first takes the cheapest
-   way, in the table, to an orientation where it can (a sole holder's reorientation, with any
-   handoffs it needs);
+   real PR2 cannot grip the face pointing away from it, docs/kinematics.md) takes a way, in the
+   table, to an orientation where it can (a sole holder's reorientation, with the handoffs or
+   regrasps it needs). Of the ways, the FSM takes the one after which it turns the rest of the
+   given sequence in the fewest motions, then the least time, each candidate played out to the
+   end; the way may start one move early, where the move before the unturnable one can be turned
+   after it (`_Fsm.detour`);
 4. the faces listed under `fsm.left.faces` (F, B, R for the PR2) are turned while the left gripper
-   holds, the others (U, D, L) while the right holds.
+   holds, the others (U, D, L) while the right holds; after a reorientation, the face lying where
+   one of them lay in the start orientation takes its place.
 A handoff (the free gripper takes the cube on a holder grasp, the other lets go and goes home) is
 inserted when the next face belongs to the other arm; a regrasp (the free gripper holds the cube for a
 moment while the holder moves to another of its grasp points) when the holder's current grasp does not
@@ -24,7 +28,7 @@ checks it again.
 from __future__ import annotations
 
 import math
-
+import weakref
 from typing import Callable, Iterable, NamedTuple
 
 from rubikbot.cube import Cube, Move, MoveLike, parse_moves
@@ -35,7 +39,7 @@ from rubikbot.motion.grasps import GRASPS, Grasp
 from rubikbot.motion.orientation import FACE_AT, normal_of
 from rubikbot.motion.plan import GRIPPERS, Action, Plan, count_motions
 from rubikbot.motion.planners import PlannerError
-from rubikbot.motion.reach import cheapest_way, ways_within
+from rubikbot.motion.reach import ways_within
 
 
 OPTIONS = frozenset({"max_length", "timeout"})
@@ -48,6 +52,26 @@ way for an orientation that serves more of the following turns."""
 DETOUR_SLACK_S = 12.0
 """Where the paper's programme does not fit the table, the ways at most this much dearer than the
 cheapest are each played out to the end of the sequence (`_Fsm.detour`)."""
+SEARCHES_KEPT = 20_000
+"""How many searches for ways to a move's ready states the planner keeps per table (then it starts
+afresh)."""
+
+
+class _TableSearches:
+    """What the FSM derives from one table and keeps for every plan on it: the sole holder of each
+    configuration, and the ways found from a state to the states ready for a move."""
+
+    def __init__(self, table: TransitionTable) -> None:
+        self.sole: list[tuple[int, Grasp] | None] = [None] * table.n_configs
+        """Per configuration: (arm, grasp) where one gripper holds closed and the other is at home."""
+        for c, pair in enumerate(table.configs):
+            for arm in (0, 1):
+                if pair[1 - arm] == AWAY and status_mode(pair[arm]) == CLOSED:
+                    self.sole[c] = (arm, GRASPS[status_grasp(pair[arm])])
+        self.ways: dict[tuple, tuple[tuple[int, tuple[int, ...]], ...]] = {}
+
+
+_SEARCHES: "weakref.WeakKeyDictionary[TransitionTable, _TableSearches]" = weakref.WeakKeyDictionary()
 
 
 class Step(NamedTuple):
@@ -126,20 +150,15 @@ class _Builder:
         trial.state = self.state if state is None else state
         return trial
 
-    def ways(self, goal: Callable[[int], bool], slack_s: float) -> list[list[Step]]:
-        """The steps of every way without a face turn to a state `goal` accepts, at most `slack_s`
-        dearer than the cheapest (`rubikbot.motion.reach.ways_within`), cheapest first."""
-        found = ways_within(self.table, self.state, goal, slack_s=slack_s,
-                            pretouch_s=self.table.pretouch_s if self.pretouch else 0.0)
-        return [[self._step(state, e.edge) for state, e in way.path] for way in found]
-
-    def cheapest_way(self, goal: Callable[[int], bool], rank: Callable[[int], int] | None = None,
-                     slack_s: float = 0.0) -> list[Step] | None:
-        """Steps without a face turn from the current state to a state `goal` accepts
-        (`rubikbot.motion.reach.cheapest_way`); None if no such state is reachable."""
-        way = cheapest_way(self.table, self.state, goal, pretouch_s=self.table.pretouch_s if self.pretouch else 0.0,
-                           rank=rank, slack_s=slack_s)
-        return None if way is None else [self._step(state, e.edge) for state, e in way.path]
+    def steps_of(self, edges: Iterable[int], state: int | None = None) -> list[Step]:
+        """The steps of configuration edges taken one after the other from `state` (default: the
+        current one)."""
+        state = self.state if state is None else state
+        steps = []
+        for e in edges:
+            steps.append(self._step(state, e))
+            state, _ = self.table.next_state(state, e)
+        return steps
 
     def _step(self, state: int, e: int) -> Step:
         a = self.table.action(state, e)
@@ -205,6 +224,10 @@ class _Fsm:
         self._turners: dict[tuple[int, int, int], Grasp | None] = {}
         self._served: dict[tuple[int, int, int, int], bool] = {}
         self._rest: dict[tuple[int, int], tuple[float, float]] = {}
+        searches = _SEARCHES.get(self.table)
+        if searches is None:
+            searches = _SEARCHES[self.table] = _TableSearches(self.table)
+        self.searches = searches
         self._arms: dict[tuple[int, str], int] = {}
 
     def arm_for(self, move: Move, state: int) -> int:
@@ -253,15 +276,15 @@ class _Fsm:
     def ready(self, move: Move) -> Callable[[int], bool]:
         """Whether in a state the move's holder arm holds alone, on a grasp that serves the move in
         that state's orientation, and the other gripper is at home."""
-        configs, n = self.table.configs, self.table.n_configs
+        n = self.table.n_configs
+        sole = self.searches.sole
 
         def goal(s: int) -> bool:
-            arm = self.arm_for(move, s)
-            pair = configs[s % n]
-            held = pair[arm]
-            if pair[1 - arm] != AWAY or status_mode(held) != CLOSED:
+            held = sole[s % n]
+            if held is None:
                 return False
-            return self.serves(GRASPS[status_grasp(held)], move, arm, s)
+            arm, grasp = held
+            return arm == self.arm_for(move, s) and self.serves(grasp, move, arm, s)
         return goal
 
     def served_ahead(self, i: int, s: int) -> int:
@@ -313,8 +336,11 @@ class _Fsm:
         if lookahead and (steps is None or self.forced_next(b, i, steps)):
             steps = self.detour(b, i, steps)
         elif steps is None:
-            steps = b.cheapest_way(self.ready(move), rank=lambda s: self.served_ahead(i, s),
-                                   slack_s=REORIENT_SLACK_S)
+            # the first way of those that serve the most following moves (max keeps the cheapest)
+            ways = self.ways(b.state, i, REORIENT_SLACK_S)
+            if ways:
+                end, edges = max(ways, key=lambda way: self.served_ahead(i, way[0]))
+                steps = b.steps_of(edges)
         if steps is None:
             raise PlannerError(f"the robot's table offers no way to turn {move.face} from "
                                f"[{self.table.describe(b.state)}]")
@@ -344,7 +370,7 @@ class _Fsm:
         the sequence in the fewest motions, then the least time (each candidate played out to the
         end, later detours without this lookahead); None if there is none."""
         best: tuple[tuple[float, float], list[Step]] | None = None
-        ways = b.ways(self.ready(self.moves[i]), slack_s=DETOUR_SLACK_S)
+        ways = [b.steps_of(edges) for _, edges in self.ways(b.state, i, DETOUR_SLACK_S)]
         for way in ([programme] if programme is not None else []) + ways:
             trial = b.fork()
             trial.do(way)
@@ -355,6 +381,22 @@ class _Fsm:
             if best is None or score < best[0]:
                 best = (score, way)
         return None if best is None else best[1]
+
+    def ways(self, state: int, i: int, slack_s: float) -> tuple[tuple[int, tuple[int, ...]], ...]:
+        """(end state, configuration edges) of the cheapest way without a face turn from `state` to
+        each state ready for the i-th move, at most `slack_s` dearer than the cheapest
+        (`rubikbot.motion.reach.ways_within`), cheapest first. Memoised per table: which states are
+        ready depends only on the table, the move and pre-touch, so plans share the searches."""
+        move = self.moves[i]
+        key = (state, move.index, slack_s, self.b.pretouch)
+        found = self.searches.ways.get(key)
+        if found is None:
+            if len(self.searches.ways) >= SEARCHES_KEPT:
+                self.searches.ways.clear()
+            ways = ways_within(self.table, state, self.ready(move), slack_s=slack_s,
+                               pretouch_s=self.table.pretouch_s if self.b.pretouch else 0.0)
+            found = self.searches.ways[key] = tuple((w.end, tuple(e.edge for _, e in w.path)) for w in ways)
+        return found
 
     def rest(self, state: int, i: int) -> tuple[float, float]:
         """(motions, seconds) the FSM without lookahead takes for the moves from the i-th on, from
