@@ -9,7 +9,9 @@ moves and estimated time, each normalised to 20 face turns.
 
 `--table validated` plans on the kinematically validated table (the shipped one for the PR2); the
 default is the rules table. Motions are also broken down into turns, reorientations and grasp changes
-(handoffs and regrasps), as `rubikbot.motion.plan.count_motions` counts them.
+(handoffs and regrasps), as `rubikbot.motion.plan.count_motions` counts them, and the reorientations
+set against the fewest any plan on the table needs for the same turns
+(`rubikbot.motion.reach.fewest_reorientations`: none on the rules table).
 
 The target: about 34 motions per 20 turns (29-39) and 7-8 minutes per 20 turns.
 """
@@ -50,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     from rubikbot.cube import Cube
     from rubikbot.motion import planners
     from rubikbot.motion.model import load_model
+    from rubikbot.motion.reach import fewest_reorientations
     from rubikbot.motion.validate import validate
     from rubikbot.solver import solve
 
@@ -71,10 +74,11 @@ def main(argv: list[str] | None = None) -> int:
             s = plan.summary
             per20 = 20.0 / max(1, s.turns)
             reorients = sum(a.kind == "reorient" for a in plan.actions)
+            forced = fewest_reorientations(model.table, turns)
             rows.append({"turns": s.turns, "motions": s.motions, "primitive_moves": s.primitive_moves,
                          "time_s": s.estimated_time_s, "motions_per20": s.motions * per20,
                          "primitive_per20": s.primitive_moves * per20, "minutes_per20": s.estimated_time_s * per20 / 60,
-                         "reorientations_per20": reorients * per20,
+                         "reorientations_per20": reorients * per20, "fewest_reorientations_per20": forced * per20,
                          "grasp_changes_per20": (s.motions - s.turns - reorients) * per20,
                          "by_kind": dict(s.by_kind)})
             advance()
@@ -93,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": f"{platform.machine()}, Python {platform.python_version()}",
         "turns": dist("turns"), "motions_per_20_turns": dist("motions_per20"),
         "reorientations_per_20_turns": dist("reorientations_per20"),
+        "fewest_reorientations_per_20_turns": dist("fewest_reorientations_per20"),
         "grasp_changes_per_20_turns": dist("grasp_changes_per20"),
         "primitive_moves_per_20_turns": dist("primitive_per20"), "minutes_per_20_turns": dist("minutes_per20"),
         "seconds_by_kind_per_20_turns": {k: round(v, 1) for k, v in sorted(kinds.items(), key=lambda kv: -kv[1])},
@@ -108,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     for label, key, paper in (("face turns per solution", "turns", ""),
                               ("motions", "motions_per_20_turns", "~34 (29-39)"),
                               ("  reorientations", "reorientations_per_20_turns", ""),
+                              ("    fewest possible", "fewest_reorientations_per_20_turns", ""),
                               ("  grasp changes", "grasp_changes_per_20_turns", ""),
                               ("primitive arm moves", "primitive_moves_per_20_turns", ""),
                               ("estimated minutes", "minutes_per_20_turns", "7-8")):

@@ -189,3 +189,45 @@ def test_fsm_reorients_for_a_face_no_turner_reaches(far_face_model, moves):
 def test_fsm_on_the_rules_table_never_reorients():
     cube, turns, scramble = scrambled(11)
     assert not any(a.kind == "reorient" for a in FSM(MODEL, cube, turns).actions)
+
+
+@pytest.fixture(scope="module")
+def validated_model():
+    return load_model(None, table="validated")
+
+
+def test_fewest_reorientations_counts_the_far_face():
+    from rubikbot.motion.reach import fewest_reorientations, unturnable_directions
+
+    table = load_model(None, table="validated").table
+    assert unturnable_directions(table) == {0}                 # +x: no PR2 wrist points back at it
+    assert unturnable_directions(MODEL.table) == frozenset()
+    assert fewest_reorientations(table, "R U F' L2 D") == 0    # B never turned: none needed
+    assert fewest_reorientations(table, "B") == 1
+    assert fewest_reorientations(table, "F B F' B2 R") == 1    # one orientation with neither at +x
+    assert fewest_reorientations(MODEL.table, "B F B") == 0
+
+
+def test_fsm_on_the_validated_table_reorients_about_as_little_as_the_far_face_forces(validated_model):
+    """On the PR2's validated table (no turn of the +x face) every plan is valid and needs at least
+    the reorientations the turns force; the FSM stays within one of that bound for one sequence in
+    three, needs none where no face is ever turned at +x and exactly one for a lone B."""
+    from rubikbot.motion.reach import fewest_reorientations
+
+    def reorientations(plan):
+        return sum(a.kind == "reorient" for a in plan.actions)
+
+    extra = 0
+    for seed in range(6):
+        cube, turns, scramble = scrambled(100 + seed, 18)
+        plan = FSM(validated_model, cube, turns, scramble=scramble)
+        validate(plan, validated_model, cube)
+        forced = fewest_reorientations(validated_model.table, turns)
+        assert reorientations(plan) >= forced
+        extra += reorientations(plan) - forced
+    assert extra <= 2
+    for turns, expected in (("R U F' L2 D R2 U' F", 0), ("B", 1), ("U B", 1)):
+        cube = Cube.solved().apply(invert_moves(turns.split()))
+        plan = FSM(validated_model, cube, turns)
+        validate(plan, validated_model, cube)
+        assert reorientations(plan) == expected, turns

@@ -101,17 +101,18 @@ def unturnable_directions(table: TransitionTable) -> frozenset[int]:
 
 
 def fewest_reorientations(table: TransitionTable, moves, orientation: int | None = None) -> float:
-    """A lower bound on the reorientations any plan on `table` needs for `moves` (`Move`s) from
+    """A lower bound on the reorientations any plan on `table` needs for `moves` (turns or their text) from
     `orientation` (default: the table's start): the fewest changes of orientation, each to any of
     the 24, such that no move's face lies where the table turns none when it is turned. (A dynamic
     programme over the orientations; one reorientation turns the cube about one axis, so real plans
     may need more.) Infinite if a move's face cannot be turned in any orientation."""
+    from rubikbot.cube import parse_moves
     from rubikbot.motion.orientation import N_ORIENTATIONS, normal_of
 
     dead = unturnable_directions(table)
     start = table.split(table.start_state)[0] if orientation is None else orientation
     fewest = [0 if o == start else 1 for o in range(N_ORIENTATIONS)]
-    for move in moves:
+    for move in parse_moves(moves):
         floor = min(fewest)
         # stay where the face can be turned, or change once (from the cheapest) to such an orientation
         fewest = [min(f, floor + 1) if normal_of(o, move.face) not in dead else math.inf
