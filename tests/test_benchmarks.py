@@ -15,7 +15,7 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 # script -> options that README.md and docs/*.md pass to it
 DOCUMENTED = {
     "solver_bench.py": ["--states", "--peer-states"],
-    "fsm_calibration.py": ["--no-pretouch"],
+    "fsm_calibration.py": ["--no-pretouch", "--table"],
     "joint_vs_fsm.py": ["--states", "--time-budget"],
     "joint_bounds.py": ["--joint"],
     "pretouch_calibration.py": ["--planners", "--workers"],

@@ -7,7 +7,8 @@ import heapq
 import math
 from typing import Callable, NamedTuple
 
-from rubikbot.motion.compiler import K_APPROACH, K_PRETOUCH, K_TURN, Edge, TransitionTable
+from rubikbot.motion.compiler import K_APPROACH, K_PRETOUCH, K_REORIENT, K_TURN, Edge, TransitionTable
+from rubikbot.motion.orientation import rotate
 
 
 class Way(NamedTuple):
@@ -20,12 +21,19 @@ class Way(NamedTuple):
 
 def _search(table: TransitionTable, start: int, goal: Callable[[int], bool], *, pretouch_s: float,
             slack_s: float, max_states: int | None, leave_start: bool, first_only: bool
-            ) -> tuple[list[tuple[float, int]], dict[int, tuple[int, Edge]]]:
+            ) -> tuple[list[tuple[float, int]], dict[int, tuple[int, int]]]:
     """Dijkstra from `start` with no face turn; the (cost, state) of every accepted state at most
     `slack_s` dearer than the cheapest one, in order of cost (only the first with `first_only`), and
-    the back pointers of the search. Accepted states are not expanded."""
+    the back pointers of the search (state -> previous state, configuration edge). Accepted states
+    are not expanded."""
+    n = table.n_configs
+    offsets = table.offsets
+    cols = table.columns
+    kinds, targets, durations, directions, angles = cols.kind, cols.target, cols.duration, cols.direction, cols.angle
+    inf = math.inf
+    rotated: dict[tuple[int, int], int] = {}      # (orientation, reorient edge) -> orientation after it
     best = {start: 0.0}
-    back: dict[int, tuple[int, Edge]] = {}
+    back: dict[int, tuple[int, int]] = {}         # state -> (previous state, configuration edge)
     heap = [(0.0, start)]
     accepted: list[tuple[float, int]] = []
     while heap:
@@ -41,22 +49,38 @@ def _search(table: TransitionTable, start: int, goal: Callable[[int], bool], *, 
             continue
         if max_states is not None and len(best) > max_states:
             break
-        for e in table.successors(s):
-            if e.kind == K_TURN or e.kind == K_PRETOUCH:
+        o, cfg = divmod(s, n)
+        for e in range(offsets[cfg], offsets[cfg + 1]):
+            kind = kinds[e]
+            if kind == K_TURN or kind == K_PRETOUCH:
                 continue
-            c = cost + e.duration + (pretouch_s if e.kind == K_APPROACH else 0.0)
-            if c < best.get(e.target, float("inf")):
-                best[e.target] = c
-                back[e.target] = (s, e)
-                heapq.heappush(heap, (c, e.target))
+            c = cost + durations[e] + (pretouch_s if kind == K_APPROACH else 0.0)
+            if kind == K_REORIENT:
+                turned = rotated.get((o, e))
+                if turned is None:
+                    turned = rotated[(o, e)] = rotate(o, directions[e], angles[e])
+                target = turned * n + targets[e]
+            else:
+                target = o * n + targets[e]
+            if c < best.get(target, inf):
+                best[target] = c
+                back[target] = (s, e)
+                heapq.heappush(heap, (c, target))
     return accepted, back
 
 
-def _way(start: int, end: int, cost: float, back: dict[int, tuple[int, Edge]]) -> Way:
+def _edge(table: TransitionTable, state: int, e: int) -> Edge:
+    """The `Edge` of configuration edge `e` taken from `state`."""
+    nxt, move = table.next_state(state, e)
+    kind, gripper, _, duration, _, _, _ = table.edge(e)
+    return Edge(kind, gripper, nxt, duration, move, e)
+
+
+def _way(table: TransitionTable, start: int, end: int, cost: float, back: dict[int, tuple[int, int]]) -> Way:
     s, path = end, []
     while s in back and s != start:
         prev, e = back[s]
-        path.append((prev, e))
+        path.append((prev, _edge(table, prev, e)))
         s = prev
     return Way(end, tuple(reversed(path)), cost)
 
@@ -80,7 +104,7 @@ def cheapest_way(table: TransitionTable, start: int, goal: Callable[[int], bool]
             r = rank(s)
             if r > top:
                 chosen, top = (cost, s), r
-    return _way(start, chosen[1], chosen[0], back)
+    return _way(table, start, chosen[1], chosen[0], back)
 
 
 def ways_within(table: TransitionTable, start: int, goal: Callable[[int], bool], *, slack_s: float,
@@ -89,7 +113,7 @@ def ways_within(table: TransitionTable, start: int, goal: Callable[[int], bool],
     dearer than the cheapest of them, cheapest first; empty if none is reached."""
     accepted, back = _search(table, start, goal, pretouch_s=pretouch_s, slack_s=slack_s, max_states=max_states,
                              leave_start=False, first_only=False)
-    return [_way(start, s, cost, back) for cost, s in accepted]
+    return [_way(table, start, s, cost, back) for cost, s in accepted]
 
 
 def unturnable_directions(table: TransitionTable) -> frozenset[int]:

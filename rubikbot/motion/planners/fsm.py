@@ -333,7 +333,7 @@ class _Fsm:
         reorientation that takes the place of a handoff, a holder left on a grasp that reorients)."""
         move = self.moves[i]
         steps = self.programme(b, i)
-        if lookahead and (steps is None or self.forced_next(b, i, steps)):
+        if lookahead and (steps is None or (steps and self.forced_next(b, i, steps))):
             steps = self.detour(b, i, steps)
         elif steps is None:
             # the first way of those that serve the most following moves (max keeps the cheapest)
