@@ -208,10 +208,13 @@ def test_fewest_reorientations_counts_the_far_face():
     assert fewest_reorientations(MODEL.table, "B F B") == 0
 
 
-def test_fsm_on_the_validated_table_reorients_about_as_little_as_the_far_face_forces(validated_model):
+@pytest.mark.parametrize("any_holder, most_extra", [(False, 6), (True, 2)])
+def test_fsm_on_the_validated_table_reorients_about_as_little_as_the_far_face_forces(validated_model, any_holder,
+                                                                                      most_extra):
     """On the PR2's validated table (no turn of the +x face) every plan is valid and needs at least
-    the reorientations the turns force; the FSM stays within one of that bound for one sequence in
-    three, needs none where no face is ever turned at +x and exactly one for a lone B."""
+    the reorientations the turns force. Over six sequences the FSM needs at most one more than that
+    bound per sequence on its holder grasps, at most two more in all when its ways may end on any
+    serving grasp; none where no face is ever turned at +x and exactly one for a lone B."""
     from rubikbot.motion.reach import fewest_reorientations
 
     def reorientations(plan):
@@ -220,14 +223,14 @@ def test_fsm_on_the_validated_table_reorients_about_as_little_as_the_far_face_fo
     extra = 0
     for seed in range(6):
         cube, turns, scramble = scrambled(100 + seed, 18)
-        plan = FSM(validated_model, cube, turns, scramble=scramble)
+        plan = FSM(validated_model, cube, turns, scramble=scramble, any_holder=any_holder)
         validate(plan, validated_model, cube)
         forced = fewest_reorientations(validated_model.table, turns)
         assert reorientations(plan) >= forced
         extra += reorientations(plan) - forced
-    assert extra <= 2
+    assert extra <= most_extra
     for turns, expected in (("R U F' L2 D R2 U' F", 0), ("B", 1), ("U B", 1)):
         cube = Cube.solved().apply(invert_moves(turns.split()))
-        plan = FSM(validated_model, cube, turns)
+        plan = FSM(validated_model, cube, turns, any_holder=any_holder)
         validate(plan, validated_model, cube)
         assert reorientations(plan) == expected, turns

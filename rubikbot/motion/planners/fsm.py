@@ -42,13 +42,14 @@ from rubikbot.motion.planners import PlannerError
 from rubikbot.motion.reach import ways_within
 
 
-OPTIONS = frozenset({"max_length", "timeout"})
+OPTIONS = frozenset({"max_length", "timeout", "any_holder"})
 """The keyword options `plan` takes beyond the common ones."""
 
 TURN_ANGLES = {1: (90,), 3: (-90,), 2: (180, -180)}
 REORIENT_SLACK_S = 6.0
-"""Where the fsm must change the cube's orientation, it may spend this much more than the cheapest
-way for an orientation that serves more of the following turns."""
+"""Where the fsm without lookahead (the rest of a sequence as `_Fsm.detour` plays it out) must change
+the cube's orientation, it may spend this much more than the cheapest way for an orientation that
+serves more of the following turns."""
 DETOUR_SLACK_S = 12.0
 """Where the paper's programme does not fit the table, the ways at most this much dearer than the
 cheapest are each played out to the end of the sequence (`_Fsm.detour`)."""
@@ -185,8 +186,13 @@ class _Builder:
 
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
-         timeout: float = 10.0) -> Plan:
-    """An FSM motion plan for `turns` (default: the solver's solution of `cube`)."""
+         timeout: float = 10.0, any_holder: bool = False) -> Plan:
+    """An FSM motion plan for `turns` (default: the solver's solution of `cube`).
+
+    Where the paper's programme does not fit the table, the ways found by search end with the
+    holder on one of its fsm holder grasps (the paper's Fig. 2 grasp points) whenever one does;
+    `any_holder` lets them end on any grasp that serves the turn (fewer motions on the validated
+    PR2 table, but grasps the error model drops the cube from more often: docs/motion.md)."""
     profile = model.profile
     if not profile.fsm:
         raise PlannerError(f"{profile.source}: the profile has no fsm section (holder arms and grasps)")
@@ -200,7 +206,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     b = _Builder(model.table, pretouch)
     if len([a for a in (0, 1) if status_mode(b.status(a)) == CLOSED]) != 1:
         raise PlannerError("the fsm planner starts from one gripper holding the cube and the other at home")
-    fsm = _Fsm(profile, b, moves)
+    fsm = _Fsm(profile, b, moves, paper_holders=not any_holder)
     for i in range(len(moves)):
         fsm.advance(b, i, lookahead=True)
     facelets = cube.facelets if cube is not None else None
@@ -212,7 +218,7 @@ class _Fsm:
     """The FSM's rules for one turn sequence over one table: which arm holds for a move, which
     grasps serve it, the programme that brings the cube to one of them, and the turn itself."""
 
-    def __init__(self, profile, b: _Builder, moves: list[Move]) -> None:
+    def __init__(self, profile, b: _Builder, moves: list[Move], paper_holders: bool = True) -> None:
         self.profile = profile
         self.table = b.table
         self.b = b                      # for the table queries that take an explicit state
@@ -221,6 +227,7 @@ class _Fsm:
         self.arm_of = {f: GRIPPERS.index(arm) for arm, spec in profile.fsm.items() for f in spec.faces}
         self.holders = {GRIPPERS.index(arm): [GRASPS[g] for g in spec.grasps] for arm, spec in profile.fsm.items()}
         self.start_orientation = b.orientation()
+        self.paper_holders = paper_holders
         self._turners: dict[tuple[int, int, int], Grasp | None] = {}
         self._served: dict[tuple[int, int, int, int], bool] = {}
         self._rest: dict[tuple[int, int], tuple[float, float]] = {}
@@ -338,6 +345,7 @@ class _Fsm:
         elif steps is None:
             # the first way of those that serve the most following moves (max keeps the cheapest)
             ways = self.ways(b.state, i, REORIENT_SLACK_S)
+            ways = self.prefer_holder_grasps(ways)
             if ways:
                 end, edges = max(ways, key=lambda way: self.served_ahead(i, way[0]))
                 steps = b.steps_of(edges)
@@ -370,7 +378,8 @@ class _Fsm:
         the sequence in the fewest motions, then the least time (each candidate played out to the
         end, later detours without this lookahead); None if there is none."""
         best: tuple[tuple[float, float], list[Step]] | None = None
-        ways = [b.steps_of(edges) for _, edges in self.ways(b.state, i, DETOUR_SLACK_S)]
+        found = self.ways(b.state, i, DETOUR_SLACK_S)
+        ways = [b.steps_of(edges) for _, edges in self.prefer_holder_grasps(found)]
         for way in ([programme] if programme is not None else []) + ways:
             trial = b.fork()
             trial.do(way)
@@ -381,6 +390,16 @@ class _Fsm:
             if best is None or score < best[0]:
                 best = (score, way)
         return None if best is None else best[1]
+
+    def prefer_holder_grasps(self, ways):
+        """Of (end state, edges) ways, those ending with the sole holder on one of its fsm holder
+        grasps if there are any and the plan keeps to them (`paper_holders`), else all."""
+        if not self.paper_holders:
+            return ways
+        sole, n = self.searches.sole, self.table.n_configs
+        kept = [way for way in ways if (held := sole[way[0] % n]) is not None
+                and held[1] in self.holders.get(held[0], ())]
+        return kept or ways
 
     def ways(self, state: int, i: int, slack_s: float) -> tuple[tuple[int, tuple[int, ...]], ...]:
         """(end state, configuration edges) of the cheapest way without a face turn from `state` to
