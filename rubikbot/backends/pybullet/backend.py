@@ -304,7 +304,6 @@ class PybulletBackend(Backend):
         table = self.model.table
         if not isinstance(table, ValidatedTable):
             return None
-
         return table.configuration(arm, status(CLOSED, grasp.index))
 
     def _build_hands(self) -> dict[str, _Hand]:
