@@ -23,7 +23,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from rubikbot.backends.pybullet import geometry as g
-from rubikbot.kinematics.ik import refine_within_limits
+from rubikbot.kinematics.ik import refine_within_limits, relative_quaternion
 
 
 @dataclass(frozen=True)
@@ -146,7 +146,11 @@ class KinematicModel:
         then the same from random configurations inside the limits. The first solution within tolerance and
         limits wins. Continuous joints are wrapped to the turn nearest the first seed."""
         p = self.p
-        target_q = g.quat_from_matrix(rotation)
+        # calculateInverseKinematics takes its target in the base's frame (as in rubikbot.kinematics.ik)
+        base_position, base_quaternion = p.getBasePositionAndOrientation(self.body)
+        base_rotation = g.matrix_from_quat(base_quaternion)
+        ik_position = (base_rotation.T @ (np.asarray(position, float) - np.array(base_position))).tolist()
+        ik_quaternion = relative_quaternion(base_quaternion, g.quat_from_matrix(rotation))
         cols = [self.position[j] for j in joints]
         damping = [0.01 if j in set(joints) else 1000.0 for j in self.movable]
         rng = rng or np.random.default_rng(0)
@@ -176,7 +180,7 @@ class KinematicModel:
                     return IkSolution(limits.wrap_near(near, reference), e_pos, e_rot, True)
             for _ in range(12):
                 self.set(joints, q)
-                sol = p.calculateInverseKinematics(self.body, link, list(map(float, position)), target_q,
+                sol = p.calculateInverseKinematics(self.body, link, ik_position, ik_quaternion,
                                                    jointDamping=damping, maxNumIterations=100,
                                                    residualThreshold=1e-7)
                 q = limits.wrap_near(np.array([sol[c] for c in cols]), reference)
