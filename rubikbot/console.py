@@ -96,10 +96,11 @@ def progress(description: str, total: int | None, enabled: bool | None = None) -
     on stderr at most once a minute (`ProgressLines`). `total=None` is work of unknown length (a
     pulsing bar on a terminal, nothing otherwise). Yields `advance(n=1)`.
     """
+    interactive = is_interactive()
     if enabled is None:
-        enabled = is_interactive()
-    if not enabled:
-        yield ProgressLines(description, total) if total else (lambda n=1: None)
+        enabled = interactive
+    if not enabled:  # no bar; lines only for a log (a bar turned off on a terminal stays silent there)
+        yield ProgressLines(description, total) if total and not interactive else (lambda n=1: None)
         return
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
