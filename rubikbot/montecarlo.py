@@ -110,6 +110,8 @@ class _WorkerCache(threading.local):
 PLANS_KEPT = 256
 """Plans a worker thread keeps (the most recently used): a study of thousands of cubes plans each
 once per cell and moves on."""
+READ_CUBE_SOLVE_S = 120.0
+"""Solver timeout for a cube read by inspection: a slow cube on a busy machine is not a failed trial."""
 
 
 _WORKER = _WorkerCache()
@@ -189,10 +191,15 @@ def _inspect_and_run(spec: TrialSpec, backend: Any, cube: Any, index: int, seed:
                       extras=MappingProxyType(extras)).to_dict()
 
     def make():
+        from rubikbot.solver import NoSolutionError, solve
+
+        read = Cube.from_facelets(facelets)
         try:
-            plan = planners.get(planner_name)(backend.model, Cube.from_facelets(facelets), None,
-                                              pretouch=pretouch)
-        except (ValueError, AssertionError) as exc:  # no plan, or the planner's own check failed
+            # the search's first solution, not one improved for 0.1 s of wall clock: the same turns
+            # whichever worker plans it and however loaded the machine (docs/pybullet.md)
+            turns = solve(read, max_length=20, timeout=READ_CUBE_SOLVE_S, improve=0.0).moves
+            plan = planners.get(planner_name)(backend.model, read, turns, pretouch=pretouch)
+        except (ValueError, AssertionError, NoSolutionError) as exc:  # no plan, or the planner's own check failed
             raise TrialError(f"trial {index}: planner {planner_name} on the inspected cube: {exc}") from None
         if spec.table == "validated":  # the arms execute the table's own joint trajectories
             from rubikbot.kinematics.table import attach_trajectories

@@ -348,10 +348,10 @@ def test_plans_valid_and_joint_not_worse(model, seed):
     cube = Cube.random(1000 + seed)
     seq = planners.get("sequential-optimal")(model, cube)
     validate(seq, model, cube)
-    joint = planners.get("joint")(model, cube, time_budget=1.0)
+    joint = planners.get("joint")(model, cube, seq.turns, time_budget=1.0)   # the same first solution
     validate(joint, model, cube)
     assert joint.summary.estimated_time_s <= seq.summary.estimated_time_s + 1e-6
-    fsm = planners.get("fsm")(model, cube)
+    fsm = planners.get("fsm")(model, cube, seq.turns)
     assert seq.summary.estimated_time_s <= fsm.summary.estimated_time_s
 
 
@@ -448,9 +448,12 @@ def test_cost_search_finds_priced_solutions(model, scramble):
 
 
 def test_joint_with_cost_guided_search_valid(model):
+    """Never slower than sequential-optimal on the same first solution (given as `turns`: the
+    solver's 0.1 s improvement window is timed, so on a loaded machine two `solve` calls may return
+    different first solutions)."""
     cube = Cube.random(2024)
     seq = planners.get("sequential-optimal")(model, cube)
-    joint = planners.get("joint")(model, cube, time_budget=1.0, cost_search_share=0.3)
+    joint = planners.get("joint")(model, cube, seq.turns, time_budget=1.0, cost_search_share=0.3)
     validate(joint, model, cube)
     assert joint.summary.estimated_time_s <= seq.summary.estimated_time_s + 1e-6
 

@@ -105,7 +105,7 @@ def test_the_exact_programmes_bound_never_cuts_the_optimum(model, moves, commute
 def test_joint_plans_replay_at_their_price_and_beat_sequential(model, seed):
     cube = Cube.random(seed)
     seq = planners.get("sequential-optimal")(model, cube)
-    joint = planners.get("joint")(model, cube, time_budget=0.5)
+    joint = planners.get("joint")(model, cube, seq.turns, time_budget=0.5)   # the same first solution
     validate(joint, model, cube)
     assert cube.apply(joint.turns).is_solved()
     assert joint.stats["joint_cost_s"] == pytest.approx(joint.summary.estimated_time_s, abs=0.01)

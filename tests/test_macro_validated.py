@@ -174,8 +174,8 @@ def test_quick_pricer_and_joint_planner_on_an_edited_table(edited_model):
     assert QuickPricer(mp, beam=10 ** 6, fan=10 ** 6).price(moves) == pytest.approx(exact, abs=1e-9)
     assert QuickPricer(mp, beam=2, fan=2).price(moves) >= exact - 1e-9
     cube = Cube.random(3)
-    joint = planners.get("joint")(edited_model, cube, time_budget=0.5)
     seq = planners.get("sequential-optimal")(edited_model, cube)
+    joint = planners.get("joint")(edited_model, cube, seq.turns, time_budget=0.5)   # the same first solution
     validate(joint, edited_model)
     validate(seq, edited_model)
     assert joint.summary.estimated_time_s <= seq.summary.estimated_time_s + 1e-6
