@@ -142,7 +142,7 @@ def test_belief_error_is_a_random_walk(model):
         for seed in range(300):
             world = ErrorWorld(model, None, np.random.default_rng(seed), {"left": HOLD, "right": None})
             for _ in range(k):
-                world._slip("turn", "left")
+                world.slip("turn", "left")
             finals.append(world.cube[:3] - world.belief[:3])
         spreads[k] = np.var(np.array(finals), axis=0).sum()
     slip = np.square(model.slip["turn"].position_mm).sum() + np.square(model.drift["turn"].position_mm).sum()

@@ -374,7 +374,7 @@ def test_balanced_labels_give_every_colour_nine_stickers():
     centres = np.array(vision.CENTRE_FACELETS)
     distance = rng.uniform(0, 10, (54, 6))
     distance[:, 0] *= 0.1                   # every sticker nearest to class 0
-    labels = vision._balanced_labels(distance, centres, np.ones(54, bool))
+    labels = vision.balanced_labels(distance, centres, np.ones(54, bool))
     assert np.bincount(labels, minlength=6).tolist() == [9] * 6
     assert labels[centres].tolist() == list(range(6))
 

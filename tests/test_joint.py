@@ -396,7 +396,7 @@ def test_macro_tables_cached_on_disk(model, tmp_path, monkeypatch):
     moves = [m.index for m in parse_moves("R U F' D2 L B2 U' R2 F")]
     built = MacroPlanner(model.table)
     a = built.schedule(moves, commute=True)
-    files = [p.name for p in cache.entries()]
+    files = [p.name for p in cache.entries() if p.name.startswith("macro-")]   # (alone, the motion table too)
     assert len(files) == 1 and files[0].startswith("macro-pr2-pt-") and built.cache_version() in files[0]
 
     def no_build(self):
@@ -405,12 +405,11 @@ def test_macro_tables_cached_on_disk(model, tmp_path, monkeypatch):
     monkeypatch.setattr(MacroPlanner, "_build_arrays", no_build)
     loaded = MacroPlanner(model.table)
     b = loaded.schedule(moves, commute=True)
-    assert loaded._store is not None and b.cost == pytest.approx(a.cost, abs=1e-9)
+    assert b.cost == pytest.approx(a.cost, abs=1e-9)
     assert [e.edge for e in b.edges()[0]] == [e.edge for e in a.edges()[0]]
-    for c in list(built._classes)[:5]:
-        assert loaded._class(c).dist == built._classes[c].dist
-        assert loaded._class(c).entries == built._classes[c].entries
-        assert loaded._class(c).parent == built._classes[c].parent
+    start = built.start_class()
+    for c in [start] + [ex.cls for ex in built.exits(start)][:5]:
+        assert loaded.entries(c) == built.entries(c)
     # another key (no pre-touch) is a different entry
     assert MacroPlanner(model.table, pretouch=False).cache_version() != built.cache_version()
 

@@ -30,7 +30,7 @@ def test_turner_fingertips_end_within_the_first_layer(worker):
     sc.place(q, sc.arm.gripper_closed)
     kin = worker.kin
     layer_top = kin.cube.position[2] - kin.cube_edge_m / 2 + kin.cube_edge_m / 3
-    tips = [proxy for link, proxy in sc.moving if "finger_tip" in sc._link_name(sc.arm.body, link)]
+    tips = [proxy for link, proxy in sc.moving if "finger_tip" in sc.link_name(sc.arm.body, link)]
     assert len(tips) == 2
     reach = max(sc.pb.getAABB(p, physicsClientId=sc.c)[1][2] for p in tips)
     assert reach <= layer_top + 0.003, (reach - layer_top) * 1000

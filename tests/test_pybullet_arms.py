@@ -220,7 +220,7 @@ def test_a_transit_follows_the_plans_joint_trajectory(model):
         from rubikbot.motion.grasps import Grasp
 
         hand.grasp = Grasp.parse(transit.grasp)
-        pos, frame = b._target_pose(hand)
+        pos, frame = b.target_pose(hand)
         goal = arm.ik(pos - frame[:, 0] * 0.05, frame).q
         mid = (start + goal) / 2
         mid[0] += 0.3

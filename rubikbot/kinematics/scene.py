@@ -85,7 +85,7 @@ class CollisionScene:
                 if proxy is not None:
                     self.static_proxies.append(proxy)
                     self._static_at[(body, link)] = proxy
-                    self._names.setdefault(self._link_name(body, link), []).append(proxy)
+                    self._names.setdefault(self.link_name(body, link), []).append(proxy)
         # the moving arm
         self.moving: list[tuple[int, int]] = []   # (link, proxy)
         for link in self.arm.links:
@@ -105,7 +105,7 @@ class CollisionScene:
                 if proxy is not None:
                     self.copy_of[proxy] = index
                     self._copy_links.setdefault(index, []).append(proxy)
-                    self._names.setdefault(self._link_name(self.other.body, link), []).append(proxy)
+                    self._names.setdefault(self.link_name(self.other.body, link), []).append(proxy)
         set_configuration(pb, self.other, self.other.home, self.c)
         self.n_copies = len(other_poses)
         width = max((len(v) for v in self._copy_links.values()), default=0)
@@ -204,7 +204,7 @@ class CollisionScene:
             if a in self._proxy_link and b in self._proxy_link:
                 pb.setCollisionFilterPair(a, b, -1, -1, 0, physicsClientId=c)
 
-    def _link_name(self, body: int, link: int) -> str:
+    def link_name(self, body: int, link: int) -> str:
         if link == -1:
             return self.pb.getBodyInfo(body, physicsClientId=self.c)[0].decode()
         return self.pb.getJointInfo(body, link, physicsClientId=self.c)[12].decode()
@@ -219,7 +219,7 @@ class CollisionScene:
             root = ET.parse(srdf).getroot()
         except (OSError, ET.ParseError) as exc:
             raise KinematicsError(f"{srdf}: cannot read the SRDF ({exc})") from None
-        moving = {self._link_name(self.arm.body, link): proxy for link, proxy in self.moving}
+        moving = {self.link_name(self.arm.body, link): proxy for link, proxy in self.moving}
         for pair in root.iter("disable_collisions"):
             a, b = pair.get("link1"), pair.get("link2")
             for x, y in ((a, b), (b, a)):

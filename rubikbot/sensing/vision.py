@@ -163,7 +163,7 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
             means, sigma = _class_stats(colours, labels, known, settings)
             f = colours * np.array([settings.lightness_weight, 1.0, 1.0])
             d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
-        labels = _balanced_labels(d, centres, known)
+        labels = balanced_labels(d, centres, known)
         # Each photo's gain: the median ratio of its stickers to their class's colour (linear RGB):
         # exposure freely, colour within ±max_cast_drift of the other photos (one room, one light).
         ref = np.array([np.median(y[known & (labels == c)], axis=0) for c in range(6)])
@@ -202,7 +202,7 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
     return _ColourModel(y, costs, d, unlike)
 
 
-def _balanced_labels(distance: np.ndarray, centres: np.ndarray, known: np.ndarray) -> np.ndarray:
+def balanced_labels(distance: np.ndarray, centres: np.ndarray, known: np.ndarray) -> np.ndarray:
     """Each sticker's class with every class given nine stickers, its centre among them, at the
     least total squared distance (an assignment problem: 54 stickers to 6 × 9 places). Nearest-class
     labels would let one wide class take stickers of its neighbours and widen further."""

@@ -122,7 +122,7 @@ class ErrorWorld:
     def holders(self) -> list[str]:
         return [n for n, g in self.grippers.items() if g.closed]
 
-    def _slip(self, event: str, holder: str) -> None:
+    def slip(self, event: str, holder: str) -> None:
         """A disturbance of the holder: its arm gives (holder and cube move together) and the cube
         slips in its pads (the cube moves relative to the holder). Both are unknown to the robot."""
         g = self.grippers[holder]
@@ -220,7 +220,7 @@ class ErrorWorld:
             if event is None:
                 event = "regrasp" if self._last_transfer == (keeper, name) else "handoff"
             self._last_transfer = (name, keeper)
-            self._slip(event, keeper)
+            self.slip(event, keeper)
         return self._check_hold(others[0])
 
     def turn(self, name: str, face: str, angle: int) -> str | None:
@@ -235,7 +235,7 @@ class ErrorWorld:
         g.grasp = _rolled(g.grasp, angle)
         holders = [h for h in self.holders() if h != name]
         if holders:
-            self._slip("turn", holders[0])
+            self.slip("turn", holders[0])
         return None
 
     def reorient(self, name: str, angle: int) -> str | None:
@@ -252,7 +252,7 @@ class ErrorWorld:
         self.cov = blk @ self.cov @ blk.T
         g.rotation = rot @ g.rotation
         g.grasp = _rolled(g.grasp, angle)
-        self._slip("reorient", name)
+        self.slip("reorient", name)
         return self._check_hold(name)
 
     # -- introspection for reports ------------------------------------------------------------------

@@ -354,7 +354,7 @@ class PybulletBackend(Backend):
         run = self._state()
         return run.belief[1] @ np.array(ROTATIONS[run.orientation], dtype=float).T
 
-    def _target_pose(self, hand: _Hand) -> tuple[np.ndarray, np.ndarray]:
+    def target_pose(self, hand: _Hand) -> tuple[np.ndarray, np.ndarray]:
         pos, frame = self._grasp_pose(hand.grasp, self._state().belief[0], self._belief_delta())
         if hand.half_turned:
             frame = frame @ HALF_TURN_ABOUT_H
@@ -433,8 +433,8 @@ class PybulletBackend(Backend):
                 else np.zeros(3)
             hand.half_turned = False
             if trajectory is not None:
-                hand.half_turned = hand.mount.ends_half_turned(trajectory, self._target_pose(hand)[1])
-            pos, frame = self._target_pose(hand)
+                hand.half_turned = hand.mount.ends_half_turned(trajectory, self.target_pose(hand)[1])
+            pos, frame = self.target_pose(hand)
             hand.mount.transit((pos - frame[:, 0] * STANDOFF, frame), action.duration_s, trajectory)
 
     def _set_fingers(self, hand: _Hand, opening: float) -> None:
@@ -494,7 +494,7 @@ class PybulletBackend(Backend):
     def _approach(self, hand: _Hand, duration: float, trajectory=None) -> None:
         if self.use_errors:
             hand.error = hand.error + self.errors.sample_approach(self._state().rng) / 1000.0
-        target, frame = self._target_pose(hand)
+        target, frame = self.target_pose(hand)
         pos, rot = hand.mount.path_start()
         self._move_linear(hand, pos, target, rot, frame, duration, trajectory)
 
