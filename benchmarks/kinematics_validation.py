@@ -60,7 +60,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             os.environ["RUBIKBOT_CACHE_DIR"] = tmp
             started = time.perf_counter()
-            validated_table(profile, workers=args.workers, progress=progress)
+            validated_table(profile, workers=args.workers, progress=progress, force=True)  # not the shipped file
             cold = time.perf_counter() - started
             src = cache.entry_path(cache_name(profile), validated_version(profile))
             if real is None:

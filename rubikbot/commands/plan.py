@@ -11,7 +11,7 @@ from rubikbot.params import planner_choice, seconds_type
 ROBOT_HELP = "Robot profile YAML (default: the bundled PR2 profile)."
 
 
-def _profile(robot: str | None):
+def checked_profile(robot: str | None):
     """The robot profile, every section checked: its error model and pre-touch sections too, so that
     `grasps` or `plan` on a new profile finds a bad key there now rather than a later `simulate`."""
     from rubikbot.motion.profile import ProfileError, load_profile
@@ -34,7 +34,7 @@ def _model(robot: str | None, table: str | None = "rules"):
     from rubikbot.motion.model import RobotModel
     from rubikbot.motion.profile import ProfileError
 
-    profile = _profile(robot)
+    profile = checked_profile(robot)
     if table_kind(profile, table) == "validated":
         return validated_model(profile)
     model = RobotModel(profile)
@@ -58,7 +58,7 @@ def grasps(robot: str | None, as_json: bool) -> None:
     from rubikbot.console import print_json, stdout_console
     from rubikbot.motion.rules import grasp_counts
 
-    profile = _profile(robot)
+    profile = checked_profile(robot)
     counts = grasp_counts(profile)
     if as_json:
         print_json(counts)

@@ -71,11 +71,11 @@ def validated_model(profile, workers: int = 1, force: bool = False):
 def robot(robot: str | None, as_json: bool) -> None:
     """Show the robot's kinematic model: URDF, arms (joints with limits, tool link, home), the cube's
     pose, and the validated table's counts once `rubikbot tables validate` has built it."""
-    from rubikbot.commands.plan import _profile
+    from rubikbot.commands.plan import checked_profile
     from rubikbot.console import print_json, stdout_console
     from rubikbot.kinematics.robot import KinematicsError
 
-    profile = _profile(robot)
+    profile = checked_profile(robot)
     if profile.kinematics is None:
         die(f"{profile.source}: the profile has no kinematics section (see docs/kinematics.md)")
     try:

@@ -88,10 +88,10 @@ def validate(robot: str | None, workers: int | None, force: bool, as_json: bool)
     """
     import os
 
-    from rubikbot.commands.plan import _profile
+    from rubikbot.commands.plan import checked_profile
     from rubikbot.commands.robot import validated_model
 
-    profile = _profile(robot)
+    profile = checked_profile(robot)
     if profile.kinematics is None:
         from rubikbot.console import die
 

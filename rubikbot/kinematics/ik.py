@@ -23,7 +23,7 @@ import numpy as np
 
 from rubikbot.backends.pybullet.geometry import matrix_from_quat
 from rubikbot.kinematics.poses import ToolPose
-from rubikbot.kinematics.robot import ArmHandle, LoadedRobot, _pybullet, set_configuration
+from rubikbot.kinematics.robot import ArmHandle, LoadedRobot, pybullet_module, set_configuration
 
 POSITION_TOLERANCE_M = 1e-4
 ANGLE_TOLERANCE_RAD = math.radians(0.05)
@@ -108,7 +108,7 @@ class ArmIK:
     """IK and FK of one arm of a loaded robot (the robot's joints are used as scratch space)."""
 
     def __init__(self, robot: LoadedRobot, arm: str) -> None:
-        self.pb = _pybullet()
+        self.pb = pybullet_module()
         self.c = robot.client
         self.arm: ArmHandle = robot.arm(arm)
         pb, body = self.pb, self.arm.body

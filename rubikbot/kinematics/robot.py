@@ -72,7 +72,7 @@ def quiet_native_output():
     return quiet_stdout((1, 2))
 
 
-def _pybullet():
+def pybullet_module():
     """The pybullet module, imported quietly (its import prints a build line on C stdout)."""
     with quiet_native_output():
         import pybullet
@@ -82,7 +82,7 @@ def _pybullet():
 
 def connect() -> int:
     """A new pybullet DIRECT client."""
-    pb = _pybullet()
+    pb = pybullet_module()
 
     with quiet_native_output():
         return pb.connect(pb.DIRECT)
@@ -193,7 +193,7 @@ def set_gripper(pb, arm: ArmHandle, value: float, client: int) -> None:
 
 def load_robot(kinematics: Kinematics, client: int | None = None) -> LoadedRobot:
     """Load the profile's robot and the cube into `client` (a new DIRECT client if None)."""
-    pb = _pybullet()
+    pb = pybullet_module()
 
     if client is None:
         client = connect()

@@ -27,7 +27,7 @@ from typing import Sequence
 
 import numpy as np
 
-from rubikbot.kinematics.robot import LoadedRobot, _pybullet, set_configuration, set_gripper
+from rubikbot.kinematics.robot import LoadedRobot, pybullet_module, set_configuration, set_gripper
 
 STATIC, MOVING, CUBE, COPY = 1, 2, 4, 8
 """Collision filter groups: what each proxy is (a body link, the moving arm, the cube, another arm pose)."""
@@ -53,7 +53,7 @@ class CollisionScene:
 
     def __init__(self, robot: LoadedRobot, arm: str, other_poses: Sequence[tuple[Sequence[float], float]] = (),
                  clearance: float | None = None) -> None:
-        pb = self.pb = _pybullet()
+        pb = self.pb = pybullet_module()
         self.robot = robot
         self.c = robot.client
         self.arm = robot.arm(arm)

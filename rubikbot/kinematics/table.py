@@ -157,9 +157,9 @@ def cube_pose(profile: Profile) -> CubePose | None:
     kin = profile.kinematics
     if kin is None:
         return None
-    from rubikbot.kinematics.robot import _pybullet
+    from rubikbot.kinematics.robot import pybullet_module
 
-    pb = _pybullet()
+    pb = pybullet_module()
     base = kin.base if kin.urdf is not None else (kin.arms[0].base or kin.base)
     inv = pb.invertTransform(base.position, base.quaternion)
     pos, orn = pb.multiplyTransforms(inv[0], inv[1], kin.cube.position, kin.cube.quaternion)
