@@ -65,7 +65,7 @@ def entry_path(name: str, version: str) -> Path:
     return cache_dir() / f"{name}-{version}.tables"
 
 
-def _checksum(arrays: Mapping[str, np.ndarray]) -> str:
+def checksum(arrays: Mapping[str, np.ndarray]) -> str:
     """SHA-256 (hex) over the names, dtypes and shapes and every byte of the arrays in order: any
     truncation, changed byte, or bytes moved within or between arrays alters it."""
     layout = repr([(k, str(arrays[k].dtype), arrays[k].shape) for k in sorted(arrays)]).encode()
@@ -102,7 +102,7 @@ def _encode(arrays: Mapping[str, np.ndarray]) -> tuple[bytes, list[np.ndarray]]:
                         "offset": offset, "nbytes": arr.nbytes})
         blobs.append(arr)
         offset += (arr.nbytes + 7) // 8 * 8
-    header = json.dumps({"arrays": entries, "checksum": _checksum(arrays), "size": offset}).encode()
+    header = json.dumps({"arrays": entries, "checksum": checksum(arrays), "size": offset}).encode()
     header += b" " * (-(len(MAGIC) + 8 + len(header)) % 8)
     return MAGIC + len(header).to_bytes(8, "little") + header, blobs
 
@@ -168,7 +168,7 @@ def read_file(path: Path, prepare: Callable[[Arrays], T] | None = None) -> T | A
     except Exception as exc:  # truncated file, bad header, ...
         raise DamagedEntry(exc) from None
     with ThreadPoolExecutor(max_workers=1) as pool:
-        digest = pool.submit(_checksum, arrays)
+        digest = pool.submit(checksum, arrays)
         try:
             result = arrays if prepare is None else prepare(arrays)
         finally:

@@ -138,3 +138,21 @@ def test_a_continuous_wrist_winds_beyond_its_sampling_bounds(pr2_table):
     wound = table.trajectory(e, roll_offset=upper + 2 * math.pi)
     assert np.array(wound.positions)[:, -1] == pytest.approx(np.array(base.positions)[:, -1] + upper + 2 * math.pi)
     assert np.array(wound.positions)[:, :-1] == pytest.approx(np.array(base.positions)[:, :-1])
+
+
+def test_a_table_validated_anew_gets_caches_of_its_own():
+    """The derived caches (macro classes, inspection tours) are keyed by the table's `version`, which
+    follows its contents: a table validated again under the same key with other results (a changed
+    validator) must not load classes built from the shipped one (it did: every sequential-optimal
+    plan then failed its replay)."""
+    from rubikbot import cache
+    from rubikbot.kinematics.table import ValidatedTable, shipped_path
+
+    profile = load_profile(None)
+    arrays = dict(cache.read_file(shipped_path(profile)))
+    same = ValidatedTable(profile, dict(arrays))
+    assert ValidatedTable(profile, arrays).version == same.version
+    edited = np.array(arrays["duration"])
+    edited[0] += 0.1
+    arrays["duration"] = edited
+    assert ValidatedTable(profile, arrays).version != same.version

@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from rubikbot.cache import checksum
 from rubikbot.motion.compiler import TransitionTable
 from rubikbot.motion.plan import CubePose, Plan, Trajectory
 from rubikbot.motion.profile import ARMS, Profile
@@ -41,12 +42,16 @@ class ValidatedTable(TransitionTable):
         self._t_progress = arrays["traj_progress"]
         self.joint_limits = arrays["joint_limits"]
         self.continuous_roll = [bool(v) for v in arrays["continuous_roll"]]
+        self._content = checksum(arrays)[:12]
 
     @property
     def version(self) -> str:
+        """The validation's key and a hash of what it kept: caches derived from the table (macro
+        classes, inspection tours) follow its contents, so a table validated anew (or by an edited
+        validator) under the same key never meets classes built from another."""
         from rubikbot.kinematics.validate import validated_version
 
-        return "validated-" + validated_version(self.profile)
+        return f"validated-{validated_version(self.profile)}-{self._content}"
 
     def configuration(self, arm: str, gripper_status: int) -> np.ndarray | None:
         """The arm's joint configuration the table stores for a gripper status (None: not valid)."""
