@@ -248,6 +248,26 @@ def test_rrt_connect_goes_around_an_obstacle():
     assert np.allclose(path[0], [-1, 0]) and np.allclose(path[-1], [1, 0])
 
 
+def test_rrt_connect_depends_on_its_inputs_not_on_the_clock():
+    """The search's budget counts collision checks: a slower checker (a loaded machine) gives the
+    same path, and a budget too small to get round the wall gives none."""
+    import time
+
+    from rubikbot.kinematics.planning import rrt_connect
+
+    def free(q):
+        return not (abs(q[0]) < 0.3 and q[1] < 0.8)
+
+    def slow(q):
+        time.sleep(2e-5)
+        return free(q)
+
+    fast_path = rrt_connect([-1, 0], [1, 0], [-2, -2], [2, 2], free, seed=7)
+    slow_path = rrt_connect([-1, 0], [1, 0], [-2, -2], [2, 2], slow, seed=7)
+    assert fast_path is not None and np.array_equal(np.array(fast_path), np.array(slow_path))
+    assert rrt_connect([-1, 0], [1, 0], [-2, -2], [2, 2], free, seed=7, max_checks=3) is None
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.lists(st.floats(-3, 3), min_size=3, max_size=3), min_size=2, max_size=6),
        st.floats(0.1, 1.0), st.floats(0.5, 5.0))

@@ -19,7 +19,12 @@ from rubikbot.extras import require
 
 CHECK_STEP_RAD = 0.01
 """Largest joint change between two collision checks along a path."""
-PLAN_TIMEOUT_S = 2.0
+RRT_MAX_CHECKS = 100_000
+"""Collision checks one RRT-Connect search (and its OMPL simplification) may make: the budget is
+counted, not timed, so that a validation gives the same table however loaded the machine is (a 2 s
+timeout lost 180 transits to a machine at load 6-8)."""
+RRT_WALL_CAP_S = 60.0
+"""A safety cap on one search's wall time, far above what RRT_MAX_CHECKS takes."""
 SAMPLE_PERIOD_S = 0.1
 """Trajectory samples are at most this far apart in time (plus every path corner)."""
 
@@ -63,9 +68,11 @@ def shortcut(path: list[np.ndarray], free: Callable[[np.ndarray], bool], rng: np
 
 
 def rrt_connect(start: Sequence[float], goal: Sequence[float], lower: Sequence[float], upper: Sequence[float],
-                free: Callable[[np.ndarray], bool], seed: int, timeout_s: float = PLAN_TIMEOUT_S) -> list[np.ndarray] | None:
-    """A collision-free joint path from start to goal by OMPL's RRT-Connect (None if none in time),
-    simplified by OMPL and then shortcut."""
+                free: Callable[[np.ndarray], bool], seed: int,
+                max_checks: int = RRT_MAX_CHECKS) -> list[np.ndarray] | None:
+    """A collision-free joint path from start to goal by OMPL's RRT-Connect (None if none within
+    `max_checks` collision checks), simplified by OMPL and then shortcut. The result depends on the
+    inputs and `seed` alone."""
     ob, og, ou = ompl_modules()
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     ou.RNG.setSeed(max(1, seed))
@@ -78,8 +85,16 @@ def rrt_connect(start: Sequence[float], goal: Sequence[float], lower: Sequence[f
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)
 
+    checks = 0
+
     def valid(state) -> bool:
+        nonlocal checks
+        checks += 1
         return free(np.array([state[i] for i in range(n)]))
+
+    def budget(limit: int):
+        return ob.plannerOrTerminationCondition(ob.PlannerTerminationCondition(lambda: checks >= limit),
+                                                ob.timedPlannerTerminationCondition(RRT_WALL_CAP_S))
 
     setup.setStateValidityChecker(valid)
     info = setup.getSpaceInformation()
@@ -90,10 +105,10 @@ def rrt_connect(start: Sequence[float], goal: Sequence[float], lower: Sequence[f
         b[i] = float(goal[i])
     setup.setStartAndGoalStates(a, b)
     setup.setPlanner(og.RRTConnect(info))
-    solved = setup.solve(timeout_s)
+    solved = setup.solve(budget(max_checks))
     path = None
     if solved and setup.haveExactSolutionPath():
-        setup.simplifySolution(0.5)
+        setup.simplifySolution(budget(checks + max_checks // 4))
         result = setup.getSolutionPath()
         path = [np.array([result.getState(k)[i] for i in range(n)]) for k in range(result.getStateCount())]
     del setup, info, space, bounds, a, b

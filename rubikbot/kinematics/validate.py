@@ -40,7 +40,7 @@ import numpy as np
 from rubikbot.motion.grasps import GRASPS, N_GRASPS, Grasp
 from rubikbot.motion.profile import ARMS, Arm, Profile, load_profile
 
-VALIDATOR_VERSION = 4
+VALIDATOR_VERSION = 5
 IK_SEEDS = 24
 """Random IK seeds per grasp beside the home configuration and the heading's first solution."""
 REASONS = ("kept", "no_ik", "collision", "no_path")
