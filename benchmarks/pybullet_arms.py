@@ -102,9 +102,12 @@ def _errors_trial(robot: str | None, pretouch: bool, s: int, turns: int, planner
     t0 = time.perf_counter()
     report = b.run(plan, cube, seed=s)
     e = report.extras
+    ending = None
+    if report.solved is False:   # what the cube looked like: the facelets, or why there were none
+        ending = e.get("final_state_problem") or e.get("final_facelets")
     return (s, report.turns_completed, None if report.success else report.failure_cause,
             time.perf_counter() - t0, e.get("arm_tracking_error_mm"), e.get("holding_compliance_mm"),
-            e.get("slip_in_pads"))
+            e.get("slip_in_pads"), report.failure_step, ending)
 
 
 def errors(args) -> None:
@@ -123,10 +126,12 @@ def errors(args) -> None:
         else:
             pool = ProcessPoolExecutor(max_workers=args.workers)
             results = pool.map(_errors_trial, *zip(*jobs))
-        for s, k, cause, wall, tracking, holding, slip in results:
+        for s, k, cause, wall, tracking, holding, slip, step, ending in results:
             rows.append((s, k, cause.split(":")[0] if cause else None))
-            print(f"pretouch={pretouch} trial {s}: {k}/{args.turns} turns, {cause or 'success'}, wall {wall:.0f} s, "
-                  f"tracking {tracking}, holding {holding}, slip {slip}", flush=True)
+            print(f"pretouch={pretouch} trial {s}: {k}/{args.turns} turns, {cause or 'success'}"
+                  f"{'' if step is None else f' at step {step}'}, wall {wall:.0f} s, "
+                  f"tracking {tracking}, holding {holding}, slip {slip}"
+                  f"{'' if ending is None else f', cube at the end: {ending}'}", flush=True)
         d_done, d_ok, d_n = [], 0, 0
         for s in range(args.trials):
             cube, plan = _errors_plan(model, pretouch, s, args.turns, args.planner)
