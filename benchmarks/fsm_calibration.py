@@ -5,14 +5,15 @@ Paper (§II): "Executing 20 cube rotations requires approximately 34 motions ove
 20 moves, plan with the FSM and print the distribution (median, p10, p90) of motions, primitive arm
 moves and estimated time, each normalised to 20 face turns.
 
-    python benchmarks/fsm_calibration.py [--n 100] [--robot FILE] [--table rules|validated] [--any-holder] [--no-pretouch] [--json]
+    python benchmarks/fsm_calibration.py [--n 100] [--robot FILE] [--table rules|validated] [--holder-grasps points|listed|any] [--no-pretouch] [--json]
 
 `--table validated` plans on the kinematically validated table (the shipped one for the PR2); the
 default is the rules table. Motions are also broken down into turns, reorientations and grasp changes
 (handoffs and regrasps), as `rubikbot.motion.plan.count_motions` counts them, and the reorientations
 set against the fewest any plan on the table needs for the same turns
-(`rubikbot.motion.reach.fewest_reorientations`: none on the rules table). `--any-holder` lets the
-FSM's searched ways end on any holder grasp that serves the turn, not only its fsm holder grasps.
+(`rubikbot.motion.reach.fewest_reorientations`: none on the rules table). `--holder-grasps` is the
+planner option `holder_grasps`: where the FSM's searched ways may leave the sole holder (default
+`points`: at the grasp points of its fsm holder grasps; `listed`: on those grasps; `any`).
 
 The target: about 34 motions per 20 turns (29-39) and 7-8 minutes per 20 turns.
 """
@@ -44,8 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robot", default=None, help="robot profile (default: PR2)")
     ap.add_argument("--table", choices=("rules", "validated"), default="rules",
                     help="transition table: rules (default) or validated (needs a kinematics section)")
-    ap.add_argument("--any-holder", action="store_true",
-                    help="let the FSM's searched ways end on any serving holder grasp (planner option any_holder)")
+    ap.add_argument("--holder-grasps", choices=("points", "listed", "any"), default="points",
+                    help="where the FSM's searched ways may leave the sole holder (planner option holder_grasps)")
     ap.add_argument("--no-pretouch", action="store_true", help="plan without pre-touch scans")
     ap.add_argument("--timeout", type=float, default=30.0, help="solver seconds per state")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
@@ -69,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             turns = solve(cube, max_length=20, timeout=args.timeout).moves
             t1 = time.perf_counter()
-            plan = fsm(model, cube, turns, pretouch=not args.no_pretouch, any_holder=args.any_holder)
+            plan = fsm(model, cube, turns, pretouch=not args.no_pretouch, holder_grasps=args.holder_grasps)
             validate(plan, model, cube)
             t2 = time.perf_counter()
             solve_s += t1 - t0
@@ -96,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         for kind, sec in r["by_kind"].items():
             kinds[kind] = kinds.get(kind, 0.0) + sec * 20.0 / max(1, r["turns"]) / len(rows)
     result = {
-        "robot": model.name, "table": args.table, "any_holder": args.any_holder, "states": len(rows), "pretouch": not args.no_pretouch,
+        "robot": model.name, "table": args.table, "holder_grasps": args.holder_grasps, "states": len(rows), "pretouch": not args.no_pretouch,
         "machine": f"{platform.machine()}, Python {platform.python_version()}",
         "turns": dist("turns"), "motions_per_20_turns": dist("motions_per20"),
         "reorientations_per_20_turns": dist("reorientations_per20"),
@@ -110,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(result, indent=1))
         return 0
-    print(f"FSM calibration: robot {result['robot']}, {result['table']} table{' (any holder grasp)' if args.any_holder else ''}, {len(rows)} random states solved in <= 20 moves, "
+    print(f"FSM calibration: robot {result['robot']}, {result['table']} table{', holder grasps ' + args.holder_grasps}, {len(rows)} random states solved in <= 20 moves, "
           f"pre-touch {'on' if result['pretouch'] else 'off'} ({result['machine']})")
     print(f"{'per 20 face turns':<28}{'median':>9}{'p10':>9}{'p90':>9}{'mean':>9}   paper")
     for label, key, paper in (("face turns per solution", "turns", ""),

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from rubikbot.cube import ALL_MOVES, Cube, invert_moves
 from rubikbot.motion import planners
+from rubikbot.motion.planners import PlannerError
 from rubikbot.motion.model import load_model
 from rubikbot.motion.plan import Action, Plan
 from rubikbot.motion.validate import ValidationError, validate
@@ -208,13 +209,14 @@ def test_fewest_reorientations_counts_the_far_face():
     assert fewest_reorientations(MODEL.table, "B F B") == 0
 
 
-@pytest.mark.parametrize("any_holder, most_extra", [(False, 6), (True, 2)])
-def test_fsm_on_the_validated_table_reorients_about_as_little_as_the_far_face_forces(validated_model, any_holder,
+@pytest.mark.parametrize("holder_grasps, most_extra", [("listed", 6), ("points", 6), ("any", 2)])
+def test_fsm_on_the_validated_table_reorients_about_as_little_as_the_far_face_forces(validated_model, holder_grasps,
                                                                                       most_extra):
     """On the PR2's validated table (no turn of the +x face) every plan is valid and needs at least
     the reorientations the turns force. Over six sequences the FSM needs at most one more than that
-    bound per sequence on its holder grasps, at most two more in all when its ways may end on any
-    serving grasp; none where no face is ever turned at +x and exactly one for a lone B."""
+    bound per sequence when its ways end on its holder grasps or their grasp points, at most two more
+    in all when they may end on any serving grasp; none where no face is ever turned at +x and
+    exactly one for a lone B."""
     from rubikbot.motion.reach import fewest_reorientations
 
     def reorientations(plan):
@@ -223,7 +225,7 @@ def test_fsm_on_the_validated_table_reorients_about_as_little_as_the_far_face_fo
     extra = 0
     for seed in range(6):
         cube, turns, scramble = scrambled(100 + seed, 18)
-        plan = FSM(validated_model, cube, turns, scramble=scramble, any_holder=any_holder)
+        plan = FSM(validated_model, cube, turns, scramble=scramble, holder_grasps=holder_grasps)
         validate(plan, validated_model, cube)
         forced = fewest_reorientations(validated_model.table, turns)
         assert reorientations(plan) >= forced
@@ -231,6 +233,12 @@ def test_fsm_on_the_validated_table_reorients_about_as_little_as_the_far_face_fo
     assert extra <= most_extra
     for turns, expected in (("R U F' L2 D R2 U' F", 0), ("B", 1), ("U B", 1)):
         cube = Cube.solved().apply(invert_moves(turns.split()))
-        plan = FSM(validated_model, cube, turns, any_holder=any_holder)
+        plan = FSM(validated_model, cube, turns, holder_grasps=holder_grasps)
         validate(plan, validated_model, cube)
         assert reorientations(plan) == expected, turns
+
+
+def test_fsm_holder_grasps_must_be_a_known_policy():
+    cube = Cube.from_scramble("R")
+    with pytest.raises(PlannerError, match="holder_grasps must be one of points, listed, any"):
+        FSM(MODEL, cube, "R'", holder_grasps="paper")

@@ -363,6 +363,11 @@ def _planner_options(r: _Reader, names: list[str]) -> dict[str, dict[str, Any]]:
             if key not in known:
                 raise r.fail(f"planner_options.{planner}", f"unknown option {key!r} (known: {', '.join(known)})")
             default = params[key].default
+            if isinstance(default, str):   # a choice, such as fsm's holder_grasps: the cell check plans with it
+                if not isinstance(v, str):
+                    raise r.fail(f"planner_options.{planner}.{key}",
+                                 f"expected a name like its default {default!r}, got {_short(v)}")
+                continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
                     or (isinstance(default, int) and not isinstance(default, bool) and not isinstance(v, int)):
                 raise r.fail(f"planner_options.{planner}.{key}",

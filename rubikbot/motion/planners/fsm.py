@@ -42,8 +42,13 @@ from rubikbot.motion.planners import PlannerError
 from rubikbot.motion.reach import ways_within
 
 
-OPTIONS = frozenset({"max_length", "timeout", "any_holder"})
+OPTIONS = frozenset({"max_length", "timeout", "holder_grasps"})
 """The keyword options `plan` takes beyond the common ones."""
+
+HOLDER_GRASPS = ("points", "listed", "any")
+"""Where the ways found by search may leave the sole holder (`plan`'s `holder_grasps`): on a grasp
+at the grasp point (depth and span) of one of the profile's fsm holder grasps, in any heading and
+roll (default); on those grasps exactly; on any grasp that serves the turn."""
 
 TURN_ANGLES = {1: (90,), 3: (-90,), 2: (180, -180)}
 REORIENT_SLACK_S = 6.0
@@ -186,13 +191,17 @@ class _Builder:
 
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
-         timeout: float = 10.0, any_holder: bool = False) -> Plan:
+         timeout: float = 10.0, holder_grasps: str = "points") -> Plan:
     """An FSM motion plan for `turns` (default: the solver's solution of `cube`).
 
     Where the paper's programme does not fit the table, the ways found by search end with the
-    holder on one of its fsm holder grasps (the paper's Fig. 2 grasp points) whenever one does;
-    `any_holder` lets them end on any grasp that serves the turn (fewer motions on the validated
-    PR2 table, but grasps the error model drops the cube from more often: docs/motion.md)."""
+    holder on a grasp that `holder_grasps` allows (`HOLDER_GRASPS`) whenever one does: by default
+    at one of the paper's Fig. 2 grasp points, in whatever heading the way leaves the holder;
+    "listed" keeps to the profile's fsm holder grasps (more motions on the validated PR2 table),
+    "any" allows one-column grasps too (which the error model drops the cube from more often:
+    docs/motion.md)."""
+    if holder_grasps not in HOLDER_GRASPS:
+        raise PlannerError(f"holder_grasps must be one of {', '.join(HOLDER_GRASPS)}, got {holder_grasps!r}")
     profile = model.profile
     if not profile.fsm:
         raise PlannerError(f"{profile.source}: the profile has no fsm section (holder arms and grasps)")
@@ -206,7 +215,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     b = _Builder(model.table, pretouch)
     if len([a for a in (0, 1) if status_mode(b.status(a)) == CLOSED]) != 1:
         raise PlannerError("the fsm planner starts from one gripper holding the cube and the other at home")
-    fsm = _Fsm(profile, b, moves, paper_holders=not any_holder)
+    fsm = _Fsm(profile, b, moves, holder_grasps)
     for i in range(len(moves)):
         fsm.advance(b, i, lookahead=True)
     facelets = cube.facelets if cube is not None else None
@@ -218,7 +227,7 @@ class _Fsm:
     """The FSM's rules for one turn sequence over one table: which arm holds for a move, which
     grasps serve it, the programme that brings the cube to one of them, and the turn itself."""
 
-    def __init__(self, profile, b: _Builder, moves: list[Move], paper_holders: bool = True) -> None:
+    def __init__(self, profile, b: _Builder, moves: list[Move], holder_grasps: str = "points") -> None:
         self.profile = profile
         self.table = b.table
         self.b = b                      # for the table queries that take an explicit state
@@ -227,7 +236,8 @@ class _Fsm:
         self.arm_of = {f: GRIPPERS.index(arm) for arm, spec in profile.fsm.items() for f in spec.faces}
         self.holders = {GRIPPERS.index(arm): [GRASPS[g] for g in spec.grasps] for arm, spec in profile.fsm.items()}
         self.start_orientation = b.orientation()
-        self.paper_holders = paper_holders
+        self.holder_grasps = holder_grasps
+        self.holder_points = {arm: {(g.depth, g.span) for g in grasps} for arm, grasps in self.holders.items()}
         self._turners: dict[tuple[int, int, int], Grasp | None] = {}
         self._served: dict[tuple[int, int, int, int], bool] = {}
         self._rest: dict[tuple[int, int], tuple[float, float]] = {}
@@ -392,13 +402,18 @@ class _Fsm:
         return None if best is None else best[1]
 
     def prefer_holder_grasps(self, ways):
-        """Of (end state, edges) ways, those ending with the sole holder on one of its fsm holder
-        grasps if there are any and the plan keeps to them (`paper_holders`), else all."""
-        if not self.paper_holders:
+        """Of (end state, edges) ways, those ending with the sole holder on a grasp `holder_grasps`
+        allows if there are any, else all."""
+        if self.holder_grasps == "any":
             return ways
         sole, n = self.searches.sole, self.table.n_configs
-        kept = [way for way in ways if (held := sole[way[0] % n]) is not None
-                and held[1] in self.holders.get(held[0], ())]
+        if self.holder_grasps == "listed":
+            def allowed(arm: int, g: Grasp) -> bool:
+                return g in self.holders.get(arm, ())
+        else:
+            def allowed(arm: int, g: Grasp) -> bool:
+                return (g.depth, g.span) in self.holder_points.get(arm, ())
+        kept = [way for way in ways if (held := sole[way[0] % n]) is not None and allowed(*held)]
         return kept or ways
 
     def ways(self, state: int, i: int, slack_s: float) -> tuple[tuple[int, tuple[int, ...]], ...]:
