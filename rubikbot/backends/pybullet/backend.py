@@ -616,6 +616,15 @@ class PybulletBackend(Backend):
         if abs(err) > TURN_MISS_DEG:
             return JAMMED_TURN
         run.expected = run.expected.apply(str(action.move))
+        try:
+            now = cube.facelets()
+        except ValueError as exc:       # two cubies in one cell
+            now, why = None, str(exc)
+        else:
+            why = "the cubies show another state than the plan's after this turn"
+        if now != run.expected.facelets:  # e.g. a pad dragged a neighbouring layer along
+            run.failure_detail = f"{action}: {why}"
+            return MISSED_LAYER
         return None
 
     def _roll_wrist(self, hand: _Hand, angle: float, duration: float, watch=None, trajectory=None) -> None:
