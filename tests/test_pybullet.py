@@ -52,6 +52,31 @@ def test_one_turn(model, backend):
         <= 0.1 * plan.summary.estimated_time_s
 
 
+def test_a_turn_that_leaves_the_cube_in_another_state_fails_at_that_turn(model, backend, monkeypatch):
+    """A layer dragged along by a turn (here: the first turn also turns U, as a pad on the
+    neighbouring layer would) fails that turn, not a cube found unsolved at the end."""
+    from rubikbot.backends.pybullet.cube import PhysicalCube
+    from rubikbot.cube import Move
+    from rubikbot.sensing.errors import MISSED_LAYER
+
+    end_turn = PhysicalCube.end_turn
+    calls = []
+
+    def dragging(self):
+        out = end_turn(self)
+        if not calls:
+            self.scramble([Move.parse("U")])
+        calls.append(1)
+        return out
+
+    monkeypatch.setattr(PhysicalCube, "end_turn", dragging)
+    cube, plan = _plan(model, "R F")
+    report = backend.run(plan, cube, seed=0)
+    assert not report.success and report.failure_cause == MISSED_LAYER
+    assert report.turns_completed == 0
+    assert "another state than the plan's" in report.extras["failure_detail"]
+
+
 def test_each_turn_matches_the_cube_model(model, backend):
     from rubikbot.backends.base import cube_of_plan
 
