@@ -198,7 +198,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     holder on a grasp that `holder_grasps` allows (`HOLDER_GRASPS`) whenever one does: by default
     at one of the paper's Fig. 2 grasp points, in whatever heading the way leaves the holder;
     "listed" keeps to the profile's fsm holder grasps (more motions on the validated PR2 table),
-    "any" allows one-column grasps too (which the error model drops the cube from more often:
+    "any" allows one-column grasps too (on which more turns jam under the error model:
     docs/motion.md)."""
     if holder_grasps not in HOLDER_GRASPS:
         raise PlannerError(f"holder_grasps must be one of {', '.join(HOLDER_GRASPS)}, got {holder_grasps!r}")
