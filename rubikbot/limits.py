@@ -27,13 +27,17 @@ def check_seconds(seconds: float, name: str = "seconds") -> float:
 
 
 class Budget:
-    """A deadline `seconds` from now, which may be moved earlier or set anew."""
+    """A deadline `seconds` from now, which may be moved earlier or set anew; and, for the solver's
+    search, optionally a number of search ticks left (counted work, the same on any machine)."""
 
-    __slots__ = ("deadline",)
+    __slots__ = ("deadline", "ticks")
 
     def __init__(self, seconds: float) -> None:
         self.deadline: float = time.perf_counter() + check_seconds(seconds)
         """The `time.perf_counter()` value at which the work should stop."""
+        self.ticks: float = math.inf
+        """Search ticks left (`rubikbot.solver.search.TICK_NODES` phase-1 nodes each): the search
+        spends one per tick and stops below 0, whatever the clock says."""
 
     def __repr__(self) -> str:
         return f"Budget({self.remaining():.3f})"
@@ -43,11 +47,16 @@ class Budget:
         return max(0.0, self.deadline - time.perf_counter())
 
     def expired(self) -> bool:
-        return time.perf_counter() > self.deadline
+        return self.ticks < 0 or time.perf_counter() > self.deadline
 
     def restart(self, seconds: float) -> None:
-        """End `seconds` from now, earlier or later than before."""
+        """End `seconds` from now, earlier or later than before (and no tick limit)."""
         self.deadline = time.perf_counter() + check_seconds(seconds)
+        self.ticks = math.inf
+
+    def limit_ticks(self, ticks: int) -> None:
+        """End after at most `ticks` more search ticks (never later than before)."""
+        self.ticks = min(self.ticks, ticks)
 
     def shorten(self, seconds: float) -> None:
         """End at most `seconds` from now (never later than before)."""

@@ -191,13 +191,13 @@ def _inspect_and_run(spec: TrialSpec, backend: Any, cube: Any, index: int, seed:
                       extras=MappingProxyType(extras)).to_dict()
 
     def make():
-        from rubikbot.solver import NoSolutionError, solve
+        from rubikbot.solver import IMPROVE_NODES, NoSolutionError, solve
 
         read = Cube.from_facelets(facelets)
         try:
-            # the search's first solution, not one improved for 0.1 s of wall clock: the same turns
+            # improved for a count of search nodes, not seconds of wall clock: the same turns
             # whichever worker plans it and however loaded the machine (docs/pybullet.md)
-            turns = solve(read, max_length=20, timeout=READ_CUBE_SOLVE_S, improve=0.0).moves
+            turns = solve(read, max_length=20, timeout=READ_CUBE_SOLVE_S, improve_nodes=IMPROVE_NODES).moves
             plan = planners.get(planner_name)(backend.model, read, turns, pretouch=pretouch)
         except (ValueError, AssertionError, NoSolutionError) as exc:  # no plan, or the planner's own check failed
             raise TrialError(f"trial {index}: planner {planner_name} on the inspected cube: {exc}") from None

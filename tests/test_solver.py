@@ -707,6 +707,42 @@ def test_first_solution_does_not_depend_on_the_clock(solver_tables, monkeypatch)
     assert offset[0] > 1.0             # the search did read the jumpy clock
 
 
+def test_improving_for_a_count_of_nodes_does_not_depend_on_the_clock(solver_tables, monkeypatch):
+    """`improve_nodes` (what the planners use) keeps looking for shorter solutions for counted work:
+    a clock that jumps about, in the search and in the budget, gives the same solutions, and they
+    are shorter than the first ones."""
+    import rubikbot.limits as limits
+    import rubikbot.solver.search as search
+    from rubikbot.solver import IMPROVE_NODES
+
+    cubes = [Cube.random(seed) for seed in DETERMINISM_SEEDS]
+
+    def improved():
+        return [solve(cube, timeout=1e6, improve_nodes=IMPROVE_NODES).moves for cube in cubes]
+
+    expected = improved()
+    assert sum(map(len, expected)) < sum(map(len, _solve_all(cubes)))
+    jumps = random.Random(9)
+    real = time.perf_counter
+    offset = [0.0]
+
+    class JumpyClock:
+        @staticmethod
+        def perf_counter():
+            offset[0] += jumps.choice((0.0, 0.001, 0.05, 0.5))
+            return real() + offset[0]
+
+        def __getattr__(self, name):
+            return getattr(time, name)
+
+    monkeypatch.setattr(search, "time", JumpyClock())
+    monkeypatch.setattr(limits, "time", JumpyClock())
+    assert improved() == expected
+    assert offset[0] > 1.0
+    with pytest.raises(ValueError, match="improve_nodes must be a non-negative integer"):
+        solve(cubes[0], improve_nodes=-1)
+
+
 def test_first_solution_does_not_depend_on_cpu_load(solver_tables):
     """A busy thread beside the search (taking the interpreter's lock in turns with it) leaves
     every first solution as it was."""

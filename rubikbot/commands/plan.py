@@ -238,11 +238,11 @@ def _task_turns(start, turns_text: str | None, max_length: int, timeout: float):
             die("the --turns do not solve the cube")
         return turns
     from rubikbot.console import progress
-    from rubikbot.solver import NoSolutionError, solve
+    from rubikbot.solver import IMPROVE_NODES, NoSolutionError, solve
 
     try:
         with progress("solving", None):
-            return solve(start, max_length=max_length, timeout=timeout).moves
+            return solve(start, max_length=max_length, timeout=timeout, improve_nodes=IMPROVE_NODES).moves
     except NoSolutionError as exc:
         die(str(exc), EXIT_FAILED)
 

@@ -20,7 +20,7 @@ from rubikbot.cube import Cube, CubeLike, MoveLike, as_cube, format_moves, inver
 from rubikbot.limits import Budget, check_seconds
 
 __all__ = ["Solution", "NoSolutionError", "UnverifiedSolutionError", "solve", "solutions",
-           "alternatives", "random_scramble"]
+           "alternatives", "random_scramble", "IMPROVE_NODES"]
 
 
 class NoSolutionError(RuntimeError):
@@ -107,24 +107,43 @@ def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
     return _run(as_cube(cube), max_length, seconds, budget, shorten=False)
 
 
+IMPROVE_NODES = 12_000
+"""Phase-1 nodes the planners' `solve` searches for shorter solutions after the first one (about
+0.1 s of one core here): counted, not timed, so a cube gets the same task plan on any machine and
+at any load."""
+
+
 def solve(cube: CubeLike | Iterable[MoveLike], max_length: int = 20, timeout: float = 10.0,
-          target_length: int | None = None, improve: float = 0.1) -> Solution:
+          target_length: int | None = None, improve: float = 0.1,
+          improve_nodes: int | None = None) -> Solution:
     """A solution of at most `max_length` moves.
 
     After the first solution it keeps looking `improve` seconds for shorter ones (0: return the
-    first; a short scramble gets a short solution within the default 0.1 s); with `target_length`,
-    it keeps looking until one of at most that many moves turns up. Both end at `timeout`; the shortest found is returned.
+    first; a short scramble gets a short solution within the default 0.1 s), or, with
+    `improve_nodes`, that many more phase-1 nodes (the same solution whatever the machine's speed:
+    `IMPROVE_NODES` is what the planners use); with `target_length`, it keeps looking until one of
+    at most that many moves turns up. All end at `timeout`; the shortest found is returned.
     Raises NoSolutionError if none is found within the limits.
     """
+    from rubikbot.solver.search import TICK_NODES
+
     _check_limits(max_length, timeout)
     check_seconds(improve, "improve")
+    if improve_nodes is not None and (isinstance(improve_nodes, bool) or not isinstance(improve_nodes, int)
+                                      or improve_nodes < 0):
+        raise ValueError(f"improve_nodes must be a non-negative integer, got {improve_nodes!r}")
     best: Solution | None = None
     budget = Budget(timeout)
     for sol in solutions(cube, max_length, timeout, budget):
         if best is None and target_length is None:
-            if improve <= 0:
+            if improve_nodes is not None:
+                if improve_nodes == 0:
+                    return sol
+                budget.limit_ticks(-(-improve_nodes // TICK_NODES))
+            elif improve <= 0:
                 return sol
-            budget.shorten(improve)
+            else:
+                budget.shorten(improve)
         best = sol                       # `solutions` yields strictly shorter ones
         if target_length is not None and len(sol) <= target_length:
             break

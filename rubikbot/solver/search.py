@@ -235,8 +235,8 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     With `shorten`, each solution lowers the shared bound below its length; without, every
     solution the two-phase search meets within the bound is yielded (distinct phase-1 paths give
     distinct solutions). Every TICK_NODES phase-1 nodes (counted over all the views) it reads the
-    clock, stops if `budget.deadline` has passed (the caller may move it), and else yields None: a
-    tick. The views take turns counted in ticks, so the solutions they meet, and their order,
+    clock, stops if `budget.deadline` has passed (the caller may move it) or `budget.ticks` has run
+    out (it spends one), and else yields None: a tick. The views take turns counted in ticks, so the solutions they meet, and their order,
     depend on the cube and the bound alone, never on the clock or the machine's load.
     """
     twist_move = tables.twist_move
@@ -339,7 +339,8 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
         counter += 1
         if counter >= next_tick:
             next_tick += TICK_NODES
-            if clock() > budget.deadline:
+            budget.ticks -= 1
+            if budget.ticks < 0 or clock() > budget.deadline:
                 raise Deadline
             yield None
         togo -= 1

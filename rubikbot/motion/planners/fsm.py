@@ -208,9 +208,9 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     if turns is None:
         if cube is None:
             raise PlannerError("the fsm planner needs a cube or a sequence of turns")
-        from rubikbot.solver import solve
+        from rubikbot.solver import IMPROVE_NODES, solve
 
-        turns = solve(cube, max_length=max_length, timeout=timeout).moves
+        turns = solve(cube, max_length=max_length, timeout=timeout, improve_nodes=IMPROVE_NODES).moves
     moves = parse_moves(turns)
     b = _Builder(model.table, pretouch)
     if len([a for a in (0, 1) if status_mode(b.status(a)) == CLOSED]) != 1:

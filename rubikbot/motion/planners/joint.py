@@ -294,7 +294,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     first (a sequence of thousands of turns), when the rest is planned with a narrow beam.
     `progress(done, total)` is called as the first sequence's turns are planned.
     """
-    from rubikbot.solver import NoSolutionError, solve
+    from rubikbot.solver import IMPROVE_NODES, NoSolutionError, solve
 
     started = time.perf_counter()
     budget = Budget(time_budget)
@@ -307,7 +307,7 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
             raise PlannerError("the joint planner needs a cube or a sequence of turns")
     else:
         try:
-            pool.add(solve(cube, max_length=max_length, timeout=timeout).moves)
+            pool.add(solve(cube, max_length=max_length, timeout=timeout, improve_nodes=IMPROVE_NODES).moves)
         except NoSolutionError as exc:
             raise PlannerError(str(exc)) from None
     if cube is None or cube.is_solved():

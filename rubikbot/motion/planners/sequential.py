@@ -49,9 +49,9 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     if turns is None:
         if cube is None:
             raise PlannerError("the sequential-optimal planner needs a cube or a sequence of turns")
-        from rubikbot.solver import solve
+        from rubikbot.solver import IMPROVE_NODES, solve
 
-        turns = solve(cube, max_length=max_length, timeout=timeout).moves
+        turns = solve(cube, max_length=max_length, timeout=timeout, improve_nodes=IMPROVE_NODES).moves
     moves = move_indices(turns)
     try:
         sched = macro_planner(model, pretouch).schedule(moves, on_layer=progress)
