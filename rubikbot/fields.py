@@ -62,6 +62,17 @@ def _range(minimum: float | None, maximum: float | None, strict: bool) -> str:
     return " and ".join(parts)
 
 
+def is_finite(value: Any) -> bool:
+    """Whether `value` is an int or float (not a bool) that is a finite float: an integer beyond the
+    float range is not."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def number(value: Any, *, minimum: float | None = None, maximum: float | None = None,
            strict: bool = False, what: str = "a number") -> float:
     """`value` as a float if it is a finite int or float (not a bool) within [minimum, maximum]

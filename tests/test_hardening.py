@@ -466,3 +466,40 @@ def test_inputs_of_every_reader_are_capped(tmp_path):
                         '    grasps: [' + ", ".join(['"-y/r0/d2/C"'] * 121) + ']')
     with pytest.raises(ProfileError, match="fsm.left.grasps: expected a list of 1 to 120 grasp ids"):
         load_profile(path)
+
+
+@pytest.mark.parametrize("where", ["plan", "profile", "study"])
+def test_an_integer_beyond_the_float_range_is_bad_input_not_a_traceback(tmp_path, where):
+    """YAML reads 1e400 written as digits as an int too large for a float: math.isfinite raised
+    OverflowError (the fuzz test found it in a plan's trajectory); every reader says what is wrong."""
+    import json
+
+    import yaml
+
+    from rubikbot.cli import main
+    from rubikbot.motion.profile import DEFAULT_PROFILE
+
+    huge = "1" + "0" * 400
+    runner = CliRunner()
+    if where == "plan":
+        r = runner.invoke(main, ["plan", "R", "--json"])
+        doc = json.loads(r.output)
+        action = next(a for a in doc["actions"] if a.get("trajectory"))
+        action["trajectory"]["positions"][0][0] = 0.5
+        text = json.dumps(doc).replace(json.dumps(action["trajectory"]["positions"][0][0]), huge, 1)
+        path = tmp_path / "p.json"
+        path.write_text(text)
+        r = runner.invoke(main, ["simulate", "--plan", str(path), "--trials", "1", "--no-errors"])
+    elif where == "profile":
+        data = yaml.safe_load(DEFAULT_PROFILE.read_text())
+        text = yaml.safe_dump(data).replace("transit_s: 2.3", f"transit_s: {huge}", 1)
+        assert huge in text
+        path = tmp_path / "robot.yaml"
+        path.write_text(text)
+        r = runner.invoke(main, ["plan", "R", "--robot", str(path)])
+    else:
+        path = tmp_path / "study.yaml"
+        path.write_text(f"planners: [fsm]\nerror_scales: [{huge}]\ncubes: [{{random: 1, seed: 1}}]\n")
+        r = runner.invoke(main, ["study", str(path), "-o", str(tmp_path / "rows.csv")])
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and len(r.output.strip().splitlines()) == 1, r.output

@@ -16,9 +16,9 @@ class Replay:
     def __init__(self, profile) -> None:
         import xml.etree.ElementTree as ET
 
-        from rubikbot.kinematics.robot import _pybullet, quiet_native_output
+        from rubikbot.kinematics.robot import pybullet_module, quiet_native_output
 
-        pb = self.pb = _pybullet()
+        pb = self.pb = pybullet_module()
         kin = self.kin = profile.kinematics
         flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
         with quiet_native_output():

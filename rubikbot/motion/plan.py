@@ -25,7 +25,7 @@ from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
 from rubikbot import fields as field_checks
-from rubikbot.fields import shown
+from rubikbot.fields import is_finite, shown
 from rubikbot.cube import FACES, Move
 from rubikbot.limits import MAX_PRIMITIVE_S
 
@@ -82,8 +82,8 @@ def _finite_numbers(values: Any, what: str, length: int | None = None) -> tuple[
         raise PlanFormatError(f"{what} must be a list of {size}numbers, got {values!r}")
     out = []
     for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise PlanFormatError(f"{what} must hold finite numbers, got {v!r}")
+        if not is_finite(v):
+            raise PlanFormatError(f"{what} must hold finite numbers, got {shown(v)}")
         out.append(float(v))
     return tuple(out)
 

@@ -16,7 +16,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from rubikbot import fields as field_checks
-from rubikbot.fields import shown
+from rubikbot.fields import is_finite, shown
 from rubikbot.cube import FACES
 from rubikbot.limits import MAX_PRIMITIVE_S
 from rubikbot.motion.grasps import GRASPS, SPAN_NAMES, Grasp
@@ -435,8 +435,8 @@ def resolve_urdf(spec: str, profile_source: str) -> Path:
 
 
 def _finite(r: _Reader, value: Any, key: str, what: str = "a finite number") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise r.fail(key, f"{what}, got {value!r}")
+    if not is_finite(value):
+        raise r.fail(key, f"{what}, got {shown(value)}")
     return float(value)
 
 

@@ -182,8 +182,7 @@ class ErrorModel:
         The geometry, the tolerances and the sensor are properties of the cube and the sensor, not
         of the actuation, and stay as they are. `scaled(1.0)` is this model; `scaled(0.0)` moves
         exactly as commanded."""
-        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not math.isfinite(factor) \
-                or factor < 0:
+        if not field_checks.is_finite(factor) or factor < 0:
             raise ValueError(f"error scale must be a finite number >= 0, got {factor!r}")
         if factor == 1.0:
             return self

@@ -28,12 +28,13 @@ from __future__ import annotations
 import hashlib
 import inspect
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+
+from rubikbot.fields import is_finite
 
 KEYS = ("name", "description", "seed", "planners", "robots", "error_scales", "pretouch", "cubes", "trials",
         "backends", "planner_options", "errors")
@@ -217,8 +218,7 @@ def _build(r: _Reader, base: Path) -> Study:
     backend = registered("backends", "backend", backends.get)
 
     def scale(value: Any) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                or not 0 <= value <= MAX_ERROR_SCALE:
+        if not is_finite(value) or not 0 <= value <= MAX_ERROR_SCALE:
             raise r.fail("error_scales", f"expected numbers in [0, {MAX_ERROR_SCALE:g}], got {_short(value)}")
         return float(value)
 
@@ -368,7 +368,7 @@ def _planner_options(r: _Reader, names: list[str]) -> dict[str, dict[str, Any]]:
                     raise r.fail(f"planner_options.{planner}.{key}",
                                  f"expected a name like its default {default!r}, got {_short(v)}")
                 continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
+            if not is_finite(v) or v < 0 \
                     or (isinstance(default, int) and not isinstance(default, bool) and not isinstance(v, int)):
                 raise r.fail(f"planner_options.{planner}.{key}",
                               f"expected a finite number >= 0 like its default {default!r}, got {_short(v)}")
