@@ -678,6 +678,23 @@ def test_premove_views_give_solutions_that_end_with_the_premoves(solver_tables):
         assert cube.apply_indices(moves).is_solved() and len(moves) <= 24
 
 
+class JumpyTime:
+    """The `time` module with a `perf_counter` that jumps ahead by a random one of `jumps` seconds
+    at each read (as a loaded machine's clock does between two reads of a search)."""
+
+    def __init__(self, seed: int, jumps: tuple[float, ...]) -> None:
+        self.offset = 0.0
+        self._rng = random.Random(seed)
+        self._jumps = jumps
+
+    def perf_counter(self) -> float:
+        self.offset += self._rng.choice(self._jumps)
+        return time.perf_counter() + self.offset
+
+    def __getattr__(self, name):
+        return getattr(time, name)
+
+
 def _solve_all(cubes):
     return [solve(cube, timeout=1e6, improve=0.0).moves for cube in cubes]
 
@@ -689,22 +706,10 @@ def test_first_solution_does_not_depend_on_the_clock(solver_tables, monkeypatch)
 
     cubes = [Cube.random(seed) for seed in DETERMINISM_SEEDS] + [Cube.from_facelets(HARD)]
     expected = _solve_all(cubes)
-    jumps = random.Random(4)
-    real = time.perf_counter
-    offset = [0.0]
-
-    class JumpyClock:
-        @staticmethod
-        def perf_counter():
-            offset[0] += jumps.choice((0.0, 0.0, 0.001, 0.02, 0.3))   # never past the 1e6 s timeout
-            return real() + offset[0]
-
-        def __getattr__(self, name):
-            return getattr(time, name)
-
-    monkeypatch.setattr(search, "time", JumpyClock())
+    clock = JumpyTime(4, (0.0, 0.0, 0.001, 0.02, 0.3))   # never past the 1e6 s timeout
+    monkeypatch.setattr(search, "time", clock)
     assert _solve_all(cubes) == expected
-    assert offset[0] > 1.0             # the search did read the jumpy clock
+    assert clock.offset > 1.0             # the search did read the jumpy clock
 
 
 def test_improving_for_a_count_of_nodes_does_not_depend_on_the_clock(solver_tables, monkeypatch):
@@ -722,23 +727,11 @@ def test_improving_for_a_count_of_nodes_does_not_depend_on_the_clock(solver_tabl
 
     expected = improved()
     assert sum(map(len, expected)) < sum(map(len, _solve_all(cubes)))
-    jumps = random.Random(9)
-    real = time.perf_counter
-    offset = [0.0]
-
-    class JumpyClock:
-        @staticmethod
-        def perf_counter():
-            offset[0] += jumps.choice((0.0, 0.001, 0.05, 0.5))
-            return real() + offset[0]
-
-        def __getattr__(self, name):
-            return getattr(time, name)
-
-    monkeypatch.setattr(search, "time", JumpyClock())
-    monkeypatch.setattr(limits, "time", JumpyClock())
+    clock = JumpyTime(9, (0.0, 0.001, 0.05, 0.5))
+    monkeypatch.setattr(search, "time", clock)
+    monkeypatch.setattr(limits, "time", clock)
     assert improved() == expected
-    assert offset[0] > 1.0
+    assert clock.offset > 1.0
     with pytest.raises(ValueError, match="improve_nodes must be a non-negative integer"):
         solve(cubes[0], improve_nodes=-1)
 

@@ -29,9 +29,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -582,8 +580,6 @@ def run_validation(profile: Profile, workers: int = 1, progress: Callable[[str, 
     `headings`: validate only grasps with these headings (a smaller table, for tests); the others
     count as no IK."""
     import time
-
-    from rubikbot.motion.compiler import compile_table
 
     if profile.kinematics is None:
         raise ValidationError(f"{profile.source}: the profile has no kinematics section")
