@@ -17,12 +17,16 @@ MAX_PRIMITIVE_S = 600.0
 
 def check_seconds(seconds: float, name: str = "seconds") -> float:
     """`seconds` as a float if it is a finite number >= 0, else ValueError naming `name`."""
+    from rubikbot.fields import shown
+
     try:
         value = float(seconds)
+    except OverflowError:  # an integer beyond the float range
+        value = math.inf
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number of seconds, got {seconds!r}") from None
+        raise ValueError(f"{name} must be a number of seconds, got {shown(seconds)}") from None
     if not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number of seconds >= 0, got {seconds!r}")
+        raise ValueError(f"{name} must be a finite number of seconds >= 0, got {shown(seconds)}")
     return value
 
 

@@ -27,7 +27,7 @@ def test_shorten_never_extends_restart_may():
     assert 4.0 < budget.remaining() <= 5.0
 
 
-@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, -1.0, "soon", None])
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, -1.0, "soon", None, 10 ** 400])
 def test_seconds_must_be_finite_and_not_negative(bad):
     with pytest.raises(ValueError, match="seconds"):
         Budget(bad)
