@@ -21,7 +21,8 @@ from rubikbot.solver import (
 )
 from rubikbot.solver import coords as C
 from rubikbot.solver import symmetry as S
-from rubikbot.solver.tables import PHASE2_MOVES
+from rubikbot.solver import search
+from rubikbot.solver.tables import NEAR_DEPTH, PHASE2_MOVES
 from rubikbot.limits import Budget
 
 SUPERFLIP = "U R2 F B R B2 R U2 L B2 R U' D' R2 F R' L B2 U2 F2"
@@ -383,7 +384,7 @@ def in_h(cube: Cube) -> bool:
 def phase1_distance(t, cube: Cube) -> int:
     x = coordinates(cube)
     fs = x["flipslice"]
-    return t.phase1_prun[t.flipslice_class_offset[fs] + t.twist_conj[x["twist"] * 16 + t.flipslice_sym[fs]]]
+    return t.phase1_distance(fs, x["twist"])
 
 
 def phase2_distance(t, cube: Cube) -> int:
@@ -435,9 +436,9 @@ def test_symmetry_tables_agree_with_conjugation(solver_tables):
             if in_h(cube):
                 assert t.ud_edges_conj[x["ud_edges"] * 16 + s] == y["ud_edges"]
         # A class is closed under symmetry, and its symmetry maps onto the smallest member.
-        assert len({t.flipslice_class_offset[y["flipslice"]] for y in conjugates}) == 1
+        assert len({t.flipslice_row[y["flipslice"]] >> 4 for y in conjugates}) == 1
         assert len({t.corner_class[y["corners"]] for y in conjugates}) == 1
-        fs_rep = coordinates(Cube(*S.conj(cube.cubies, t.flipslice_sym[x["flipslice"]])))["flipslice"]
+        fs_rep = coordinates(Cube(*S.conj(cube.cubies, t.flipslice_row[x["flipslice"]] & 15)))["flipslice"]
         assert fs_rep == min(y["flipslice"] for y in conjugates)
         c_rep = coordinates(Cube(*S.conj(cube.cubies, t.corner_sym[x["corners"]])))["corners"]
         assert c_rep == min(y["corners"] for y in conjugates)
@@ -467,6 +468,38 @@ def test_phase1_pruning_is_a_consistent_distance(solver_tables):
         # Symmetric images are as far from H.
         for s in range(16):
             assert phase1_distance(t, Cube(*S.conj(cube.cubies, s))) == d
+
+
+def test_moves_near_h_are_listed_with_the_distances_they_lead_to(solver_tables):
+    t = solver_tables
+    rng = random.Random(12)
+    cubes = near_h_cubes(rng, 40) + [Cube.solved(), Cube.from_scramble("R"), Cube.from_scramble("R U F' L2 B")]
+    listed = 0
+    for cube in cubes:
+        x = coordinates(cube)
+        d = phase1_distance(t, cube)
+        key = x["flipslice"] * C.N_TWIST + x["twist"]
+        if d > NEAR_DEPTH:
+            assert key not in t.phase1_near
+            continue
+        listed += 1
+        moves = t.phase1_near[key]
+        after = [phase1_distance(t, cube.apply_indices([m])) for m in range(18)]
+        assert [m for m in range(18) if moves >> m & 1] == [m for m in range(18) if after[m] == d - 1]
+        assert [m for m in range(18) if moves >> 18 + m & 1] == [m for m in range(18) if after[m] == d]
+    assert listed >= 30
+    assert len(t.phase1_near) == 95039     # states at most 5 moves from H, as a breadth-first search counts
+
+
+def test_flipslice_moves_carry_the_distance_of_where_they_lead(solver_tables):
+    t = solver_tables
+    for cube in random_cubes(10, 13):
+        x = coordinates(cube)
+        for m in range(18):
+            packed = t.flipslice_move[x["flipslice"] * 18 + m]
+            y = coordinates(cube.apply_indices([m]))
+            assert packed & search.FLIPSLICE_BITS == y["flipslice"]
+            assert packed >> 20 == t.flipslice_distance[y["flipslice"]]
 
 
 def test_phase2_pruning_is_a_consistent_distance(solver_tables):
@@ -659,7 +692,6 @@ def test_single_cube_coordinates_match_the_batch_encoders():
 
 def test_premove_views_give_solutions_that_end_with_the_premoves(solver_tables):
     """A view with premoves P searches P·cube; its solutions M give M·P for the cube."""
-    from rubikbot.solver import search
 
     cube = Cube.random(5)
     # A loose bound (24 moves) so that one view meets a solution at its first level or the next.

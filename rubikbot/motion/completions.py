@@ -258,7 +258,7 @@ class Completions:
     def p1_distance(self, tw: int, fl: int, sl: int) -> int:
         T = self.T
         fs = T.slice_sorted_flipslice[sl] + fl
-        return T.phase1_prun[T.flipslice_class_offset[fs] + T.twist_conj[tw * 16 + T.flipslice_sym[fs]]]
+        return T.phase1_distance(fs, tw)
 
     def _phase1(self, frame: Frame, tw: int, fl: int, sl: int, c: int, ue: int, de: int, togo: int,
                 last: int, moves: list, cost: float, seg: int) -> None:

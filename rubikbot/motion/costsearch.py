@@ -214,7 +214,7 @@ class _CostSearch:
     def p1_dist(self, tw: int, fl: int, sl: int) -> int:
         T = self.T
         fs = T.slice_sorted_flipslice[sl] + fl
-        return T.phase1_prun[T.flipslice_class_offset[fs] + T.twist_conj[tw * 16 + T.flipslice_sym[fs]]]
+        return T.phase1_distance(fs, tw)
 
     def p2_dist(self, c: int, ud: int, sl: int) -> int:
         T = self.T

@@ -8,7 +8,7 @@ shortest-last. Several views of the cube (three axes, the cube and its inverse, 
 without premoves) are searched level by level, taking turns counted in search nodes
 (`multi_search`); docs/solver.md describes the order.
 
-Hot loops use flat lists and byte memoryviews, local variables, and no numpy scalars.
+Hot loops use flat memoryviews, bit masks of moves, local variables, and no numpy scalars.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import Callable, Iterator, NamedTuple
 from rubikbot.cube import FACES, MOVE_CUBIES, Cube
 from rubikbot.limits import Budget
 from rubikbot.solver import coords as C
-from rubikbot.solver.tables import PHASE2_MOVES, Tables
+from rubikbot.solver.tables import NEAR_DEPTH, PHASE2_MOVES, Tables
 
 NO_FACE = 6
 TICK_NODES = 32
@@ -38,7 +38,25 @@ NEXT_MOVES2 = tuple(
     for last in range(7))
 # A phase-1 path must end with a quarter turn of R, F, L or B (otherwise a shorter one ends in H).
 PHASE1_LAST = frozenset(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
-_LAST_MOVES = tuple(tuple(m for m in moves if m in PHASE1_LAST) for moves in NEXT_MOVES)
+
+
+def move_mask(moves) -> int:
+    """The bit mask of some move indices (bit m for move m)."""
+    return sum(1 << m for m in set(moves))
+
+
+ALL_MOVES = move_mask(range(18))
+CLOSER = ALL_MOVES
+"""The part of a `Tables.phase1_near` entry that holds the moves bringing the state closer to H
+(above it, shifted by 18: the moves keeping its distance)."""
+FLIPSLICE_BITS = (1 << 20) - 1
+"""The part of a `Tables.flipslice_move` entry that is the flipslice coordinate (above it: its
+flipslice_distance)."""
+NEXT_MASKS = tuple(move_mask(moves) for moves in NEXT_MOVES)
+LAST_MASKS = tuple(move_mask(m for m in moves if m in PHASE1_LAST) for moves in NEXT_MOVES)
+MOVES_OF_LOW_BITS = tuple(tuple(m for m in range(9) if bits >> m & 1) for bits in range(512))
+"""The moves 0-8 whose bits a 9-bit mask holds, in order (a mask's moves 9-17: the high table)."""
+MOVES_OF_HIGH_BITS = tuple(tuple(m + 9 for m in range(9) if bits >> m & 1) for bits in range(512))
 
 
 def start_coordinates(cube: Cube) -> tuple[int, int, int, int]:
@@ -155,8 +173,7 @@ class ViewSearch:
             twist, flip, slc = C.product_phase1_coordinates(self._product, view.cubies)
         fs = tables.slice_sorted_flipslice[slc] + flip
         self._flipslice = fs
-        self.phase1_distance: int = self.offset + tables.phase1_prun[
-            tables.flipslice_class_offset[fs] + tables.twist_conj[twist * 16 + tables.flipslice_sym[fs]]]
+        self.phase1_distance: int = self.offset + tables.phase1_distance(fs, twist)
         """The shortest phase-1 length (the lowest level) of this search: the exact number of moves
         from the cube to H, plus the premoves."""
 
@@ -180,7 +197,7 @@ class ViewSearch:
         """False if no symmetry that keeps the U-D axis keeps the searched cube (True: maybe one
         does). A cube that a symmetry keeps has a flipslice coordinate that it keeps too."""
         tables = self.searcher.tables
-        return tables.flipslice_stabiliser[tables.flipslice_class_offset[self._flipslice] // C.N_TWIST] != 1
+        return tables.flipslice_stabiliser[(tables.flipslice_row[self._flipslice] >> 4) // C.N_TWIST] != 1
 
     @property
     def root_moves(self) -> tuple[int, ...]:
@@ -245,11 +262,9 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     ud_move = tables.ud_edges_move
     twist_conj = tables.twist_conj
     ud_conj = tables.ud_edges_conj
-    fs_class = tables.flipslice_class_offset
+    fs_row = tables.flipslice_row
     fs_move = tables.flipslice_move
     slice_fs = tables.slice_sorted_flipslice
-    fs_sym = tables.flipslice_sym
-    fs_distance = tables.flipslice_distance
     c_class = tables.corner_class
     c_sym = tables.corner_sym
     prun1 = tables.phase1_prun
@@ -258,9 +273,14 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     u_move = tables.u_edges_move
     d_move = tables.d_edges_move
     ud_from_edge4 = tables.ud_edges_from_edge4
-    next_moves = NEXT_MOVES
+    near = tables.phase1_near
+    near_depth = NEAR_DEPTH
+    n_twist = C.N_TWIST
+    next_masks = NEXT_MASKS
+    last_masks = LAST_MASKS
+    bits_low = MOVES_OF_LOW_BITS
+    bits_high = MOVES_OF_HIGH_BITS
     next_moves2 = NEXT_MOVES2
-    last_moves = _LAST_MOVES
     clock = time.perf_counter
     counter = 0                # phase-1 nodes so far, over all the views
     next_tick = TICK_NODES
@@ -302,21 +322,17 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 return depth + togo2
         return -1
 
-    def last_move(moves: list[int], root: int, twist: int, fs: int, slc: int, corners: int,
-                  ue: int, de: int, depth: int, candidates: tuple[int, ...]) -> list[tuple[int, ...]]:
-        """Solutions whose phase 1 ends with one more move: a quarter turn of R, F, L or B that
-        lands in H (twist and flipslice 0), checked without the pruning table. A plain function,
-        not a generator: it runs at most phase-1 nodes."""
+    def finish(moves: list[int], root: int, slc: int, corners: int, ue: int, de: int,
+               depth: int, ends: int) -> list[tuple[int, ...]]:
+        """Solutions whose phase 1 ends with one more move, one of the mask `ends` (moves that
+        land in H). A plain function, not a generator: it runs at most phase-1 nodes."""
         found = []
-        tb = twist * 18
-        fb = fs * 18
-        for m in candidates:
-            if twist_move[tb + m] or fs_move[fb + m]:
-                continue
+        limit = bound.length - depth - 1
+        for m in bits_low[ends & 511] + bits_high[ends >> 9]:
             sl = slice_move[slc * 18 + m]
             # Most ends are too far from solved for the bound, as corners and slice show.
             c2 = corners_move[corners * 18 + m]
-            if cornslice[c2 * 24 + sl] > bound.length - depth - 1:
+            if cornslice[c2 * 24 + sl] > limit:
                 continue
             moves[depth] = m
             length = start_phase2(moves, root, c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m],
@@ -327,14 +343,15 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 found.append(tuple(moves[root:length]))
                 if depth + 1 > bound.length:
                     break
+                limit = bound.length - depth - 1
         return found
 
     def phase1(moves: list[int], root: int, twist: int, fs: int, slc: int, corners: int, ue: int,
-               de: int, depth: int, togo: int,
-               choices: tuple[int, ...]) -> Iterator[tuple[int, ...] | None]:
+               de: int, depth: int, togo: int, allowed: int,
+               distance: int) -> Iterator[tuple[int, ...] | None]:
         """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root) whose first
-        move is one of `choices`; `fs` is the flipslice coordinate, `slc` the slice_sorted one
-        (only phase 2 needs the order)."""
+        move is in the mask `allowed`; `fs` is the flipslice coordinate, `slc` the slice_sorted
+        one (only phase 2 needs the order), `distance` the state's exact distance to H."""
         nonlocal counter, next_tick
         counter += 1
         if counter >= next_tick:
@@ -345,37 +362,74 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             yield None
         togo -= 1
         if togo == 0:  # only at the root, when the cube is one move from H
-            yield from last_move(moves, root, twist, fs, slc, corners, ue, de, depth,
-                                 tuple(m for m in choices if m in PHASE1_LAST))
+            yield from finish(moves, root, slc, corners, ue, de, depth,
+                              near[fs * n_twist + twist] & allowed & CLOSER)
             return
         tb = twist * 18
         fb = fs * 18
-        for m in choices:
+        if distance <= near_depth:
+            # Near H: the table lists the moves that come closer or stay as close, and so gives
+            # every successor's distance without the pruning table.
+            listed = near[fs * n_twist + twist]
+            closer = listed & CLOSER
+            equal = listed >> 18
+            if distance > togo:
+                usable = closer
+            elif distance == togo:
+                usable = closer | equal
+            else:
+                usable = ALL_MOVES
+            usable &= allowed
+            for m in bits_low[usable & 511] + bits_high[usable >> 9]:
+                if closer >> m & 1:
+                    after = distance - 1
+                elif equal >> m & 1:
+                    after = distance
+                else:
+                    after = distance + 1
+                fs2 = fs_move[fb + m] & FLIPSLICE_BITS
+                tw = twist_move[tb + m]
+                moves[depth] = m
+                if togo > 1:
+                    yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
+                                      corners_move[corners * 18 + m], u_move[ue * 18 + m],
+                                      d_move[de * 18 + m], depth + 1, togo, next_masks[m // 3],
+                                      after)
+                else:
+                    counter += 1
+                    if after == 1:
+                        ends = near[fs2 * n_twist + tw] & last_masks[m // 3]
+                        if ends:
+                            found = finish(moves, root, slice_move[slc * 18 + m],
+                                           corners_move[corners * 18 + m], u_move[ue * 18 + m],
+                                           d_move[de * 18 + m], depth + 1, ends)
+                            if found:
+                                yield from found
+                if depth + togo >= bound.length:
+                    # The bound dropped below this phase-1 length: no longer path can beat it.
+                    return
+            return
+        for m in bits_low[allowed & 511] + bits_high[allowed >> 9]:
             fs2 = fs_move[fb + m]
-            if fs_distance[fs2] > togo:
+            if fs2 >> 20 > togo:            # flip and slice alone are too far from H
                 continue
+            fs2 &= FLIPSLICE_BITS
             tw = twist_move[tb + m]
-            if prun1[fs_class[fs2] + twist_conj[tw * 16 + fs_sym[fs2]]] > togo:
+            row = fs_row[fs2]
+            after = prun1[(row >> 4) + twist_conj[tw * 16 + (row & 15)]]
+            if after > togo:
                 continue
             moves[depth] = m
-            if togo > 1:
-                yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
-                                  corners_move[corners * 18 + m], u_move[ue * 18 + m],
-                                  d_move[de * 18 + m], depth + 1, togo, next_moves[m // 3])
-            else:
-                counter += 1
-                found = last_move(moves, root, tw, fs2, slice_move[slc * 18 + m],
-                                  corners_move[corners * 18 + m], u_move[ue * 18 + m],
-                                  d_move[de * 18 + m], depth + 1, last_moves[m // 3])
-                if found:
-                    yield from found
+            yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
+                              corners_move[corners * 18 + m], u_move[ue * 18 + m],
+                              d_move[de * 18 + m], depth + 1, togo, next_masks[m // 3], after)
             if depth + togo >= bound.length:
-                # The bound dropped below this phase-1 length: no longer path can beat it.
                 return
 
     def level(start: tuple[int, ...], root_moves: tuple[int, ...], root: int,
               phase1_length: int) -> Iterator[tuple[int, ...] | None]:
         twist, flip, slc, corners, ue, de = start
+        fs = slice_fs[slc] + flip
         moves = [0] * 40       # moves[:root]: the premoves' places
         try:
             if phase1_length == root:
@@ -385,8 +439,9 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                         bound.length = length - 1
                     yield tuple(moves[root:length])
             else:
-                yield from phase1(moves, root, twist, slice_fs[slc] + flip, slc, corners, ue, de,
-                                  root, phase1_length - root, root_moves)
+                distance = tables.phase1_distance(fs, twist)
+                yield from phase1(moves, root, twist, fs, slc, corners, ue, de, root,
+                                  phase1_length - root, move_mask(root_moves), distance)
         except Deadline:
             return
 

@@ -30,7 +30,7 @@ from rubikbot.solver import coords as C
 from rubikbot.solver import symmetry as S
 
 TABLE_NAME = "twophase"
-TABLE_FORMAT = 1
+TABLE_FORMAT = 2
 
 # Phase-2 moves, as indices into the 18 moves: U U2 U' D D2 D' R2 L2 F2 B2.
 PHASE2_MOVES = (0, 1, 2, 9, 10, 11, 4, 13, 7, 16)
@@ -46,6 +46,7 @@ STORED_TABLES = (
     "flipslice_class", "flipslice_sym", "flipslice_rep", "flipslice_stabiliser",
     "corner_class", "corner_sym", "corner_rep", "corner_stabiliser",
     "cornslice_prun", "phase1_prun", "phase2_prun",
+    "flipslice_distance", "phase1_near_keys", "phase1_near_moves",
 )
 
 
@@ -348,7 +349,7 @@ def _compact(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             out[key] = arr
             continue
         top = int(arr.max()) if arr.size else 0
-        out[key] = arr.astype(np.uint16 if top < 1 << 16 else np.int32)
+        out[key] = arr.astype(np.uint16 if top < 1 << 16 else np.int32 if top < 1 << 31 else np.int64)
     return out
 
 
@@ -416,6 +417,9 @@ def build(progress: Progress | None = None, processes: int | None = None) -> dic
     tables = dict(small)
     tables["phase1_prun"] = phase1
     tables["phase2_prun"] = phase2
+    tables["flipslice_distance"] = _flipslice_distance(phase1, fs_class=small["flipslice_class"])
+    fs_move = _flipslice_move(small).reshape(-1, 18)
+    tables["phase1_near_keys"], tables["phase1_near_moves"] = _phase1_near(fs_move, small["twist_move"])
     assert sorted(tables) == sorted(STORED_TABLES)
     return _compact(tables)
 
@@ -463,36 +467,48 @@ def _build_pruning_in_parallel(small, progress):
 
 @dataclass(frozen=True)
 class Tables:
-    """Tables in the form the pure-Python search reads fastest: flat lists, and memoryviews of
-    the byte tables (indexing one is as fast as indexing bytes, and needs no copy)."""
+    """Tables in the form the pure-Python search reads fastest: flat memoryviews of the cached
+    arrays (no copy, and one memory access per lookup where a list of ints takes two: the search
+    spends most of its time waiting for memory), and a dict for the states near H."""
 
-    twist_move: list
-    flip_move: list
-    slice_sorted_move: list
-    corners_move: list
-    u_edges_move: list
-    d_edges_move: list
-    ud_edges_from_edge4: list
-    ud_edges_move: list
-    twist_conj: list
-    ud_edges_conj: list
-    flipslice_class_offset: list  # flipslice_class * N_TWIST: the row of phase1_prun
+    twist_move: memoryview
+    flip_move: memoryview
+    slice_sorted_move: memoryview
+    corners_move: memoryview
+    u_edges_move: memoryview
+    d_edges_move: memoryview
+    ud_edges_from_edge4: memoryview
+    ud_edges_move: memoryview
+    twist_conj: memoryview
+    ud_edges_conj: memoryview
+    flipslice_row: memoryview     # uint32, flipslice_class * N_TWIST << 4 | flipslice_sym: see phase1_distance
     slice_sorted_flipslice: list  # slice_sorted -> slice * N_FLIP, the flipslice of zero flip
-    flipslice_move: memoryview    # flipslice_move[flipslice * 18 + m], int32: flip and slice moved at once
+    flipslice_move: memoryview    # int32 [flipslice * 18 + m]: flip and slice moved at once (low 20 bits), and
+                                  # the flipslice_distance of that (above): one lookup for the hottest test
+    phase1_near: dict             # flipslice * N_TWIST + twist -> its closer | equal << 18 moves (NEAR_DEPTH)
     flipslice_distance: bytes     # moves to bring flip and slice home, whatever the twist
-    flipslice_sym: list
-    flipslice_stabiliser: list    # per flipslice class: the symmetries that keep its representative (bit s)
-    corner_class: list
-    corner_sym: list
+    flipslice_stabiliser: memoryview  # per flipslice class: the symmetries that keep its representative (bit s)
+    corner_class: memoryview
+    corner_sym: memoryview
     phase1_prun: memoryview
     phase2_prun: memoryview
     cornslice_prun: memoryview
 
+    def phase1_distance(self, flipslice: int, twist: int) -> int:
+        """Moves from a phase-1 state to H: the class of its flipslice coordinate (the row of
+        phase1_prun) and the twist conjugated by the symmetry that maps it there, both read from
+        one entry of `flipslice_row` (one memory access where two lists took three; the search
+        inlines this)."""
+        row = self.flipslice_row[flipslice]
+        return self.phase1_prun[(row >> 4) + self.twist_conj[twist * 16 + (row & 15)]]
+
     @classmethod
     def from_arrays(cls, a: dict[str, np.ndarray]) -> "Tables":
-        def flat(key: str) -> list:
-            return a[key].ravel().tolist()
+        def flat(key: str) -> memoryview:
+            return memoryview(np.ascontiguousarray(a[key]).reshape(-1))
 
+        flipslice_move = _flipslice_move(a)
+        distance = np.asarray(a["flipslice_distance"])
         return cls(
             twist_move=flat("twist_move"), flip_move=flat("flip_move"),
             slice_sorted_move=flat("slice_sorted_move"), corners_move=flat("corners_move"),
@@ -500,11 +516,13 @@ class Tables:
             ud_edges_from_edge4=flat("ud_edges_from_edge4"),
             ud_edges_move=flat("ud_edges_move"), twist_conj=flat("twist_conj"),
             ud_edges_conj=flat("ud_edges_conj"),
-            flipslice_class_offset=(a["flipslice_class"].astype(np.int64) * C.N_TWIST).tolist(),
+            flipslice_row=memoryview((a["flipslice_class"].astype(np.uint32) * np.uint32(C.N_TWIST) << 4)
+                                     | a["flipslice_sym"].astype(np.uint32)),
             slice_sorted_flipslice=((np.arange(C.N_SLICE_SORTED) // C.N_PERM_4) * C.N_FLIP).tolist(),
-            flipslice_move=memoryview(_flipslice_move(a)),
-            flipslice_distance=_flipslice_distance(a),
-            flipslice_sym=flat("flipslice_sym"), flipslice_stabiliser=flat("flipslice_stabiliser"),
+            flipslice_move=memoryview(flipslice_move | distance[flipslice_move].astype(np.int32) << 20),
+            phase1_near=dict(zip(a["phase1_near_keys"].tolist(), a["phase1_near_moves"].tolist())),
+            flipslice_distance=distance.tobytes(),
+            flipslice_stabiliser=flat("flipslice_stabiliser"),
             corner_class=flat("corner_class"),
             corner_sym=flat("corner_sym"),
             phase1_prun=memoryview(np.ascontiguousarray(a["phase1_prun"])),
@@ -523,13 +541,52 @@ def _flipslice_move(a: dict[str, np.ndarray]) -> np.ndarray:
     return table.reshape(-1)
 
 
-def _flipslice_distance(a: dict[str, np.ndarray]) -> bytes:
+NEAR_DEPTH = 5
+"""Phase-1 states this many moves from H or fewer (95,039 raw (flipslice, twist) pairs) have their
+moves listed in `Tables.phase1_near`."""
+
+
+def _phase1_near(flipslice_move: np.ndarray, twist_move: np.ndarray,
+                 depth: int = NEAR_DEPTH) -> tuple[np.ndarray, np.ndarray]:
+    """Each raw phase-1 state (key flipslice * N_TWIST + twist) at most `depth` moves from H, and
+    its moves: a bit mask of the moves that bring it one move closer to H, or'ed with the mask of
+    the moves that keep its distance, shifted by 18. Near H the search reads a state's useful
+    moves, and the exact distance of each successor, from here instead of testing all 18 against
+    the pruning tables: there most of them lead away. A breadth-first search from H, stored with
+    the tables (building it at each load took ~0.2 s)."""
+    n_twist = twist_move.shape[0]
+
+    def successors(keys: np.ndarray) -> np.ndarray:          # (len(keys), 18)
+        fs, tw = np.divmod(keys, n_twist)
+        return flipslice_move[fs].astype(np.int64) * n_twist + twist_move[tw]
+
+    levels = [np.zeros(1, dtype=np.int64)]                  # H: flipslice 0, twist 0
+    known = levels[0]
+    for _ in range(depth):
+        new = np.setdiff1d(successors(levels[-1]).ravel(), known)
+        levels.append(new)
+        known = np.union1d(known, new)
+    keys = np.concatenate(levels)
+    distance = np.concatenate([np.full(len(level), d, dtype=np.int64)
+                               for d, level in enumerate(levels)])
+    order = np.argsort(keys)
+    keys, distance = keys[order], distance[order]
+    after = successors(keys)
+    where = np.minimum(np.searchsorted(keys, after), len(keys) - 1)
+    after_distance = np.where(keys[where] == after, distance[where], depth + 1)
+    bits = np.int64(1) << np.arange(18, dtype=np.int64)
+    closer = ((after_distance == distance[:, None] - 1) * bits).sum(axis=1)
+    equal = ((after_distance == distance[:, None]) * bits).sum(axis=1)
+    return keys, closer | equal << 18
+
+
+def _flipslice_distance(phase1_prun: np.ndarray, fs_class: np.ndarray) -> np.ndarray:
     """Phase-1 distance of each raw flipslice coordinate with flip and slice alone: the least over
     the twists of phase1_prun (a path that brings flip and slice home ends at some twist; started
     from the twist that this path takes to 0, it reaches H). A weaker bound than phase1_prun but
-    one lookup; near the end of phase 1 it rejects most moves. Derived at load (~40 ms)."""
-    by_class = np.asarray(a["phase1_prun"]).reshape(-1, C.N_TWIST).min(axis=1)
-    return by_class[a["flipslice_class"]].astype(np.uint8).tobytes()
+    one lookup; far from H it rejects most moves. Stored with the tables."""
+    by_class = np.asarray(phase1_prun).reshape(-1, C.N_TWIST).min(axis=1)
+    return by_class[fs_class].astype(np.uint8)
 
 
 _loaded: Tables | None = None
