@@ -322,10 +322,12 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 return depth + togo2
         return -1
 
-    def finish(moves: list[int], root: int, slc: int, corners: int, ue: int, de: int,
+    def finish(moves: list[int], root: int, slc: int, corners: int, edges: tuple[int, int],
                depth: int, ends: int) -> list[tuple[int, ...]]:
         """Solutions whose phase 1 ends with one more move, one of the mask `ends` (moves that
-        land in H). A plain function, not a generator: it runs at most phase-1 nodes."""
+        land in H); `edges` are the U and D edge coordinates of the searched cube, which phase 1
+        does not carry: they are followed along the path only for an end that corners and slice
+        let through. A plain function, not a generator: it runs at most phase-1 nodes."""
         found = []
         limit = bound.length - depth - 1
         for m in bits_low[ends & 511] + bits_high[ends >> 9]:
@@ -335,8 +337,11 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             if cornslice[c2 * 24 + sl] > limit:
                 continue
             moves[depth] = m
-            length = start_phase2(moves, root, c2, sl, u_move[ue * 18 + m], d_move[de * 18 + m],
-                                  depth + 1)
+            ue, de = edges
+            for done in moves[root:depth + 1]:
+                ue = u_move[ue * 18 + done]
+                de = d_move[de * 18 + done]
+            length = start_phase2(moves, root, c2, sl, ue, de, depth + 1)
             if length >= 0:
                 if shorten:
                     bound.length = length - 1
@@ -346,8 +351,8 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 limit = bound.length - depth - 1
         return found
 
-    def phase1(moves: list[int], root: int, twist: int, fs: int, slc: int, corners: int, ue: int,
-               de: int, depth: int, togo: int, allowed: int,
+    def phase1(moves: list[int], root: int, twist: int, fs: int, slc: int, corners: int,
+               edges: tuple[int, int], depth: int, togo: int, allowed: int,
                distance: int) -> Iterator[tuple[int, ...] | None]:
         """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root) whose first
         move is in the mask `allowed`; `fs` is the flipslice coordinate, `slc` the slice_sorted
@@ -362,7 +367,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             yield None
         togo -= 1
         if togo == 0:  # only at the root, when the cube is one move from H
-            yield from finish(moves, root, slc, corners, ue, de, depth,
+            yield from finish(moves, root, slc, corners, edges, depth,
                               near[fs * n_twist + twist] & allowed & CLOSER)
             return
         tb = twist * 18
@@ -392,17 +397,15 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 moves[depth] = m
                 if togo > 1:
                     yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
-                                      corners_move[corners * 18 + m], u_move[ue * 18 + m],
-                                      d_move[de * 18 + m], depth + 1, togo, next_masks[m // 3],
-                                      after)
+                                      corners_move[corners * 18 + m], edges, depth + 1, togo,
+                                      next_masks[m // 3], after)
                 else:
                     counter += 1
                     if after == 1:
                         ends = near[fs2 * n_twist + tw] & last_masks[m // 3]
                         if ends:
                             found = finish(moves, root, slice_move[slc * 18 + m],
-                                           corners_move[corners * 18 + m], u_move[ue * 18 + m],
-                                           d_move[de * 18 + m], depth + 1, ends)
+                                           corners_move[corners * 18 + m], edges, depth + 1, ends)
                             if found:
                                 yield from found
                 if depth + togo >= bound.length:
@@ -421,8 +424,8 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 continue
             moves[depth] = m
             yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
-                              corners_move[corners * 18 + m], u_move[ue * 18 + m],
-                              d_move[de * 18 + m], depth + 1, togo, next_masks[m // 3], after)
+                              corners_move[corners * 18 + m], edges, depth + 1, togo,
+                              next_masks[m // 3], after)
             if depth + togo >= bound.length:
                 return
 
@@ -440,7 +443,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                     yield tuple(moves[root:length])
             else:
                 distance = tables.phase1_distance(fs, twist)
-                yield from phase1(moves, root, twist, fs, slc, corners, ue, de, root,
+                yield from phase1(moves, root, twist, fs, slc, corners, (ue, de), root,
                                   phase1_length - root, move_mask(root_moves), distance)
         except Deadline:
             return

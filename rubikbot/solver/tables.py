@@ -418,8 +418,8 @@ def build(progress: Progress | None = None, processes: int | None = None) -> dic
     tables["phase1_prun"] = phase1
     tables["phase2_prun"] = phase2
     tables["flipslice_distance"] = _flipslice_distance(phase1, fs_class=small["flipslice_class"])
-    fs_move = _flipslice_move(small).reshape(-1, 18)
-    tables["phase1_near_keys"], tables["phase1_near_moves"] = _phase1_near(fs_move, small["twist_move"])
+    tables["phase1_near_keys"], tables["phase1_near_moves"] = _phase1_near(
+        _flipslice_move(small).reshape(-1, 18), small["twist_move"])
     assert sorted(tables) == sorted(STORED_TABLES)
     return _compact(tables)
 
@@ -486,7 +486,7 @@ class Tables:
     flipslice_move: memoryview    # int32 [flipslice * 18 + m]: flip and slice moved at once (low 20 bits), and
                                   # the flipslice_distance of that (above): one lookup for the hottest test
     phase1_near: dict             # flipslice * N_TWIST + twist -> its closer | equal << 18 moves (NEAR_DEPTH)
-    flipslice_distance: bytes     # moves to bring flip and slice home, whatever the twist
+    flipslice_distance: memoryview  # moves to bring flip and slice home, whatever the twist
     flipslice_stabiliser: memoryview  # per flipslice class: the symmetries that keep its representative (bit s)
     corner_class: memoryview
     corner_sym: memoryview
@@ -507,8 +507,6 @@ class Tables:
         def flat(key: str) -> memoryview:
             return memoryview(np.ascontiguousarray(a[key]).reshape(-1))
 
-        flipslice_move = _flipslice_move(a)
-        distance = np.asarray(a["flipslice_distance"])
         return cls(
             twist_move=flat("twist_move"), flip_move=flat("flip_move"),
             slice_sorted_move=flat("slice_sorted_move"), corners_move=flat("corners_move"),
@@ -519,9 +517,9 @@ class Tables:
             flipslice_row=memoryview((a["flipslice_class"].astype(np.uint32) * np.uint32(C.N_TWIST) << 4)
                                      | a["flipslice_sym"].astype(np.uint32)),
             slice_sorted_flipslice=((np.arange(C.N_SLICE_SORTED) // C.N_PERM_4) * C.N_FLIP).tolist(),
-            flipslice_move=memoryview(flipslice_move | distance[flipslice_move].astype(np.int32) << 20),
+            flipslice_move=memoryview(_flipslice_move(a, with_distance=True)),
             phase1_near=dict(zip(a["phase1_near_keys"].tolist(), a["phase1_near_moves"].tolist())),
-            flipslice_distance=distance.tobytes(),
+            flipslice_distance=flat("flipslice_distance"),
             flipslice_stabiliser=flat("flipslice_stabiliser"),
             corner_class=flat("corner_class"),
             corner_sym=flat("corner_sym"),
@@ -531,13 +529,18 @@ class Tables:
         )
 
 
-def _flipslice_move(a: dict[str, np.ndarray]) -> np.ndarray:
+def _flipslice_move(a: dict[str, np.ndarray], with_distance: bool = False) -> np.ndarray:
     """flipslice (slice * N_FLIP + flip) after each move, flattened: one lookup in the search's
-    hottest loop where the separate flip and slice tables take three. Derived at load (18 M int32,
-    tens of milliseconds), not stored."""
+    hottest loop where the separate flip and slice tables take three; `with_distance`: the
+    flipslice_distance of each value above its low 20 bits. Derived at load (18 M int32, tens of
+    milliseconds, packed in place slice by slice), not stored."""
     slice_next = a["slice_sorted_move"][::C.N_PERM_4].astype(np.int32) // C.N_PERM_4  # (495, 18)
     flip_next = a["flip_move"].astype(np.int32)                                       # (2048, 18)
     table = slice_next[:, None, :] * np.int32(C.N_FLIP) + flip_next[None, :, :]
+    if with_distance:
+        distance = np.asarray(a["flipslice_distance"]).astype(np.int32) << 20
+        for rows in table:                      # one slice at a time: small temporaries
+            rows |= distance[rows]
     return table.reshape(-1)
 
 
