@@ -274,6 +274,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     d_move = tables.d_edges_move
     ud_from_edge4 = tables.ud_edges_from_edge4
     near = tables.phase1_near
+    flipslice_bits = FLIPSLICE_BITS
     near_depth = NEAR_DEPTH
     n_twist = C.N_TWIST
     next_masks = NEXT_MASKS
@@ -392,7 +393,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                     after = distance
                 else:
                     after = distance + 1
-                fs2 = fs_move[fb + m] & FLIPSLICE_BITS
+                fs2 = fs_move[fb + m] & flipslice_bits
                 tw = twist_move[tb + m]
                 moves[depth] = m
                 if togo > 1:
@@ -412,11 +413,12 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                     # The bound dropped below this phase-1 length: no longer path can beat it.
                     return
             return
+        too_far = togo + 1 << 20      # a flipslice_move entry this large: flip and slice alone are too far
         for m in bits_low[allowed & 511] + bits_high[allowed >> 9]:
             fs2 = fs_move[fb + m]
-            if fs2 >> 20 > togo:            # flip and slice alone are too far from H
+            if fs2 >= too_far:
                 continue
-            fs2 &= FLIPSLICE_BITS
+            fs2 &= flipslice_bits
             tw = twist_move[tb + m]
             row = fs_row[fs2]
             after = prun1[(row >> 4) + twist_conj[tw * 16 + (row & 15)]]
