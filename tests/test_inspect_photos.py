@@ -379,6 +379,29 @@ def test_balanced_labels_give_every_colour_nine_stickers():
     assert labels[centres].tolist() == list(range(6))
 
 
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), skew=st.floats(0.02, 1.0), unknown=st.floats(0.0, 0.3))
+def test_balanced_labels_cost_what_the_hungarian_method_on_all_54_places_costs(seed, skew, unknown):
+    """The transportation solver behind the labels is optimal: its total equals that of the
+    Hungarian method on the 54 × 54 problem with each class's nine places as columns."""
+    rng = np.random.default_rng(seed)
+    centres = np.array(vision.CENTRE_FACELETS)
+    distance = rng.uniform(0, 10, (54, 6))
+    distance[:, rng.integers(6)] *= skew            # one wide class that would take too many
+    known = rng.random(54) >= unknown
+    labels = vision.balanced_labels(distance, centres, known)
+    assert np.bincount(labels, minlength=6).tolist() == [9] * 6
+    assert labels[centres].tolist() == list(range(6))
+    cost = np.where(known[:, None], distance, 0.0) ** 2
+    places = np.repeat(cost, 9, axis=1)
+    places[centres] = np.inf
+    for c, k in enumerate(centres):
+        places[k, 9 * c:9 * c + 9] = 0.0
+    reference = vision.hungarian(places) // 9
+    ours, best = cost[np.arange(54), labels].sum(), cost[np.arange(54), reference].sum()
+    assert ours <= best + 1e-9 * max(1.0, best)
+
+
 def test_a_face_whose_way_up_the_cube_does_not_settle_is_read_as_shown_with_a_warning(tmp_path):
     """Benchmark cube 9 of seed 1: its D face turned by a half turn makes a valid cube too (its
     corners match in pairs), so only the photo's up can tell; the reader reads it as shown and says

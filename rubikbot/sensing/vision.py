@@ -204,15 +204,81 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
 
 def balanced_labels(distance: np.ndarray, centres: np.ndarray, known: np.ndarray) -> np.ndarray:
     """Each sticker's class with every class given nine stickers, its centre among them, at the
-    least total squared distance (an assignment problem: 54 stickers to 6 × 9 places). Nearest-class
-    labels would let one wide class take stickers of its neighbours and widen further."""
-    n = len(distance)
-    per = n // 6
-    cost = np.repeat(np.where(known[:, None], distance, 0.0) ** 2, per, axis=1)   # sticker × place
+    least total squared distance (a transportation problem: 54 stickers to 6 classes of nine).
+    Nearest-class labels would let one wide class take stickers of its neighbours and widen
+    further. Unknown stickers cost the same in every class."""
+    cost = np.where(known[:, None], np.asarray(distance, float), 0.0) ** 2
     cost[centres] = np.inf
     for c, k in enumerate(centres):
-        cost[k, c * per:(c + 1) * per] = 0.0
-    return _hungarian(cost) // per
+        cost[k, c] = 0.0
+    return np.array(transport(cost.tolist(), len(distance) // cost.shape[1]), dtype=int)
+
+
+def transport(cost: list[list[float]], capacity: int) -> list[int]:
+    """The class of each item, every class taking exactly `capacity` items (items = classes ×
+    capacity), at the least total `cost[item][class]`.
+
+    Each item starts in its cheapest class; then, while a class holds too many, the cheapest way to
+    move one item's worth of excess to a class with room is taken: a shortest path over the
+    classes, where the step a → b costs the least over a's items j of cost[j][b] − cost[j][a] (j
+    moves). Every item starting at its own minimum, no cycle of steps costs less than nothing,
+    and each shortest move keeps it so (successive shortest paths for a minimum-cost flow): the
+    result is optimal. With six classes a move is ~36 step costs and a Bellman-Ford of six nodes,
+    where the Hungarian method on 54 × 54 places took ~5 ms."""
+    n_classes = len(cost[0])
+    labels = [min(range(n_classes), key=row.__getitem__) for row in cost]
+    members: list[list[int]] = [[] for _ in range(n_classes)]
+    for item, c in enumerate(labels):
+        members[c].append(item)
+    inf = math.inf
+    # Steps shorter by less than this are no shorter: rounding must not make a cycle of moves
+    # look profitable.
+    tolerance = 1e-9 * max([1.0] + [abs(x) for row in cost for x in row if x < inf])
+    while True:
+        over = [c for c in range(n_classes) if len(members[c]) > capacity]
+        if not over:
+            return labels
+        step = [[inf] * n_classes for _ in range(n_classes)]
+        mover = [[-1] * n_classes for _ in range(n_classes)]
+        for a in range(n_classes):
+            for j in members[a]:
+                row = cost[j]
+                here = row[a]
+                for b in range(n_classes):
+                    if b != a and row[b] - here < step[a][b]:
+                        step[a][b] = row[b] - here
+                        mover[a][b] = j
+        # Shortest paths from every over-full class at once (Bellman-Ford: six nodes, no
+        # negative cycle).
+        dist = [0.0 if c in over else inf for c in range(n_classes)]
+        before = [-1] * n_classes
+        for _ in range(n_classes - 1):
+            changed = False
+            for a in range(n_classes):
+                if dist[a] == inf:
+                    continue
+                for b in range(n_classes):
+                    if dist[a] + step[a][b] < dist[b] - tolerance:
+                        dist[b] = dist[a] + step[a][b]
+                        before[b] = a
+                        changed = True
+            if not changed:
+                break
+        room = [c for c in range(n_classes) if len(members[c]) < capacity and dist[c] < inf]
+        if not room:
+            raise ValueError("no assignment of finite cost")
+        b = min(room, key=dist.__getitem__)
+        on_path = {b}
+        while before[b] >= 0:            # back to the over-full class the path starts at
+            a = before[b]
+            if a in on_path:
+                raise ArithmeticError("a cycle of moves that costs less than nothing: costs not finite")
+            on_path.add(a)
+            j = mover[a][b]
+            members[a].remove(j)
+            members[b].append(j)
+            labels[j] = b
+            b = a
 
 
 def _white_point(y: np.ndarray, labels: np.ndarray, white: int, known: np.ndarray) -> np.ndarray:
@@ -246,7 +312,7 @@ _RMS_PER_MEDIAN = 1.126
 # Joint assignment of pieces
 
 
-def _hungarian(cost: np.ndarray) -> np.ndarray:
+def hungarian(cost: np.ndarray) -> np.ndarray:
     """The column assigned to each row of a square cost matrix, minimising the total (O(n³))."""
     n = cost.shape[0]
     big = 1e18
@@ -314,7 +380,7 @@ def _assign(pc: np.ndarray, modulus: int, forbid: tuple[int, int, int] | None = 
         pc[forbid] = np.inf
     best_o = pc.argmin(axis=2)
     best = pc.min(axis=2)
-    perm = _hungarian(best)
+    perm = hungarian(best)
     n = len(perm)
     orient = best_o[np.arange(n), perm]
     total = float(best[np.arange(n), perm].sum())
@@ -396,7 +462,7 @@ def _sticker_alternatives(costs: np.ndarray, facelets: str) -> np.ndarray:
     for sets, names, turns in ((CORNER_FACELETS, CORNERS, 3), (EDGE_FACELETS, EDGES, 2)):
         pc = _piece_costs(costs, sets, names, turns)
         best = pc.min(axis=2)
-        perm = _hungarian(np.where(np.isfinite(best), best, 1e9))
+        perm = hungarian(np.where(np.isfinite(best), best, 1e9))
         deltas = _forced_deltas(np.where(np.isfinite(best), best, 1e9), perm)
         holder = np.argsort(perm)                  # holder[j]: the row that holds piece j
         for i, pos in enumerate(sets):
