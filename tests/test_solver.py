@@ -22,7 +22,7 @@ from rubikbot.solver import (
 from rubikbot.solver import coords as C
 from rubikbot.solver import symmetry as S
 from rubikbot.solver import search
-from rubikbot.solver.tables import NEAR_DEPTH, PHASE2_MOVES
+from rubikbot.solver.tables import MID_DEPTH, NEAR_DEPTH, PHASE2_MOVES
 from rubikbot.limits import Budget
 
 SUPERFLIP = "U R2 F B R B2 R U2 L B2 R U' D' R2 F R' L B2 U2 F2"
@@ -489,6 +489,41 @@ def test_moves_near_h_are_listed_with_the_distances_they_lead_to(solver_tables):
         assert [m for m in range(18) if moves >> 18 + m & 1] == [m for m in range(18) if after[m] == d]
     assert listed >= 30
     assert len(t.phase1_near) == 95039     # states at most 5 moves from H, as a breadth-first search counts
+
+
+def mid_cubes(rng: random.Random, n: int) -> list[Cube]:
+    """Cubes 6 to 9 random moves from a random element of H (about a quarter are 6 or 7 from H)."""
+    return [random_h_cube(rng).apply_indices([rng.randrange(18) for _ in range(rng.randrange(6, 10))])
+            for _ in range(n)]
+
+
+def test_moves_a_little_farther_from_h_come_from_the_class_representative(solver_tables):
+    """phase1_mid, read through the symmetry that maps a state to its class representative (as
+    the search reads it), gives the same moves as testing each against the pruning table."""
+    t = solver_tables
+    rng = random.Random(14)
+    conj = search.mask_conjugation()
+    checked = 0
+    for cube in mid_cubes(rng, 200) + random_cubes(5, 15):
+        x = coordinates(cube)
+        d = phase1_distance(t, cube)
+        row = t.flipslice_row[x["flipslice"]]
+        entry = (row >> 4) + t.twist_conj[x["twist"] * 16 + (row & 15)]
+        if not NEAR_DEPTH < d <= MID_DEPTH:
+            with pytest.raises(KeyError):
+                t.mid_moves(entry)
+            continue
+        checked += 1
+        listed = t.mid_moves(entry)
+        sym = (row & 15) << 10
+
+        def mine(moves: int) -> list[int]:
+            mask = conj[sym | moves & 511] | conj[sym | 512 | moves >> 9]
+            return [m for m in range(18) if mask >> m & 1]
+        after = [phase1_distance(t, cube.apply_indices([m])) for m in range(18)]
+        assert mine(listed & (2 ** 18 - 1)) == [m for m in range(18) if after[m] == d - 1]
+        assert mine(listed >> 18) == [m for m in range(18) if after[m] == d]
+    assert checked >= 40
 
 
 def test_flipslice_moves_carry_the_distance_of_where_they_lead(solver_tables):

@@ -19,6 +19,7 @@ from typing import Callable, Iterator, NamedTuple
 from rubikbot.cube import FACES, MOVE_CUBIES, Cube
 from rubikbot.limits import Budget
 from rubikbot.solver import coords as C
+from rubikbot.solver import tables as T
 from rubikbot.solver.tables import NEAR_DEPTH, PHASE2_MOVES, Tables
 
 NO_FACE = 6
@@ -96,6 +97,28 @@ def _move_conj() -> list:
 
         _MOVE_CONJ = S.move_conj_table(MOVE_CUBIES).tolist()
     return _MOVE_CONJ
+
+
+_MASK_CONJ: tuple[int, ...] | None = None
+
+
+def mask_conjugation() -> tuple[int, ...]:
+    """Move masks of a class representative as masks of a state of its class: entry
+    s * 1024 + half * 512 + bits is the mask of the state's moves m whose conjugate by symmetry s
+    (the one mapping the state to the representative) is among the representative's moves
+    half * 9 + (bits' set bits). The moves 0-8 and 9-17 of a mask convert separately."""
+    global _MASK_CONJ
+    if _MASK_CONJ is None:
+        conj_move = _move_conj()
+        n_sym = len(conj_move[0])
+        out = []
+        for s in range(n_sym):
+            state_move = {conj_move[m][s]: m for m in range(18)}   # representative's move -> state's
+            for half in (0, 9):
+                for bits in range(512):
+                    out.append(sum(1 << state_move[half + r] for r in range(9) if bits >> r & 1))
+        _MASK_CONJ = tuple(out)
+    return _MASK_CONJ
 
 
 def start_edge4(cube: Cube) -> tuple[int, int]:
@@ -275,6 +298,10 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     ud_from_edge4 = tables.ud_edges_from_edge4
     near = tables.phase1_near
     flipslice_bits = FLIPSLICE_BITS
+    mid = tables.phase1_mid
+    mid_depth = T.MID_DEPTH
+    mid_hash, mid_shift, mid_last, mid_key_shift = T.MID_HASH, T.MID_HASH_SHIFT, T.MID_SLOTS - 1, T.MID_KEY_SHIFT
+    conj_mask = mask_conjugation()
     near_depth = NEAR_DEPTH
     n_twist = C.N_TWIST
     next_masks = NEXT_MASKS
@@ -379,6 +406,25 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             listed = near[fs * n_twist + twist]
             closer = listed & CLOSER
             equal = listed >> 18
+        elif distance <= mid_depth:
+            # A little farther: the class representative's moves, through the symmetry.
+            row = fs_row[fs]
+            key = (row >> 4) + twist_conj[twist * 16 + (row & 15)] + 1
+            slot = ((key - 1) * mid_hash & 0xFFFFFFFF) >> mid_shift
+            listed = mid[slot]
+            while listed >> mid_key_shift != key:
+                if not listed:
+                    raise LookupError(f"phase-1 entry {key - 1} missing from the table of moves")
+                slot = (slot + 1) & mid_last
+                listed = mid[slot]
+            sym = (row & 15) << 10
+            moves_of = listed & CLOSER
+            closer = conj_mask[sym | moves_of & 511] | conj_mask[sym | 512 | moves_of >> 9]
+            moves_of = listed >> 18 & CLOSER
+            equal = conj_mask[sym | moves_of & 511] | conj_mask[sym | 512 | moves_of >> 9]
+        else:
+            closer = -1
+        if closer >= 0:
             if distance > togo:
                 usable = closer
             elif distance == togo:

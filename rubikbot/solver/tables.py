@@ -46,7 +46,7 @@ STORED_TABLES = (
     "flipslice_class", "flipslice_sym", "flipslice_rep", "flipslice_stabiliser",
     "corner_class", "corner_sym", "corner_rep", "corner_stabiliser",
     "cornslice_prun", "phase1_prun", "phase2_prun",
-    "flipslice_distance", "phase1_near_keys", "phase1_near_moves",
+    "flipslice_distance", "phase1_near_keys", "phase1_near_moves", "phase1_mid",
 )
 
 
@@ -345,7 +345,7 @@ def _compact(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Smallest integer dtype for each table (smaller cache files, faster loads)."""
     out = {}
     for key, arr in arrays.items():
-        if arr.dtype == np.uint8:
+        if arr.dtype in (np.uint8, np.uint64):
             out[key] = arr
             continue
         top = int(arr.max()) if arr.size else 0
@@ -418,8 +418,9 @@ def build(progress: Progress | None = None, processes: int | None = None) -> dic
     tables["phase1_prun"] = phase1
     tables["phase2_prun"] = phase2
     tables["flipslice_distance"] = _flipslice_distance(phase1, fs_class=small["flipslice_class"])
-    tables["phase1_near_keys"], tables["phase1_near_moves"] = _phase1_near(
-        _flipslice_move(small).reshape(-1, 18), small["twist_move"])
+    fs_move = _flipslice_move(small).reshape(-1, 18)
+    tables["phase1_near_keys"], tables["phase1_near_moves"] = _phase1_near(fs_move, small["twist_move"])
+    tables["phase1_mid"] = _phase1_mid(phase1, small, fs_move)
     assert sorted(tables) == sorted(STORED_TABLES)
     return _compact(tables)
 
@@ -486,6 +487,7 @@ class Tables:
     flipslice_move: memoryview    # int32 [flipslice * 18 + m]: flip and slice moved at once (low 20 bits), and
                                   # the flipslice_distance of that (above): one lookup for the hottest test
     phase1_near: dict             # flipslice * N_TWIST + twist -> its closer | equal << 18 moves (NEAR_DEPTH)
+    phase1_mid: memoryview        # uint64 hash table: phase1_prun entry -> its class's moves (MID_DEPTH)
     flipslice_distance: memoryview  # moves to bring flip and slice home, whatever the twist
     flipslice_stabiliser: memoryview  # per flipslice class: the symmetries that keep its representative (bit s)
     corner_class: memoryview
@@ -501,6 +503,18 @@ class Tables:
         inlines this)."""
         row = self.flipslice_row[flipslice]
         return self.phase1_prun[(row >> 4) + self.twist_conj[twist * 16 + (row & 15)]]
+
+    def mid_moves(self, index: int) -> int:
+        """The `phase1_mid` entry (closer | equal << 18 moves of the class representative) of an
+        entry of phase1_prun NEAR_DEPTH + 1 to MID_DEPTH moves from H (the search inlines this)."""
+        slot = mid_slot(index)
+        while True:
+            entry = self.phase1_mid[slot]
+            if entry >> MID_KEY_SHIFT == index + 1:
+                return entry & ((1 << MID_KEY_SHIFT) - 1)
+            if not entry:
+                raise KeyError(index)
+            slot = (slot + 1) & (MID_SLOTS - 1)
 
     @classmethod
     def from_arrays(cls, a: dict[str, np.ndarray]) -> "Tables":
@@ -519,6 +533,7 @@ class Tables:
             slice_sorted_flipslice=((np.arange(C.N_SLICE_SORTED) // C.N_PERM_4) * C.N_FLIP).tolist(),
             flipslice_move=memoryview(_flipslice_move(a, with_distance=True)),
             phase1_near=dict(zip(a["phase1_near_keys"].tolist(), a["phase1_near_moves"].tolist())),
+            phase1_mid=flat("phase1_mid"),
             flipslice_distance=flat("flipslice_distance"),
             flipslice_stabiliser=flat("flipslice_stabiliser"),
             corner_class=flat("corner_class"),
@@ -581,6 +596,64 @@ def _phase1_near(flipslice_move: np.ndarray, twist_move: np.ndarray,
     closer = ((after_distance == distance[:, None] - 1) * bits).sum(axis=1)
     equal = ((after_distance == distance[:, None]) * bits).sum(axis=1)
     return keys, closer | equal << 18
+
+
+MID_DEPTH = 7
+"""Phase-1 states more than NEAR_DEPTH and at most this many moves from H (~13 M raw states, ~0.8 M
+entries of the pruning table) have their moves in `Tables.phase1_mid`."""
+MID_SLOTS = 1 << 21
+"""Slots of the `phase1_mid` hash table (under half of them used)."""
+MID_KEY_SHIFT = 36
+MID_HASH = 2654435761
+MID_HASH_SHIFT = 32 - (MID_SLOTS.bit_length() - 1)
+
+
+def mid_slot(index: int) -> int:
+    """The first slot of `phase1_mid` to look at for an entry of the phase-1 pruning table
+    (multiplicative hashing; then the next slots in turn; the search inlines this)."""
+    return ((index * MID_HASH) & 0xFFFFFFFF) >> MID_HASH_SHIFT
+
+
+def _phase1_mid(phase1_prun: np.ndarray, small: dict[str, np.ndarray],
+                flipslice_move: np.ndarray) -> np.ndarray:
+    """A hash table (open addressing) of the phase-1 pruning table's entries NEAR_DEPTH + 1 to
+    MID_DEPTH moves from H: per slot (entry + 1) << MID_KEY_SHIFT | closer | equal << 18, the
+    moves of the entry's class representative that bring it closer to H and that keep its
+    distance. A state of that class reads its own moves from its representative's through the
+    symmetry that maps it there (`Tables.mid_moves`). Farther from H than the raw table of
+    `_phase1_near` reaches, this saves the search testing each move against the pruning table
+    (~8 of 18 per node there). Built with the tables (~2 s)."""
+    prun = np.asarray(phase1_prun)
+    entries = np.flatnonzero((prun > NEAR_DEPTH) & (prun <= MID_DEPTH))
+    distance = prun[entries].astype(np.int64)
+    cls, twist = np.divmod(entries, C.N_TWIST)
+    rep = small["flipslice_rep"].astype(np.int64)[cls]
+    fs_class = small["flipslice_class"].astype(np.int64)
+    fs_sym = small["flipslice_sym"].astype(np.int64)
+    twist_conj = small["twist_conj"].astype(np.int64).reshape(-1)
+    bits = np.int64(1) << np.arange(18, dtype=np.int64)
+    closer = np.zeros(len(entries), dtype=np.int64)
+    equal = np.zeros(len(entries), dtype=np.int64)
+    for m in range(18):
+        fs2 = flipslice_move[rep, m].astype(np.int64)
+        tw2 = small["twist_move"][twist, m].astype(np.int64)
+        after = prun[fs_class[fs2] * C.N_TWIST + twist_conj[tw2 * 16 + fs_sym[fs2]]]
+        closer |= np.where(after == distance - 1, bits[m], 0)
+        equal |= np.where(after == distance, bits[m], 0)
+    table = np.zeros(MID_SLOTS, dtype=np.uint64)
+    values = ((entries + 1).astype(np.uint64) << np.uint64(MID_KEY_SHIFT)
+              | closer.astype(np.uint64) | equal.astype(np.uint64) << np.uint64(18))
+    used = bytearray(MID_SLOTS)
+    mask = MID_SLOTS - 1
+    slots = [0] * len(values)
+    for i, index in enumerate(entries.tolist()):
+        slot = mid_slot(index)
+        while used[slot]:
+            slot = (slot + 1) & mask
+        used[slot] = 1
+        slots[i] = slot
+    table[np.array(slots, dtype=np.int64)] = values
+    return table
 
 
 def _flipslice_distance(phase1_prun: np.ndarray, fs_class: np.ndarray) -> np.ndarray:
