@@ -210,8 +210,9 @@ def main(argv=None):
             best = sol
         lengths.append(len(best) if best is not None else 21)
     figures["budget"] = {"seconds": args.budget, "states": len(budget_states),
-                         "mean_length": statistics.fmean(lengths), "unsolved": lengths.count(21)}
-    if "RubikTwoPhase" in runners:
+                         "mean_length": statistics.fmean(lengths) if lengths else None,
+                         "unsolved": lengths.count(21)}
+    if "RubikTwoPhase" in runners and budget_states:
         tp_lengths = []
         for cube in budget_states:
             # max_length 0 cannot be reached, so RubikTwoPhase searches for the whole budget and
@@ -262,10 +263,11 @@ def main(argv=None):
               f"mean x{r['mean_ms']:.2f}, max x{r['max_ms']:.2f} (CPU: median x{r['cpu']['median_ms']:.2f}, "
               f"mean x{r['cpu']['mean_ms']:.2f}, max x{r['cpu']['max_ms']:.2f})")
     b = figures["budget"]
-    line = f"{b['seconds']:g} s budget over {b['states']} states: mean length {b['mean_length']:.2f}"
-    if "RubikTwoPhase_mean_length" in b:
-        line += f" (RubikTwoPhase {b['RubikTwoPhase_mean_length']:.2f})"
-    print(line + (f", {b['unsolved']} unsolved" if b["unsolved"] else ""))
+    if b["states"]:
+        line = f"{b['seconds']:g} s budget over {b['states']} states: mean length {b['mean_length']:.2f}"
+        if "RubikTwoPhase_mean_length" in b:
+            line += f" (RubikTwoPhase {b['RubikTwoPhase_mean_length']:.2f})"
+        print(line + (f", {b['unsolved']} unsolved" if b["unsolved"] else ""))
     print("targets (rubikbot, CPU time): " + ", ".join(
         f"{name} {'met' if ok else 'NOT met'}" for name, ok in figures["targets_cpu"].items()))
     print(f"load average (1 min): {figures['load_average_start']:.2f} at the start, "

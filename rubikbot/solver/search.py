@@ -302,6 +302,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     mid_depth = T.MID_DEPTH
     mid_hash, mid_shift, mid_last, mid_key_shift = T.MID_HASH, T.MID_HASH_SHIFT, T.MID_SLOTS - 1, T.MID_KEY_SHIFT
     conj_mask = mask_conjugation()
+    closer_bits, all_moves = CLOSER, ALL_MOVES
     near_depth = NEAR_DEPTH
     n_twist = C.N_TWIST
     next_masks = NEXT_MASKS
@@ -404,7 +405,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             # Near H: the table lists the moves that come closer or stay as close, and so gives
             # every successor's distance without the pruning table.
             listed = near[fs * n_twist + twist]
-            closer = listed & CLOSER
+            closer = listed & closer_bits
             equal = listed >> 18
         elif distance <= mid_depth:
             # A little farther: the class representative's moves, through the symmetry.
@@ -418,9 +419,9 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 slot = (slot + 1) & mid_last
                 listed = mid[slot]
             sym = (row & 15) << 10
-            moves_of = listed & CLOSER
+            moves_of = listed & closer_bits
             closer = conj_mask[sym | moves_of & 511] | conj_mask[sym | 512 | moves_of >> 9]
-            moves_of = listed >> 18 & CLOSER
+            moves_of = listed >> 18 & closer_bits
             equal = conj_mask[sym | moves_of & 511] | conj_mask[sym | 512 | moves_of >> 9]
         else:
             closer = -1
@@ -430,7 +431,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             elif distance == togo:
                 usable = closer | equal
             else:
-                usable = ALL_MOVES
+                usable = all_moves
             usable &= allowed
             for m in bits_low[usable & 511] + bits_high[usable >> 9]:
                 if closer >> m & 1:
