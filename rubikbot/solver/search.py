@@ -13,6 +13,7 @@ Hot loops use flat memoryviews, bit masks of moves, local variables, and no nump
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Callable, Iterator, NamedTuple
 
@@ -87,38 +88,29 @@ def _stabiliser(cube: Cube) -> list[int]:
     return [s for s in range(1, S.N_SYM) if S.conj(state, s) == state]
 
 
-_MOVE_CONJ: list | None = None
-
-
+@functools.cache
 def _move_conj() -> list:
-    global _MOVE_CONJ
-    if _MOVE_CONJ is None:
-        from rubikbot.solver import symmetry as S
+    """conj_move[m][s]: move m conjugated by symmetry s (made once, when first needed)."""
+    from rubikbot.solver import symmetry as S
 
-        _MOVE_CONJ = S.move_conj_table(MOVE_CUBIES).tolist()
-    return _MOVE_CONJ
+    return S.move_conj_table(MOVE_CUBIES).tolist()
 
 
-_MASK_CONJ: tuple[int, ...] | None = None
-
-
+@functools.cache
 def mask_conjugation() -> tuple[int, ...]:
     """Move masks of a class representative as masks of a state of its class: entry
     s * 1024 + half * 512 + bits is the mask of the state's moves m whose conjugate by symmetry s
     (the one mapping the state to the representative) is among the representative's moves
-    half * 9 + (bits' set bits). The moves 0-8 and 9-17 of a mask convert separately."""
-    global _MASK_CONJ
-    if _MASK_CONJ is None:
-        conj_move = _move_conj()
-        n_sym = len(conj_move[0])
-        out = []
-        for s in range(n_sym):
-            state_move = {conj_move[m][s]: m for m in range(18)}   # representative's move -> state's
-            for half in (0, 9):
-                for bits in range(512):
-                    out.append(sum(1 << state_move[half + r] for r in range(9) if bits >> r & 1))
-        _MASK_CONJ = tuple(out)
-    return _MASK_CONJ
+    half * 9 + (bits' set bits). The moves 0-8 and 9-17 of a mask convert separately (made once,
+    when first needed)."""
+    conj_move = _move_conj()
+    out = []
+    for s in range(len(conj_move[0])):
+        state_move = {conj_move[m][s]: m for m in range(18)}   # representative's move -> state's
+        for half in (0, 9):
+            for bits in range(512):
+                out.append(sum(1 << state_move[half + r] for r in range(9) if bits >> r & 1))
+    return tuple(out)
 
 
 def start_edge4(cube: Cube) -> tuple[int, int]:
