@@ -628,8 +628,14 @@ class PybulletBackend(Backend):
         return None
 
     def _roll_wrist(self, hand: _Hand, angle: float, duration: float, watch=None, trajectory=None) -> None:
+        """Roll the gripper by `angle` (radians) about its heading; with the plan's trajectory, the
+        way round it takes (a half turn of a limited wrist goes whichever way its limits leave)."""
         pos, rot = hand.mount.target
         axis = rot[:, 0]
+        if trajectory is not None:
+            other = angle - math.copysign(2 * math.pi, angle)
+            angle = min((angle, other), key=lambda a: hand.mount.off_plan(
+                trajectory, 0.25, g.axis_angle(axis, a / 4) @ rot))
 
         def path(a: float):
             if watch is not None:
@@ -726,8 +732,9 @@ class PybulletBackend(Backend):
 
     def head_camera(self) -> Camera:
         """The camera that inspects the cube: the robot's head camera pointed at the cube (pan and tilt
-        joints), or in the floating scene a camera 0.3 m in front of the cube on the robot's side."""
-        if self.robot is None:
+        joints), or in the floating scene and for a robot without a head camera (the Panda pair) a
+        camera 0.3 m in front of the cube on the robot's side."""
+        if self.robot is None or self.robot.desc.camera_link is None:
             return Camera(self.world, self.workspace + np.array([-0.30, 0.0, 0.0]), self.workspace,
                           up=(0, 0, 1), fov_deg=20.0, width=160, height=160, lighting=self.lighting)
         eye, forward, up = self.robot.look_at(self.workspace)

@@ -152,6 +152,14 @@ class ArmMount:
         planned_rotation = self.arm.grip_pose_at(self._planned(trajectory).qs[-1])[1]
         return float(planned_rotation[:, 1] @ frame[:, 1]) < 0.0
 
+    def off_plan(self, trajectory, fraction: float, rotation: np.ndarray) -> float:
+        """How far (radians) `rotation` is from the gripper frame's rotation at `fraction` of the
+        plan's joint trajectory, the symmetric jaws' half turn about h counted as the same frame (so a
+        quarter of the way along tells which way round the plan rolls the wrist)."""
+        planned = self.arm.grip_pose_at(self._planned(trajectory).at(fraction)[0])[1]
+        flipped = planned @ np.diag([1.0, -1.0, -1.0])
+        return min(_rotation_angle(r.T @ rotation) for r in (planned, flipped))
+
     def dwell(self, seconds: float, then: Callable[[], None]) -> None:
         """Hold the commanded configuration for `seconds` in physics (the arm settles), then `then`."""
         q = self.arm.command.copy()
@@ -217,6 +225,11 @@ class ArmMount:
 
         self.world.step(n, hook)
         arm.tracking.add(arm.tracking_error())
+
+
+def _rotation_angle(rotation: np.ndarray) -> float:
+    """The angle (radians) of a rotation matrix."""
+    return float(np.arccos(np.clip((float(np.trace(rotation)) - 1.0) / 2.0, -1.0, 1.0)))
 
 
 def _whole_turns(difference: np.ndarray, continuous: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -42,6 +42,13 @@ class ArmDescription:
     """From the tool link's origin to the gripper frame's origin (midway between the pads), tool frame."""
     tool_axes: tuple[tuple[float, float, float], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
     """The gripper frame's axes h (approach), p (pinch), t = h x p in tool-link coordinates."""
+    prefix: str = ""
+    """What the simulated body's URDF puts before this arm's joint and link names: arms with URDFs of
+    their own are merged into one body, each arm's names under `<arm>/` (`merged_urdf`)."""
+
+    def body_name(self, name: str) -> str:
+        """A joint or link of this arm as the simulated body names it."""
+        return self.prefix + name
 
     def grip_in_tool(self) -> tuple[np.ndarray, np.ndarray]:
         """The gripper frame in the tool link's frame: (origin, rotation whose columns are h, p, t)."""
@@ -241,15 +248,16 @@ class Arm:
         self.robot = robot
         self.name = name
         self.desc = desc
-        missing = [j for j in desc.joints if j not in robot.index]
+        missing = [j for j in desc.joints if desc.body_name(j) not in robot.index]
         if missing:
             raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no joint {missing[0]!r} in the URDF")
-        if desc.tool_link not in robot.kin.links:
+        tool = desc.body_name(desc.tool_link)
+        if tool not in robot.kin.links:
             raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no link {desc.tool_link!r} in the URDF")
-        self.joints = [robot.index[j] for j in desc.joints]
+        self.joints = [robot.index[desc.body_name(j)] for j in desc.joints]
         kin = robot.kin
-        self.kin_joints = [kin.index[j] for j in desc.joints]
-        self.kin_tool = kin.links[desc.tool_link]
+        self.kin_joints = [kin.index[desc.body_name(j)] for j in desc.joints]
+        self.kin_tool = kin.links[tool]
         info = [p.getJointInfo(robot.body, j) for j in self.joints]
         self.limits = JointLimits(np.array([i[8] for i in info]), np.array([i[9] for i in info]),
                                   np.array([i[10] for i in info]), np.array([i[11] for i in info]))
@@ -257,13 +265,14 @@ class Arm:
         self.command = self.home.copy()
         self.command_velocity = np.zeros(len(self.joints))
         self.tracking = Tracking()
-        missing = [j for j in desc.finger_joints if j not in robot.index or j not in robot.kin.index]
+        fingers = [desc.body_name(j) for j in desc.finger_joints]
+        missing = [j for j in fingers if j not in robot.index or j not in robot.kin.index]
         if missing:
             raise ValueError(f"{robot.desc.urdf.name}: arm {name}: no joint {missing[0]!r} in the URDF")
-        self.fingers = [robot.index[j] for j in desc.finger_joints]
+        self.fingers = [robot.index[j] for j in fingers]
         self.grip_offset, self.grip_axes = desc.grip_in_tool()
         # the tool link is merged into a moving link of the physics body: the gripper frame in it
-        self.anchor, anchor_pos, anchor_rot = robot.frame(desc.tool_link)
+        self.anchor, anchor_pos, anchor_rot = robot.frame(tool)
         self.anchor_grip = (anchor_pos + anchor_rot @ self.grip_offset, anchor_rot @ self.grip_axes)
 
     # -- state ---------------------------------------------------------------------------------------
@@ -481,7 +490,7 @@ class ArmRobot:
         if arm is None:
             return None
         kin = self.kin
-        names = arm.desc.finger_joints
+        names = [arm.desc.body_name(n) for n in arm.desc.finger_joints]
         fingers = [kin.index[n] for n in names]
         lead = fingers[0]
         info = kin.p.getJointInfo(kin.body, lead)
@@ -577,7 +586,7 @@ def _simplified_urdf(desc: RobotDescription) -> Path:
     import tempfile
     import xml.etree.ElementTree as ET
 
-    keep = {j for a in desc.arms.values() for j in (*a.joints, *a.finger_joints)}
+    keep = {a.body_name(j) for a in desc.arms.values() for j in (*a.joints, *a.finger_joints)}
     keep |= set(desc.fixed_joints) | set(desc.head_joints or ())
     key = (str(desc.urdf), desc.urdf.stat().st_mtime_ns, tuple(sorted(keep)))
     if key in _SIMPLIFIED and _SIMPLIFIED[key].is_file():
@@ -639,16 +648,71 @@ def joint_path(start: np.ndarray, end: np.ndarray) -> Callable[[float], tuple[np
     return at
 
 
+_MERGED: dict[tuple, Path] = {}
+
+
+def merged_urdf(arms: Sequence[tuple[str, Path, Any]]) -> Path:
+    """One URDF carrying arms that have URDFs of their own: a `world` root link, and each arm's links
+    and joints renamed `<arm>/<name>` under a fixed joint at the arm's base pose (`arms`: name, URDF,
+    base Pose). Mesh paths are made absolute. Written once per process into a temporary folder."""
+    import tempfile
+    import xml.etree.ElementTree as ET
+
+    from rubikbot.kinematics.robot import pybullet_module
+
+    key = tuple((name, str(urdf), urdf.stat().st_mtime_ns, tuple(base.position), tuple(base.quaternion))
+                for name, urdf, base in arms)
+    if key in _MERGED and _MERGED[key].is_file():
+        return _MERGED[key]
+    root = ET.Element("robot", name="+".join(name for name, _u, _b in arms))
+    ET.SubElement(root, "link", name="world")
+    for name, urdf, base in arms:
+        prefix = f"{name}/"
+        part = ET.parse(urdf).getroot()
+        for mesh in part.iter("mesh"):
+            file = mesh.get("filename", "")
+            if file.startswith("package://"):
+                file = file[len("package://"):]
+            if "://" not in file and not Path(file).is_absolute():
+                mesh.set("filename", str((urdf.parent / file).resolve()))
+        children = {j.find("child").get("link") for j in part.iter("joint")}
+        first = next(link.get("name") for link in part.findall("link") if link.get("name") not in children)
+        for link in part.findall("link"):
+            link.set("name", prefix + link.get("name"))
+            root.append(link)
+        for joint in part.findall("joint"):
+            joint.set("name", prefix + joint.get("name"))
+            for tag in ("parent", "child"):
+                joint.find(tag).set("link", prefix + joint.find(tag).get("link"))
+            mimic = joint.find("mimic")
+            if mimic is not None:
+                mimic.set("joint", prefix + mimic.get("joint"))
+            root.append(joint)
+        for material in part.findall("material"):
+            root.append(material)
+        rpy = pybullet_module().getEulerFromQuaternion(list(base.quaternion))
+        mount = ET.SubElement(root, "joint", name=f"{prefix}mount", type="fixed")
+        ET.SubElement(mount, "parent", link="world")
+        ET.SubElement(mount, "child", link=prefix + first)
+        ET.SubElement(mount, "origin", xyz=" ".join(map(str, base.position)), rpy=" ".join(map(str, rpy)))
+    out = Path(tempfile.mkdtemp(prefix="rubikbot-robot-")) / "merged.urdf"
+    ET.ElementTree(root).write(out)
+    _MERGED[key] = out
+    return out
+
+
 def robot_description(profile) -> RobotDescription | None:
-    """The robot of a profile's `kinematics` section, or None (the floating-gripper scene)."""
+    """The robot of a profile's `kinematics` section, or None (the floating-gripper scene). Arms with
+    URDFs of their own (the Panda pair) become one body (`merged_urdf`)."""
     from rubikbot.motion.orientation import DIRECTIONS
 
     kin = profile.kinematics
     if kin is None:
         return None
-    if kin.urdf is None or any(a.urdf is not None for a in kin.arms):
-        raise ValueError(f"{profile.source}: kinematics: the pybullet backend simulates one robot body "
-                         "carrying both arms (kinematics.urdf); arms with their own URDF are not supported")
+    own = [a for a in kin.arms if a.urdf is not None]
+    if own and len(own) != len(kin.arms):
+        raise ValueError(f"{profile.source}: kinematics: the pybullet backend simulates either one robot "
+                         "body carrying both arms (kinematics.urdf) or arms that each have their own URDF")
     arms = {}
     for a in kin.arms:
         h = np.array(DIRECTIONS[a.approach_axis], dtype=float)
@@ -656,10 +720,15 @@ def robot_description(profile) -> RobotDescription | None:
         axes = (tuple(h), tuple(p), tuple(np.cross(h, p)))
         arms[a.name] = ArmDescription(joints=a.joints, tool_link=a.tool_link, home=a.home,
                                       finger_joints=a.gripper.joints, tool_offset=a.tool_offset,
-                                      tool_axes=axes)
+                                      tool_axes=axes, prefix=f"{a.name}/" if own else "")
     camera = kin.camera
+    if own:
+        urdf = merged_urdf([(a.name, a.urdf, a.base or kin.base) for a in kin.arms])
+        position, quaternion = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+    else:
+        urdf, position, quaternion = kin.urdf, kin.base.position, kin.base.quaternion
     return RobotDescription(
-        name=profile.name, urdf=kin.urdf, base_position=kin.base.position,
-        base_quaternion=kin.base.quaternion, arms=arms, fixed_joints=dict(kin.fixed_joints),
-        cube_position=kin.cube.position, camera_link=camera.link if camera else None,
+        name=profile.name, urdf=urdf, base_position=tuple(position), base_quaternion=tuple(quaternion),
+        arms=arms, fixed_joints=dict(kin.fixed_joints), cube_position=kin.cube.position,
+        camera_link=camera.link if camera else None,
         head_joints=(camera.pan_joint, camera.tilt_joint) if camera else None)
