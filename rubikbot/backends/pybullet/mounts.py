@@ -21,6 +21,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from rubikbot.backends.pybullet import geometry as g
 from rubikbot.backends.pybullet.gripper import Gripper
 from rubikbot.backends.pybullet.robot import Arm, joint_path
 
@@ -123,8 +124,6 @@ class ArmMount:
         self._target = self.arm.commanded_pose()
         p = self.world.p
         pos, rot = self.arm.tool_pose()
-        from rubikbot.backends.pybullet import geometry as g
-
         p.resetBasePositionAndOrientation(self.gripper.body, pos.tolist(), g.quat_from_matrix(rot))
         p.resetBaseVelocity(self.gripper.body, [0, 0, 0], [0, 0, 0])
 
@@ -158,7 +157,7 @@ class ArmMount:
         quarter of the way along tells which way round the plan rolls the wrist)."""
         planned = self.arm.grip_pose_at(self._planned(trajectory).at(fraction)[0])[1]
         flipped = planned @ np.diag([1.0, -1.0, -1.0])
-        return min(_rotation_angle(r.T @ rotation) for r in (planned, flipped))
+        return min(g.rotation_angle(r.T @ rotation) for r in (planned, flipped))
 
     def dwell(self, seconds: float, then: Callable[[], None]) -> None:
         """Hold the commanded configuration for `seconds` in physics (the arm settles), then `then`."""
@@ -225,11 +224,6 @@ class ArmMount:
 
         self.world.step(n, hook)
         arm.tracking.add(arm.tracking_error())
-
-
-def _rotation_angle(rotation: np.ndarray) -> float:
-    """The angle (radians) of a rotation matrix."""
-    return float(np.arccos(np.clip((float(np.trace(rotation)) - 1.0) / 2.0, -1.0, 1.0)))
 
 
 def _whole_turns(difference: np.ndarray, continuous: np.ndarray) -> np.ndarray:

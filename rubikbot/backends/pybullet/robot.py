@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -648,33 +648,37 @@ def joint_path(start: np.ndarray, end: np.ndarray) -> Callable[[float], tuple[np
     return at
 
 
-_MERGED: dict[tuple, Path] = {}
+class ArmBody(NamedTuple):
+    """An arm that brings its own URDF: its name in the profile, the URDF, and where its base stands."""
+
+    name: str
+    urdf: Path
+    position: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float]
 
 
-def merged_urdf(arms: Sequence[tuple[str, Path, Any]]) -> Path:
+def merged_urdf(arms: Sequence[ArmBody]) -> Path:
     """One URDF carrying arms that have URDFs of their own: a `world` root link, and each arm's links
-    and joints renamed `<arm>/<name>` under a fixed joint at the arm's base pose (`arms`: name, URDF,
-    base Pose). Mesh paths are made absolute. Written once per process into a temporary folder."""
+    and joints renamed `<arm>/<name>` under a fixed joint at the arm's base pose. Mesh paths are made
+    absolute. Written once into the temporary folder, under a name given by its content."""
+    import hashlib
+    import os
     import tempfile
     import xml.etree.ElementTree as ET
 
     from rubikbot.kinematics.robot import pybullet_module
 
-    key = tuple((name, str(urdf), urdf.stat().st_mtime_ns, tuple(base.position), tuple(base.quaternion))
-                for name, urdf, base in arms)
-    if key in _MERGED and _MERGED[key].is_file():
-        return _MERGED[key]
-    root = ET.Element("robot", name="+".join(name for name, _u, _b in arms))
+    root = ET.Element("robot", name="+".join(arm.name for arm in arms))
     ET.SubElement(root, "link", name="world")
-    for name, urdf, base in arms:
-        prefix = f"{name}/"
-        part = ET.parse(urdf).getroot()
+    for arm in arms:
+        prefix = f"{arm.name}/"
+        part = ET.parse(arm.urdf).getroot()
         for mesh in part.iter("mesh"):
             file = mesh.get("filename", "")
             if file.startswith("package://"):
                 file = file[len("package://"):]
             if "://" not in file and not Path(file).is_absolute():
-                mesh.set("filename", str((urdf.parent / file).resolve()))
+                mesh.set("filename", str((arm.urdf.parent / file).resolve()))
         children = {j.find("child").get("link") for j in part.iter("joint")}
         first = next(link.get("name") for link in part.findall("link") if link.get("name") not in children)
         for link in part.findall("link"):
@@ -690,14 +694,20 @@ def merged_urdf(arms: Sequence[tuple[str, Path, Any]]) -> Path:
             root.append(joint)
         for material in part.findall("material"):
             root.append(material)
-        rpy = pybullet_module().getEulerFromQuaternion(list(base.quaternion))
         mount = ET.SubElement(root, "joint", name=f"{prefix}mount", type="fixed")
         ET.SubElement(mount, "parent", link="world")
         ET.SubElement(mount, "child", link=prefix + first)
-        ET.SubElement(mount, "origin", xyz=" ".join(map(str, base.position)), rpy=" ".join(map(str, rpy)))
-    out = Path(tempfile.mkdtemp(prefix="rubikbot-robot-")) / "merged.urdf"
-    ET.ElementTree(root).write(out)
-    _MERGED[key] = out
+        rpy = pybullet_module().getEulerFromQuaternion(list(arm.quaternion))   # URDF order: roll, pitch, yaw
+        ET.SubElement(mount, "origin", xyz=" ".join(map(repr, map(float, arm.position))),
+                      rpy=" ".join(map(repr, rpy)))
+    text = ET.tostring(root, encoding="unicode")
+    folder = Path(tempfile.gettempdir()) / f"rubikbot-robot-{hashlib.sha256(text.encode()).hexdigest()[:16]}"
+    out = folder / "merged.urdf"
+    if not out.is_file():
+        folder.mkdir(exist_ok=True)
+        partial = folder / f".merged.{os.getpid()}.urdf"
+        partial.write_text(text)
+        os.replace(partial, out)   # atomic: a process reading it never sees half a file
     return out
 
 
@@ -723,7 +733,9 @@ def robot_description(profile) -> RobotDescription | None:
                                       tool_axes=axes, prefix=f"{a.name}/" if own else "")
     camera = kin.camera
     if own:
-        urdf = merged_urdf([(a.name, a.urdf, a.base or kin.base) for a in kin.arms])
+        bases = [a.base or kin.base for a in kin.arms]
+        bodies = [ArmBody(a.name, a.urdf, tuple(b.position), tuple(b.quaternion)) for a, b in zip(kin.arms, bases)]
+        urdf = merged_urdf(bodies)
         position, quaternion = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
     else:
         urdf, position, quaternion = kin.urdf, kin.base.position, kin.base.quaternion
@@ -732,3 +744,4 @@ def robot_description(profile) -> RobotDescription | None:
         arms=arms, fixed_joints=dict(kin.fixed_joints), cube_position=kin.cube.position,
         camera_link=camera.link if camera else None,
         head_joints=(camera.pan_joint, camera.tilt_joint) if camera else None)
+
