@@ -245,6 +245,9 @@ class PybulletBackend(Backend):
         top = float(self.workspace[2] - TABLE_DROP)
         if self.robot_desc is None:
             w.add_table(top)
+        elif self.robot_desc.table is not None:  # the table the arms stand on
+            table = self.robot_desc.table
+            w.add_table(table.top_z, centre=table.centre, half_size=table.half_size)
         else:  # in front of the robot, under the cube
             w.add_table(top, centre=self.workspace[:2], half_size=(0.22, 0.35))
         rng = np.random.default_rng(seed if seed is not None else self.seed)

@@ -55,6 +55,14 @@ class ArmDescription:
         return np.array(self.tool_offset, dtype=float), np.array(self.tool_axes, dtype=float).T
 
 
+class TableTop(NamedTuple):
+    """A static table: the height of its top and its rectangle in the world's xy plane (m)."""
+
+    top_z: float
+    centre: tuple[float, float]
+    half_size: tuple[float, float]
+
+
 @dataclass(frozen=True)
 class RobotDescription:
     """What the simulator needs of a robot: where its URDF is and how it stands."""
@@ -72,6 +80,9 @@ class RobotDescription:
     """The link of the head camera (its optical frame: z forward, x right, y down)."""
     head_joints: tuple[str, str] | None = None
     """Pan and tilt joints that point the head camera at the cube."""
+    table: TableTop | None = None
+    """The table the arms stand on, when the scene must have it where the robot stands (arms with URDFs
+    of their own, on one table at their bases' height); None: a table under the cube that catches it."""
 
 
 @dataclass(frozen=True)
@@ -732,16 +743,28 @@ def robot_description(profile) -> RobotDescription | None:
                                       finger_joints=a.gripper.joints, tool_offset=a.tool_offset,
                                       tool_axes=axes, prefix=f"{a.name}/" if own else "")
     camera = kin.camera
+    table = None
     if own:
         bases = [a.base or kin.base for a in kin.arms]
         bodies = [ArmBody(a.name, a.urdf, tuple(b.position), tuple(b.quaternion)) for a, b in zip(kin.arms, bases)]
         urdf = merged_urdf(bodies)
         position, quaternion = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+        table = _table_under(bodies, kin.cube.position)
     else:
         urdf, position, quaternion = kin.urdf, kin.base.position, kin.base.quaternion
     return RobotDescription(
         name=profile.name, urdf=urdf, base_position=tuple(position), base_quaternion=tuple(quaternion),
         arms=arms, fixed_joints=dict(kin.fixed_joints), cube_position=kin.cube.position,
         camera_link=camera.link if camera else None,
-        head_joints=(camera.pan_joint, camera.tilt_joint) if camera else None)
+        head_joints=(camera.pan_joint, camera.tilt_joint) if camera else None, table=table)
 
+
+def _table_under(bodies: Sequence[ArmBody], cube_position: Sequence[float], margin: float = 0.25) -> TableTop:
+    """The table the arms' bases stand on: its top at their height, reaching `margin` (m) beyond the
+    bases and the cube. (The motion planner's world has nothing between the table and the cube: a
+    table any higher is an obstacle no transit was checked against.)"""
+    corners = np.array([b.position[:2] for b in bodies] + [tuple(cube_position[:2])], dtype=float)
+    low, high = corners.min(axis=0) - margin, corners.max(axis=0) + margin
+    centre, half = (low + high) / 2, (high - low) / 2
+    return TableTop(float(min(b.position[2] for b in bodies)), (float(centre[0]), float(centre[1])),
+                    (float(half[0]), float(half[1])))
