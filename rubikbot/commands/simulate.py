@@ -250,6 +250,11 @@ def simulate(cube: str | None, backend_name: str, planner_name: str | None, robo
                 die(f"planner {planner_name}: {exc}", exit_code=1)
             except AssertionError as exc:  # a planner's own consistency check: its bug, said in one line
                 die(f"planner {planner_name} failed (internal check): {exc}", exit_code=1)
+            if physical and model.table_kind == "validated":
+                # the arms follow the table's own joint paths, as in a trial that plans what it read
+                from rubikbot.kinematics.table import attach_trajectories
+
+                plan = attach_trajectories(plan, model.table)
 
     if record_dir is not None:  # made only once the input is known to be good
         try:
