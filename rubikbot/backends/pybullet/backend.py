@@ -603,11 +603,15 @@ class PybulletBackend(Backend):
             run.measured.holder_give.append(give[k])
             run.measured.holder_residual.append(float(np.linalg.norm(h.gripper.pose()[0] - pos0)))
             self._measure_slip(h, rel0)
+        try:
+            turned = cube.layer_angle(face) - start_angle if ok else 0.0
+        except CubeJammed as exc:  # the turn pushed the layer's centre cubie out of its cell
+            run.failure_detail = f"{action}: {exc}"
+            ok = False
         if not ok:
             hand.gripper.release()  # the pads slipped on the blocked layer
             self.world.step(self._steps(0.2))
             return JAMMED_TURN
-        turned = cube.layer_angle(face) - start_angle
         # layer angle is about the outward normal; a +90 wrist roll about h = -n is -90 about n
         err = (turned + action.angle + 180.0) % 360.0 - 180.0
         cube.end_turn()
