@@ -245,6 +245,9 @@ class PybulletBackend(Backend):
         top = float(self.workspace[2] - TABLE_DROP)
         if self.robot_desc is None:
             w.add_table(top)
+        elif self.robot_desc.table is not None:  # the table the arms stand on
+            table = self.robot_desc.table
+            w.add_table(table.top_z, centre=table.centre, half_size=table.half_size)
         else:  # in front of the robot, under the cube
             w.add_table(top, centre=self.workspace[:2], half_size=(0.22, 0.35))
         rng = np.random.default_rng(seed if seed is not None else self.seed)
@@ -600,11 +603,15 @@ class PybulletBackend(Backend):
             run.measured.holder_give.append(give[k])
             run.measured.holder_residual.append(float(np.linalg.norm(h.gripper.pose()[0] - pos0)))
             self._measure_slip(h, rel0)
+        try:
+            turned = cube.layer_angle(face) - start_angle if ok else 0.0
+        except CubeJammed as exc:  # the turn pushed the layer's centre cubie out of its cell
+            run.failure_detail = f"{action}: {exc}"
+            ok = False
         if not ok:
             hand.gripper.release()  # the pads slipped on the blocked layer
             self.world.step(self._steps(0.2))
             return JAMMED_TURN
-        turned = cube.layer_angle(face) - start_angle
         # layer angle is about the outward normal; a +90 wrist roll about h = -n is -90 about n
         err = (turned + action.angle + 180.0) % 360.0 - 180.0
         cube.end_turn()
@@ -628,8 +635,14 @@ class PybulletBackend(Backend):
         return None
 
     def _roll_wrist(self, hand: _Hand, angle: float, duration: float, watch=None, trajectory=None) -> None:
+        """Roll the gripper by `angle` (radians) about its heading; with the plan's trajectory, the
+        way round it takes (a half turn of a limited wrist goes whichever way its limits leave)."""
         pos, rot = hand.mount.target
         axis = rot[:, 0]
+        if trajectory is not None:
+            other = angle - math.copysign(2 * math.pi, angle)
+            angle = min((angle, other), key=lambda a: hand.mount.off_plan(
+                trajectory, 0.25, g.axis_angle(axis, a / 4) @ rot))
 
         def path(a: float):
             if watch is not None:
@@ -726,8 +739,9 @@ class PybulletBackend(Backend):
 
     def head_camera(self) -> Camera:
         """The camera that inspects the cube: the robot's head camera pointed at the cube (pan and tilt
-        joints), or in the floating scene a camera 0.3 m in front of the cube on the robot's side."""
-        if self.robot is None:
+        joints), or in the floating scene and for a robot without a head camera (the Panda pair) a
+        camera 0.3 m in front of the cube on the robot's side."""
+        if self.robot is None or self.robot.desc.camera_link is None:
             return Camera(self.world, self.workspace + np.array([-0.30, 0.0, 0.0]), self.workspace,
                           up=(0, 0, 1), fov_deg=20.0, width=160, height=160, lighting=self.lighting)
         eye, forward, up = self.robot.look_at(self.workspace)

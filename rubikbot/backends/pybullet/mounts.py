@@ -21,6 +21,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from rubikbot.backends.pybullet import geometry as g
 from rubikbot.backends.pybullet.gripper import Gripper
 from rubikbot.backends.pybullet.robot import Arm, joint_path
 
@@ -123,8 +124,6 @@ class ArmMount:
         self._target = self.arm.commanded_pose()
         p = self.world.p
         pos, rot = self.arm.tool_pose()
-        from rubikbot.backends.pybullet import geometry as g
-
         p.resetBasePositionAndOrientation(self.gripper.body, pos.tolist(), g.quat_from_matrix(rot))
         p.resetBaseVelocity(self.gripper.body, [0, 0, 0], [0, 0, 0])
 
@@ -151,6 +150,14 @@ class ArmMount:
         way), so the move's target is then `frame` turned half a turn, not a roll the plan never made."""
         planned_rotation = self.arm.grip_pose_at(self._planned(trajectory).qs[-1])[1]
         return float(planned_rotation[:, 1] @ frame[:, 1]) < 0.0
+
+    def off_plan(self, trajectory, fraction: float, rotation: np.ndarray) -> float:
+        """How far (radians) `rotation` is from the gripper frame's rotation at `fraction` of the
+        plan's joint trajectory, the symmetric jaws' half turn about h counted as the same frame (so a
+        quarter of the way along tells which way round the plan rolls the wrist)."""
+        planned = self.arm.grip_pose_at(self._planned(trajectory).at(fraction)[0])[1]
+        flipped = planned @ np.diag([1.0, -1.0, -1.0])
+        return min(g.rotation_angle(r.T @ rotation) for r in (planned, flipped))
 
     def dwell(self, seconds: float, then: Callable[[], None]) -> None:
         """Hold the commanded configuration for `seconds` in physics (the arm settles), then `then`."""
