@@ -119,3 +119,30 @@ def test_simulate_runs_the_panda_in_pybullet():
     doc = json.loads(r.stdout)
     assert doc["robot_model"] == "panda-pair" and doc["successes"] == 1, doc.get("failure_causes")
     assert set(doc["arm_tracking_error_mm"]) == {"max", "mean"}
+
+
+def test_the_scene_camera_frames_both_panda_arms_and_the_cube(panda):
+    """`--record` and `--video` show the robot: the cube, both arms' bases and the space their arms
+    reach above them project inside the scene camera's picture (the PR2 scene's placement showed
+    only part of the left arm)."""
+    pytest.importorskip("pybullet")
+    from rubikbot.backends.pybullet.backend import view_of_table
+    from rubikbot.backends.pybullet.robot import robot_description
+
+    desc = robot_description(panda.profile)
+    eye, target = view_of_table(desc.table, 52)
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    half_v = np.tan(np.radians(52) / 2)
+    half_h = half_v * 4 / 3
+    kin = panda.profile.kinematics
+    bases = [np.array((arm.base or kin.base).position, dtype=float) for arm in kin.arms]
+    points = [np.array(desc.cube_position)] + bases + [b + [0.0, 0.0, 0.6] for b in bases]
+    assert len(bases) == 2
+    for point in points:
+        v = point - eye
+        depth = v @ forward
+        assert depth > 0
+        assert abs(v @ right) / depth < half_h and abs(v @ up) / depth < half_v, point

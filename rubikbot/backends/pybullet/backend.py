@@ -863,6 +863,9 @@ class PybulletBackend(Backend):
         if self._scene_camera is None or (self._scene_camera.width, self._scene_camera.height) != (width, height):
             if self.robot is None:
                 eye, target, fov = self.workspace + np.array([-0.45, 0.25, 0.28]), self.workspace, 45
+            elif self.robot_desc.table is not None:   # arms standing on a table: frame all of it
+                fov = 52
+                eye, target = view_of_table(self.robot_desc.table, fov)
             else:
                 eye = self.workspace + np.array([0.62, -0.62, 0.32])
                 target = self.workspace + np.array([-0.22, 0.0, 0.05])
@@ -938,3 +941,22 @@ def _axis_angle_of(m: np.ndarray) -> tuple[np.ndarray, float]:
         axis = v_[:, np.argmax(w_)]
         return axis, angle
     return axis / nrm, angle
+
+
+ARM_REACH_ABOVE_TABLE_M = 0.9
+"""How high above the table the scene camera keeps in view for arms that stand on it."""
+SCENE_DIRECTION = np.array([0.62, -0.62, 0.32]) / np.linalg.norm([0.62, -0.62, 0.32])
+"""From the middle of the scene towards the scene camera (the PR2 scene's diagonal)."""
+
+
+def view_of_table(table, fov_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """(eye, target) of a camera, along SCENE_DIRECTION, that keeps the whole table top and the
+    space ARM_REACH_ABOVE_TABLE_M above it in view, the box's middle in the middle: at 0.7 of the
+    distance at which the box's bounding sphere would fit the field of view (seen along the
+    diagonal the box is flatter than its sphere; the Panda pair's frames were checked by eye)."""
+    (cx, cy), (hx, hy) = table.centre, table.half_size
+    corners = np.array([(cx + sx * hx, cy + sy * hy, table.top_z + z) for sx in (-1, 1) for sy in (-1, 1)
+                        for z in (0.0, ARM_REACH_ABOVE_TABLE_M)])
+    target = corners.mean(axis=0)
+    radius = float(np.linalg.norm(corners - target, axis=1).max())
+    return target + SCENE_DIRECTION * 0.7 * radius / math.sin(math.radians(fov_deg) / 2), target
