@@ -25,7 +25,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
@@ -42,6 +42,9 @@ from rubikbot.motion.orientation import ROTATIONS, parse_orientation
 from rubikbot.motion.plan import Action
 from rubikbot.sensing import pretouch as pt
 from rubikbot.sensing.errors import DROPPED_CUBE, JAMMED_TURN, MISSED_LAYER, error_model_of
+
+if TYPE_CHECKING:
+    from rubikbot.backends.pybullet.robot import TableTop
 
 __all__ = ["PybulletBackend", "BackendUnavailable"]
 
@@ -949,7 +952,7 @@ SCENE_DIRECTION = np.array([0.62, -0.62, 0.32]) / np.linalg.norm([0.62, -0.62, 0
 """From the middle of the scene towards the scene camera (the PR2 scene's diagonal)."""
 
 
-def view_of_table(table, fov_deg: float) -> tuple[np.ndarray, np.ndarray]:
+def view_of_table(table: "TableTop", fov_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """(eye, target) of a camera, along SCENE_DIRECTION, that keeps the whole table top and the
     space ARM_REACH_ABOVE_TABLE_M above it in view, the box's middle in the middle: at 0.7 of the
     distance at which the box's bounding sphere would fit the field of view (seen along the
