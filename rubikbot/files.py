@@ -121,6 +121,23 @@ def write_atomic(path: str | os.PathLike, content: str | bytes) -> Path:
     return Path(path)
 
 
+def mesh_path(folder: Path, filename: str) -> Path:
+    """A URDF's mesh file, from the URDF's `folder` and the `filename` it gives: relative to the
+    URDF, or a `package://` (or `file://`) path found, as pybullet finds it, in the URDF's folder or
+    one of its parents."""
+    name = filename
+    for prefix in ("package://", "file://"):
+        if name.startswith(prefix):
+            name = name[len(prefix):]
+    candidate = Path(name)
+    if candidate.is_absolute():
+        return candidate
+    for base in (folder, *folder.parents[:3]):
+        if (base / candidate).exists():
+            return (base / candidate).resolve()
+    return (folder / candidate).resolve()
+
+
 MAX_DOCUMENT_BYTES = 16 * 1024 * 1024
 """Largest profile or plan file read (a plan of 30 turns is about 30 kB)."""
 

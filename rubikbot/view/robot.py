@@ -23,6 +23,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from rubikbot.backends.pybullet.geometry import matrix_from_quat, quat_from_matrix
+from rubikbot.files import mesh_path
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]  # x, y, z, w
@@ -126,7 +127,7 @@ def read_urdf(path: str | Path) -> Urdf:
                 if shape.tag == "mesh":
                     visuals.append(Visual(link.get("name"), position, rotation, "mesh",  # type: ignore[arg-type]
                                           _floats(shape.get("scale"), 3, 1.0), colour,  # type: ignore[arg-type]
-                                          _mesh_path(path.parent, shape.get("filename", ""))))
+                                          mesh_path(path.parent, shape.get("filename", ""))))
                 elif shape.tag == "box":
                     visuals.append(Visual(link.get("name"), position, rotation, "box",  # type: ignore[arg-type]
                                           _floats(shape.get("size"), 3), colour))  # type: ignore[arg-type]
@@ -141,22 +142,6 @@ def read_urdf(path: str | Path) -> Urdf:
     if len(roots) != 1:
         raise UrdfError(f"{path}: expected one root link, found {len(roots)}")
     return Urdf(roots[0], tuple(joints), tuple(visuals))  # type: ignore[arg-type]
-
-
-def _mesh_path(folder: Path, filename: str) -> Path:
-    """A visual's mesh file: relative to the URDF, or a `package://` path found, as pybullet finds it,
-    in the URDF's folder or one of its parents."""
-    name = filename
-    for prefix in ("package://", "file://"):
-        if name.startswith(prefix):
-            name = name[len(prefix):]
-    candidate = Path(name)
-    if candidate.is_absolute():
-        return candidate
-    for base in (folder, *folder.parents[:3]):
-        if (base / candidate).exists():
-            return (base / candidate).resolve()
-    return (folder / candidate).resolve()
 
 
 def _rotation(axis: Vec3, angle: float) -> np.ndarray:

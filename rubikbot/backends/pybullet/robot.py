@@ -673,10 +673,10 @@ def merged_urdf(arms: Sequence[ArmBody]) -> Path:
     and joints renamed `<arm>/<name>` under a fixed joint at the arm's base pose. Mesh paths are made
     absolute. Written once into the temporary folder, under a name given by its content."""
     import hashlib
-    import os
     import tempfile
     import xml.etree.ElementTree as ET
 
+    from rubikbot.files import mesh_path, write_atomic
     from rubikbot.kinematics.robot import pybullet_module
 
     root = ET.Element("robot", name="+".join(arm.name for arm in arms))
@@ -685,11 +685,7 @@ def merged_urdf(arms: Sequence[ArmBody]) -> Path:
         prefix = f"{arm.name}/"
         part = ET.parse(arm.urdf).getroot()
         for mesh in part.iter("mesh"):
-            file = mesh.get("filename", "")
-            if file.startswith("package://"):
-                file = file[len("package://"):]
-            if "://" not in file and not Path(file).is_absolute():
-                mesh.set("filename", str((arm.urdf.parent / file).resolve()))
+            mesh.set("filename", str(mesh_path(arm.urdf.parent, mesh.get("filename", ""))))
         children = {j.find("child").get("link") for j in part.iter("joint")}
         first = next(link.get("name") for link in part.findall("link") if link.get("name") not in children)
         for link in part.findall("link"):
@@ -716,9 +712,7 @@ def merged_urdf(arms: Sequence[ArmBody]) -> Path:
     out = folder / "merged.urdf"
     if not out.is_file():
         folder.mkdir(exist_ok=True)
-        partial = folder / f".merged.{os.getpid()}.urdf"
-        partial.write_text(text)
-        os.replace(partial, out)   # atomic: a process reading it never sees half a file
+        write_atomic(out, text)   # a process reading it never sees half a file
     return out
 
 
