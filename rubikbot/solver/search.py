@@ -290,9 +290,8 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     ud_from_edge4 = tables.ud_edges_from_edge4
     near = tables.phase1_near
     flipslice_bits = FLIPSLICE_BITS
-    mid = tables.phase1_mid
+    mid_moves = tables.mid_moves
     mid_depth = T.MID_DEPTH
-    mid_hash, mid_shift, mid_last, mid_key_shift = T.MID_HASH, T.MID_HASH_SHIFT, T.MID_SLOTS - 1, T.MID_KEY_SHIFT
     conj_mask = mask_conjugation()
     closer_bits, all_moves = CLOSER, ALL_MOVES
     near_depth = NEAR_DEPTH
@@ -389,7 +388,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
         togo -= 1
         if togo == 0:  # only at the root, when the cube is one move from H
             yield from finish(moves, root, slc, corners, edges, depth,
-                              near[fs * n_twist + twist] & allowed & CLOSER)
+                              near[fs * n_twist + twist] & allowed & closer_bits)
             return
         tb = twist * 18
         fb = fs * 18
@@ -402,14 +401,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
         elif distance <= mid_depth:
             # A little farther: the class representative's moves, through the symmetry.
             row = fs_row[fs]
-            key = (row >> 4) + twist_conj[twist * 16 + (row & 15)] + 1
-            slot = ((key - 1) * mid_hash & 0xFFFFFFFF) >> mid_shift
-            listed = mid[slot]
-            while listed >> mid_key_shift != key:
-                if not listed:
-                    raise LookupError(f"phase-1 entry {key - 1} missing from the table of moves")
-                slot = (slot + 1) & mid_last
-                listed = mid[slot]
+            listed = mid_moves((row >> 4) + twist_conj[twist * 16 + (row & 15)])
             sym = (row & 15) << 10
             moves_of = listed & closer_bits
             closer = conj_mask[sym | moves_of & 511] | conj_mask[sym | 512 | moves_of >> 9]

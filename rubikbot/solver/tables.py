@@ -506,7 +506,7 @@ class Tables:
 
     def mid_moves(self, index: int) -> int:
         """The `phase1_mid` entry (closer | equal << 18 moves of the class representative) of an
-        entry of phase1_prun NEAR_DEPTH + 1 to MID_DEPTH moves from H (the search inlines this)."""
+        entry of phase1_prun NEAR_DEPTH + 1 to MID_DEPTH moves from H; KeyError for another entry."""
         slot = mid_slot(index)
         while True:
             entry = self.phase1_mid[slot]
@@ -610,7 +610,7 @@ MID_HASH_SHIFT = 32 - (MID_SLOTS.bit_length() - 1)
 
 def mid_slot(index: int) -> int:
     """The first slot of `phase1_mid` to look at for an entry of the phase-1 pruning table
-    (multiplicative hashing; then the next slots in turn; the search inlines this)."""
+    (multiplicative hashing; then the next slots in turn)."""
     return ((index * MID_HASH) & 0xFFFFFFFF) >> MID_HASH_SHIFT
 
 
