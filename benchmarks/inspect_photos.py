@@ -64,6 +64,7 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False, photos:
     reasons: collections.Counter[str] = collections.Counter()
     image_times: list[float] = []
     cpu_times: list[float] = []
+    labels: list[str] = []       # which cube and face each time is of
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         folder = save or Path(tmp)
@@ -79,10 +80,12 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False, photos:
                     found[f] = photo.read_face_candidates(img)
                     image_times.append(time.perf_counter() - t0)
                     cpu_times.append(time.process_time() - c0)
+                    labels.append(f"cube {n} face {f}")
                 t0, c0 = time.perf_counter(), time.process_time()
                 reading = vision.read_samples(found)
                 image_times[-1] += time.perf_counter() - t0  # the joint step, charged to the last image
                 cpu_times[-1] += time.process_time() - c0
+                labels[-1] += f" with the joint step ({time.process_time() - c0:.3f} s CPU)"
             except photo.NoFaceFoundError as exc:
                 if verbose:
                     print(f"  cube {n}: face {f}: {exc}", flush=True)
@@ -130,6 +133,7 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False, photos:
         print(f"time per face image (load + find + sample, joint step on the last): median {np.median(t):.3f} s, "
               f"p95 {np.percentile(t, 95):.3f} s, max {t.max():.3f} s wall; CPU median {np.median(c):.3f} s, "
               f"p95 {np.percentile(c, 95):.3f} s, max {c.max():.3f} s")
+        print(f"slowest: {labels[int(np.argmax(c))]}, {c.max():.3f} s CPU")
         print(f"load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     return 0
 

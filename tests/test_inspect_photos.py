@@ -233,6 +233,7 @@ def test_json_and_debug_overlays(tmp_path):
     doc = json.loads(res.output)
     assert doc["facelets"] == cube.facelets
     assert all(0.0 <= v <= 1.0 for v in doc["confidence"].values())
+    assert doc["inferred"] == [] and doc["partly_seen"] == []
     for f in FACES:
         drawn = vision.load_image(tmp_path / "dbg" / f"{f}.png")
         assert drawn.shape == (240, 320, 3)
@@ -419,3 +420,65 @@ def test_a_face_whose_way_up_the_cube_does_not_settle_is_read_as_shown_with_a_wa
     res = CliRunner().invoke(main, ["inspect", *args])
     assert res.exit_code == 0
     assert cube.facelets not in res.output and "warning: face D" in res.output
+
+
+def test_point_groups_split_a_sticker_from_the_finger_over_it():
+    """Half a white sticker under a finger: the two groups are the sticker's colour and the
+    finger's, the larger first; a group under a fifth of the points is none."""
+    rng = np.random.default_rng(3)
+    white = photo.srgb_to_linear(np.array([235.0, 235.0, 225.0]))
+    finger = photo.srgb_to_linear(np.array([200.0, 160.0, 60.0]))
+    points = np.vstack([white + rng.normal(0, 0.01, (50, 3)), finger + rng.normal(0, 0.01, (31, 3))])
+    groups = photo.point_groups(rng.permutation(points))
+    assert np.allclose(groups[0], white, atol=0.02) and np.allclose(groups[1], finger, atol=0.02)
+    few = photo.point_groups(np.vstack([np.repeat(white[None], 75, 0), np.repeat(finger[None], 6, 0)]))
+    assert np.allclose(few[0], white) and np.isnan(few[1]).all()
+
+
+def test_a_partly_covered_sticker_is_read_from_its_visible_part():
+    """Benchmark cube 87 of seed 1: fingers over edge stickers, so that the darker part each was
+    sampled from was finger. Such a sticker is not one colour (or unlike every colour): with nothing
+    else the cube must decide it, and with four of them it often cannot (unsure, exit 1). The group
+    of its points that is sticker settles it, and the reading says which stickers it read from a
+    part."""
+    finger = photo.srgb_to_linear(np.array([200.0, 160.0, 60.0]))
+    covered = [9 * f + 1 for f in range(4)]   # the top edge sticker of U, R, F and D
+    spread = np.zeros(54)
+    spread[covered] = 1.0                     # not one colour
+    left_open = 0
+    for seed in range(30, 40):
+        cube = Cube.random(seed)
+        samples = _linear_samples(cube)
+        parts = np.full((54, 2, 3), np.nan)
+        parts[:, 0] = samples
+        for k in covered:
+            parts[k, 1] = finger * np.linspace(0.6, 0.9, 6)[k // 9]   # the photo's exposure
+            samples[k] = parts[k, 1]
+        try:
+            assert vision.classify(samples, spread=spread).facelets == cube.facelets
+        except vision.UnreadableFaceletError:
+            left_open += 1
+        reading = vision.classify(samples, spread=spread, parts=parts)
+        assert reading.facelets == cube.facelets
+        assert set(reading.partly_seen) == {vision.facelet_name(k) for k in covered}
+        assert not set(reading.inferred) & set(reading.partly_seen)
+    assert left_open >= 5
+
+
+@pytest.mark.parametrize("seed", range(40, 46))
+def test_a_centre_washed_by_glare_does_not_swap_two_colours(seed):
+    """Benchmark cube 65 of seed 1: glare over most of the red centre made it pink, the first labels
+    (by chromaticity against the centres) handed red's stickers to orange's centre and orange's to
+    red's, and the five rounds kept that labelling (nine stickers refused as contradicting the cube).
+    Exchanging the two classes' stickers fits better, and the cube is read right; without the
+    exchange (a centre never counted as far from its class) it is not."""
+    cube = Cube.random(seed)
+    samples = _linear_samples(cube, scheme="budget", cast=(1.0, 0.85, 0.7))   # red and orange close
+    red_centre = 9 * FACES.index("R") + 4
+    samples[red_centre] = samples[red_centre] + 0.25 * np.array([1.0, 0.85, 0.7]) * samples[red_centre].max()
+    assert vision.classify(samples).facelets == cube.facelets
+    try:
+        unexchanged = vision.classify(samples, replace(vision.DEFAULT, centre_outlier=np.inf)).facelets
+    except vision.InvalidCubeError:
+        unexchanged = None
+    assert unexchanged != cube.facelets

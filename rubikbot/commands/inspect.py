@@ -119,6 +119,7 @@ def inspect(images: tuple[str, ...], as_json: bool, debug_dir: str | None) -> No
                                    for k in range(54)},
                     "min_confidence": round(float(reading.confidence.min()), 4),
                     "inferred": list(reading.inferred),
+                    "partly_seen": list(reading.partly_seen),
                     "warnings": list(reading.warnings),
                     "quarter_turns": reading.turns,
                     "outlines": {f: [[round(float(v), 1) for v in p] for p in reading.grids[f].outline()]
@@ -134,6 +135,8 @@ def inspect(images: tuple[str, ...], as_json: bool, debug_dir: str | None) -> No
         console.print(f"  {face}: {row[0:3]} {row[3:6]} {row[6:9]}   ({files[face]}; lowest confidence {low:.2f})")
     if reading.inferred:
         console.print(f"  not seen in the photos, read from the rest of the cube: {', '.join(reading.inferred)}")
+    if reading.partly_seen:
+        console.print(f"  partly covered, read from the part that is one colour: {', '.join(reading.partly_seen)}")
 
 
 def _files_of(names: list[str], files: dict[str, Path]) -> str:

@@ -10,14 +10,16 @@ The reader (docs/inspect.md) works on a copy of the photo scaled so that its sho
    to the second moments is that of a parallelogram, and the moments' aspect is moderate.
 2. **Lattice.** Each candidate's second moments give the affine map that makes it a unit square; in
    that frame its neighbours sit on a square lattice at one pitch. The lattice angle and pitch are
-   estimated from the nearest neighbours, every candidate nearby is given integer lattice
+   estimated from the nearest neighbours that agree on it (a face beside a chequered cloth has
+   neighbours on both lattices), every candidate nearby is given integer lattice
    coordinates, and the 3×3 window with the most stickers is kept. A homography from lattice to image
    is fitted to the stickers found (at least `min_stickers`) and refined twice.
 3. **Choice.** Of all lattices found, the one with the most stickers wins, then the largest (a face
    seen head on is larger than the cube's other faces in the same photo).
 4. **Samples.** The homography maps a grid of points within each cell's middle to the full-size
    photo; the sample is the per-channel median of those points after dropping highlights (glare),
-   and the spread of the points is kept as a measure of how uniform the sticker is.
+   and the spread of the points is kept as a measure of how uniform the sticker is, with the colours
+   of the two groups its points fall into (a finger over part of a sticker).
 
 Only numpy and Pillow (for resizing) are used; docs/inspect.md gives the measurement behind that.
 """
@@ -110,12 +112,14 @@ class FaceSamples:
     colours: np.ndarray            # 9×3 linear RGB (0..1) per cell in the grid's own reading order
     spread: np.ndarray             # 9: median absolute deviation of each cell's points (linear units)
     deviations: tuple[float, ...]  # 4: angle of the face's up from the image's up, per quarter turn
+    parts: np.ndarray | None = None  # 9×2×3 linear RGB of the two groups of each cell's points (NaN: none)
 
-    def oriented(self, quarter_turns: int) -> tuple[np.ndarray, np.ndarray]:
-        """(colours, spread) in reading order when the face's up is the grid's up turned
-        clockwise `quarter_turns` times (0 = the grid as found)."""
+    def oriented(self, quarter_turns: int) -> "FaceSamples":
+        """The samples in reading order when the face's up is the grid's up turned clockwise
+        `quarter_turns` times (0 = the grid as found)."""
         order = rotation_order(quarter_turns)
-        return self.colours[order], self.spread[order]
+        return FaceSamples(self.grid, self.colours[order], self.spread[order], self.deviations,
+                           None if self.parts is None else self.parts[order])
 
 
 def rotation_order(quarter_turns: int) -> np.ndarray:
@@ -341,23 +345,47 @@ def _lattice_windows(seed: int, cand: _Candidates, settings: FinderSettings):
     direct = (dist > 0.85) & (dist < 1.6)
     if not direct.any():
         return []
-    angles = np.arctan2(offsets[direct, 1], offsets[direct, 0])
-    theta = np.angle(np.exp(4j * angles).sum()) / 4
-    rot = np.array([[math.cos(theta), math.sin(theta)], [-math.sin(theta), math.cos(theta)]])
-    local = offsets @ rot.T
-    pitch = float(np.median(np.abs(local[direct]).max(axis=1)))
-    g = local / pitch
-    cells = np.round(g)
-    on = (np.abs(g - cells).max(axis=1) < settings.tolerance) & (np.abs(cells).max(axis=1) <= 2)
+    turned = np.exp(4j * np.arctan2(offsets[direct, 1], offsets[direct, 0]))  # a square lattice's angle, ×4
     windows = []
-    for oa in (-2, -1, 0):
-        for ob in (-2, -1, 0):
-            inside = on & (cells[:, 0] >= oa) & (cells[:, 0] <= oa + 2) & (cells[:, 1] >= ob) & (cells[:, 1] <= ob + 2)
-            windows.append((int(inside.sum()), inside, oa, ob))
+    for agree in _angle_groups(turned):
+        theta = np.angle(turned[agree].sum()) / 4
+        rot = np.array([[math.cos(theta), math.sin(theta)], [-math.sin(theta), math.cos(theta)]])
+        local = offsets @ rot.T
+        pitch = float(np.median(np.abs(local[direct][agree]).max(axis=1)))
+        g = local / pitch
+        cells = np.round(g)
+        on = (np.abs(g - cells).max(axis=1) < settings.tolerance) & (np.abs(cells).max(axis=1) <= 2)
+        for oa in (-2, -1, 0):
+            for ob in (-2, -1, 0):
+                inside = on & (cells[:, 0] >= oa) & (cells[:, 0] <= oa + 2) & (cells[:, 1] >= ob) & (cells[:, 1] <= ob + 2)
+                windows.append((int(inside.sum()), near[inside], cells[inside] - np.array([oa + 1, ob + 1])))
     most = max(w[0] for w in windows)
     # A covered sticker can make the wrong window look as good: every window nearly as full is tried.
-    return [(near[inside], cells[inside] - np.array([oa + 1, ob + 1]))
-            for count, inside, oa, ob in windows if count >= max(settings.min_stickers, most - 1)]
+    return [(members, lattice) for count, members, lattice in windows if count >= max(settings.min_stickers, most - 1)]
+
+
+def _angle_groups(turned: np.ndarray, within: float = math.radians(10), groups: int = 2) -> list[np.ndarray]:
+    """The neighbours that agree on the lattice's angle (within ±`within`), largest group first, at
+    most `groups` groups of two or more (the whole set when none agrees): a face beside a chequered
+    cloth or a tiled wall has neighbours of both lattices, whose mean angle is neither's.
+    `turned` holds each neighbour's direction as exp(4i·angle), so the four sides of a square agree."""
+    close = np.real(turned[:, None] * np.conj(turned[None, :])) > math.cos(4 * within)
+    out: list[np.ndarray] = []
+    taken = np.zeros(len(turned), bool)
+    while len(out) < groups:
+        support = (close & ~taken[None, :]).sum(axis=1)
+        support[taken] = 0
+        best = int(np.argmax(support))
+        if support[best] < 2 and out:
+            break
+        agree = close[best] & ~taken
+        if support[best] < 2:
+            agree = np.ones(len(turned), bool)
+        out.append(agree)
+        taken |= agree
+        if taken.all():
+            break
+    return out
 
 
 _CELLS = np.array([(a, b) for b in (-1, 0, 1) for a in (-1, 0, 1)], float)
@@ -517,11 +545,16 @@ def find_grids(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER, lim
         if len(cells) >= settings.min_stickers:
             _consider(shifted, cells, scale, value, cand, settings, kept, set())
     kept.sort(key=lambda item: item[0], reverse=True)
+    return _distinct([grid for _key, grid, _on in kept])[:limit]
+
+
+def _distinct(grids: list[Grid]) -> list[Grid]:
+    """The grids in their order, each lattice once."""
     out: list[Grid] = []
-    for _key, grid, _on in kept:
+    for grid in grids:
         if not any(_same_lattice(grid, other) for other in out):
             out.append(grid)
-    return out[:limit]
+    return out
 
 
 def _cells_found(hom: np.ndarray, cand: _Candidates, settings: FinderSettings) -> tuple[tuple[int, int], ...]:
@@ -582,6 +615,7 @@ def sample_grid(image: np.ndarray, grid: Grid, settings: FinderSettings = DEFAUL
     offsets = np.stack([du.ravel(), dv.ravel()], axis=1)
     colours = np.zeros((9, 3))
     spread = np.zeros(9)
+    parts = np.full((9, 2, 3), np.nan)
     for k, (b, a) in enumerate((b, a) for b in (-1, 0, 1) for a in (-1, 0, 1)):
         pts = grid.to_image(offsets + np.array([a, b]))
         xs = np.clip(np.round(pts[:, 0]).astype(int), 0, w - 1)
@@ -598,12 +632,36 @@ def sample_grid(image: np.ndarray, grid: Grid, settings: FinderSettings = DEFAUL
         keep = px[lum <= np.percentile(lum, 35)]
         colours[k] = np.median(keep, axis=0)
         spread[k] = float(np.median(np.abs(keep - colours[k]).sum(axis=1)) / max(colours[k].sum(), 1e-3))
+        parts[k] = point_groups(px)
     deviations = []
     up = grid.up_angle()
     for q in range(4):
         # The face turned q quarter turns clockwise in the grid has its up at up_angle + 90·q.
         deviations.append(abs((up + 90 * q + 180) % 360 - 180))
-    return FaceSamples(grid, colours, spread, tuple(deviations))
+    return FaceSamples(grid, colours, spread, tuple(deviations), parts)
+
+
+def point_groups(points: np.ndarray, smallest: float = 0.2, rounds: int = 6) -> np.ndarray:
+    """The colours (per-channel medians, linear RGB) of the two groups of a cell's points that
+    2-means finds, largest first, a group under `smallest` of the points as NaN: a finger or glare
+    over part of a sticker leaves its own colour in the other group, which the reader may use when
+    the sticker as a whole is not one colour. Groups are found in sRGB-like units (the square root
+    of linear), where a dark finger and a bright sticker are as far apart as the eye sees them."""
+    x = np.sqrt(np.clip(points, 0, None))
+    out = np.full((2, 3), np.nan)
+    if len(x) < 2:
+        return out
+    first = x[np.argmax(np.linalg.norm(x - x.mean(axis=0), axis=1))]
+    second = x[np.argmax(np.linalg.norm(x - first, axis=1))]
+    centres = np.stack([first, second])
+    for _round in range(rounds):
+        member = np.linalg.norm(x[:, None] - centres[None], axis=2).argmin(axis=1)
+        centres = np.stack([x[member == g].mean(axis=0) if (member == g).any() else centres[g] for g in (0, 1)])
+    sizes = np.bincount(member, minlength=2)
+    for slot, g in enumerate(np.argsort(-sizes, kind="stable")):
+        if sizes[g] >= smallest * len(x):
+            out[slot] = np.median(points[member == g], axis=0)
+    return out
 
 
 def read_face_photo(image: np.ndarray, settings: FinderSettings = DEFAULT_FINDER) -> FaceSamples:

@@ -79,6 +79,7 @@ class VisionSettings:
     unlike_any: float = 6.0          # a sticker this far (class spreads) from every class ...
     unlike_units: float = 25.0       # ... and this far in (weighted) CIELAB units is no sticker colour
     outlier: float = 8.0             # class spreads beyond which a sticker's colour costs no more (glare)
+    centre_outlier: float = 4.0      # a centre this far (class spreads) from its class may have lost its class
     finder: photo.FinderSettings = field(default_factory=photo.FinderSettings)
 
 
@@ -97,6 +98,7 @@ class Reading:
     grids: dict = field(default_factory=dict)        # face → photo.Grid where the stickers were found
     turns: dict = field(default_factory=dict)        # face → quarter turns applied to the grid's reading
     inferred: tuple[str, ...] = ()   # stickers no photo showed (too dark, covered): read from the rest of the cube
+    partly_seen: tuple[str, ...] = ()  # stickers partly covered, read from the part that is one colour
     warnings: tuple[str, ...] = ()   # what the reading rests on besides the photos (a face's way up)
 
 
@@ -135,20 +137,84 @@ class _ColourModel:
     costs: np.ndarray      # 54×6: squared distance to each class in class spreads, halved (−log likelihood)
     distance: np.ndarray   # 54×6: distance in class spreads
     unlike: np.ndarray     # 54: far from every class (left to the cube, like an unseen sticker)
+    partly: np.ndarray     # 54: not one colour as a whole, priced by the part of it that is a sticker colour
 
 
 def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSettings,
-                  unknown: np.ndarray | None = None) -> _ColourModel:
+                  unknown: np.ndarray | None = None, parts: np.ndarray | None = None) -> _ColourModel:
     """Per-photo gains, white balance and the six class models, estimated together.
 
     Stickers marked `unknown` (too dark or not one colour) take no part in the estimates, and cost
-    the same whatever colour they are given: the cube's other stickers decide them."""
+    the same whatever colour they are given: the cube's other stickers decide them. One that is
+    unknown or unlike every class but has a part (`parts`: 54×2×3 linear RGB of two groups of its
+    points, NaN where none) that looks like a class — a finger over half a sticker — costs, per
+    class, what its best part costs, so the part that is sticker says what it can."""
     x = np.maximum(np.asarray(samples, float), 1e-4)
     known = np.ones(len(x), bool) if unknown is None else ~np.asarray(unknown, bool)
+    centres = np.array(CENTRE_FACELETS)
+    balance = _unswapped(x, photo_of, known, settings, _balance(x, photo_of, known, settings))
+    gains, labels, white = balance.gains, balance.labels, balance.white
+    y = x / gains[photo_of]
+    white_point = _white_point(y, labels, white, known)
+    y = y / white_point
+    colours = lab(y)
+    f = colours * np.array([settings.lightness_weight, 1.0, 1.0])
+    unlike = np.zeros(len(x), bool)
+
+    def unlike_all(distance: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+        return (distance.min(axis=-1) > settings.unlike_any) & ((distance * sigma).min(axis=-1) > settings.unlike_units)
+
+    for _pass in range(2):
+        # A sticker far from every class (a finger or a reflection over it, not a sticker colour)
+        # is left out like an unseen one: the second pass fits the classes without it.
+        means, sigma = _class_stats(colours, labels, known & ~unlike, settings)
+        d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
+        unlike = known & unlike_all(d, sigma)
+        unlike[centres] = False
+    costs = _class_costs(d, sigma, settings)
+    free = ~known | unlike
+    partly = np.zeros(len(x), bool)
+    if parts is not None:
+        for k in np.nonzero(free & np.isfinite(parts).all(axis=2).any(axis=1))[0]:
+            seen = parts[k][np.isfinite(parts[k]).all(axis=1)]
+            part_lab = lab(np.maximum(seen, 1e-4) / gains[photo_of[k]] / white_point)
+            dp = np.linalg.norm((part_lab * np.array([settings.lightness_weight, 1.0, 1.0]))[:, None, :]
+                                - means[None], axis=2) / sigma[None]
+            dp = dp[~unlike_all(dp, sigma)]
+            if len(dp):
+                partly[k] = True
+                d[k] = dp.min(axis=0)
+                costs[k] = _class_costs(d[k], sigma, settings)
+    free &= ~partly
+    unlike &= ~partly
+    d[free] = 0.0
+    costs[free] = 0.0
+    costs[centres] = np.where(np.eye(6, dtype=bool), 0.0, np.inf)
+    return _ColourModel(y, costs, d, unlike, partly)
+
+
+def _class_costs(distance: np.ndarray, sigma: np.ndarray, settings: VisionSettings) -> np.ndarray:
+    """−log likelihood of a Gaussian per class (3 dimensions) mixed with a flat floor `outlier`
+    spreads out: one sticker spoilt by glare costs its true colour no more than that floor, so it
+    cannot outweigh the stickers around it and turn two pieces over."""
+    floor = 0.5 * settings.outlier ** 2 + 3 * math.log(settings.min_sigma)
+    return -np.logaddexp(-(0.5 * distance ** 2 + 3 * np.log(sigma)), -floor)
+
+
+@dataclass(frozen=True)
+class _Balance:
+    gains: np.ndarray      # photos×3: each photo's exposure and colour balance (linear RGB divisor)
+    labels: np.ndarray     # 54: each sticker's class, nine per class
+    white: int             # the white class
+
+
+def _balance(x: np.ndarray, photo_of: np.ndarray, known: np.ndarray, settings: VisionSettings,
+             labels: np.ndarray | None = None, white: int | None = None) -> _Balance:
+    """Per-photo gains and the stickers' classes, estimated in turn (five rounds). Without
+    `labels` the first labels come from chromaticity against the centres."""
     n_photos = int(photo_of.max()) + 1
     gains = np.ones((n_photos, 3))
     centres = np.array(CENTRE_FACELETS)
-    labels = None
     for _round in range(5):
         y = x / gains[photo_of]
         if labels is None:
@@ -177,29 +243,51 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
         limit = math.log(1 + settings.max_cast_drift)
         gains = np.exp(exposure + np.clip(cast, -limit, limit) + (log_gains - exposure - cast).mean(axis=0))
         gains /= np.exp(np.log(gains).mean(axis=0))
-    y = x / gains[photo_of]
-    y = y / _white_point(y, labels, white, known)
-    colours = lab(y)
+    return _Balance(gains, labels, white)
+
+
+def _fit(x: np.ndarray, photo_of: np.ndarray, known: np.ndarray, settings: VisionSettings,
+         balance: _Balance) -> tuple[float, np.ndarray]:
+    """How well a balance explains the stickers: the total cost of every known sticker (centres
+    too) in its class, and each centre's distance from each class (6×6, in class spreads)."""
+    y = x / balance.gains[photo_of]
+    colours = lab(y / _white_point(y, balance.labels, balance.white, known))
+    means, sigma = _class_stats(colours, balance.labels, known, settings)
     f = colours * np.array([settings.lightness_weight, 1.0, 1.0])
-    unlike = np.zeros(len(x), bool)
-    for _pass in range(2):
-        # A sticker far from every class (a finger or a reflection over it, not a sticker colour)
-        # is left out like an unseen one: the second pass fits the classes without it.
-        means, sigma = _class_stats(colours, labels, known & ~unlike, settings)
-        d = np.linalg.norm(f[:, None, :] - means[None], axis=2) / sigma[None]
-        unlike = known & (d.min(axis=1) > settings.unlike_any) & ((d * sigma).min(axis=1) > settings.unlike_units)
-        unlike[centres] = False
-    # −log likelihood of a Gaussian per class (3 dimensions) mixed with a flat floor `outlier`
-    # spreads out: one sticker spoilt by glare costs its true colour no more than that floor, so it
-    # cannot outweigh the stickers around it and turn two pieces over.
-    gaussian = 0.5 * d ** 2 + 3 * np.log(sigma)[None]
-    floor = 0.5 * settings.outlier ** 2 + 3 * math.log(settings.min_sigma)
-    costs = -np.logaddexp(-gaussian, -floor)
-    free = ~known | unlike
-    d[free] = 0.0
-    costs[free] = 0.0
-    costs[centres] = np.where(np.eye(6, dtype=bool), 0.0, np.inf)
-    return _ColourModel(y, costs, d, unlike)
+    own = np.linalg.norm(f - means[balance.labels], axis=1) / sigma[balance.labels]
+    cost = _class_costs(own, sigma[balance.labels], settings)
+    centres = f[list(CENTRE_FACELETS)]
+    return float(cost[known].sum()), np.linalg.norm(centres[:, None] - means[None], axis=2) / sigma[None]
+
+
+def _unswapped(x: np.ndarray, photo_of: np.ndarray, known: np.ndarray, settings: VisionSettings,
+               balance: _Balance) -> _Balance:
+    """The balance, or a better one with two classes' stickers exchanged. The centres name the
+    classes, so glare over most of a centre (red washed to pink) can hand its class's stickers to
+    the next colour's centre and that colour's to it, a labelling that then holds itself up with
+    two centres far from their classes. When a centre lies far from its own class, each exchange of
+    its class's stickers with another's is fitted again, and one is taken only if it leaves fewer
+    centres far from their classes (the true labelling leaves the washed centre alone an outlier),
+    the one of least total cost among those. The exchanges tried are those of the two centres farthest from
+    their classes, each with the two classes nearest its colour."""
+    def rank(total: float, centre_distance: np.ndarray) -> tuple[int, float]:
+        return int((np.diag(centre_distance) > settings.centre_outlier).sum()), total
+
+    total, centre_distance = _fit(x, photo_of, known, settings, balance)
+    best, best_rank = balance, rank(total, centre_distance)
+    base_outliers = best_rank[0]
+    centre = np.isin(np.arange(len(x)), CENTRE_FACELETS)
+    own = np.diag(centre_distance)
+    for a in [a for a in np.argsort(-own)[:2] if own[a] > settings.centre_outlier]:
+        for b in [b for b in np.argsort(centre_distance[a]) if b != a][:2]:
+            labels = balance.labels.copy()
+            labels[(balance.labels == a) & ~centre] = b
+            labels[(balance.labels == b) & ~centre] = a
+            other = _balance(x, photo_of, known, settings, labels, balance.white)
+            other_rank = rank(*_fit(x, photo_of, known, settings, other))
+            if other_rank[0] < base_outliers and other_rank < best_rank:
+                best, best_rank = other, other_rank
+    return best
 
 
 def balanced_labels(distance: np.ndarray, centres: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -522,15 +610,20 @@ def _orientation_costs(costs: np.ndarray, deviations: np.ndarray) -> tuple[np.nd
     return total, dev
 
 
-def classify(samples: np.ndarray, settings: VisionSettings = DEFAULT, spread: np.ndarray | None = None) -> Reading:
-    """Classify 54 sticker samples (Kociemba order, linear or 0..255 RGB) into faces jointly; raise
-    rather than guess. The faces' orientations are taken as given."""
+def classify(samples: np.ndarray, settings: VisionSettings = DEFAULT, spread: np.ndarray | None = None,
+             parts: np.ndarray | None = None) -> Reading:
+    """Classify 54 sticker samples (Kociemba order, linear RGB 0..1 or sRGB 0..255) into faces
+    jointly; raise rather than guess. The faces' orientations are taken as given. `spread` and
+    `parts` (54×2×3 linear RGB, NaN where none) are what `photo.sample_grid` measures besides the
+    colour."""
     samples = np.asarray(samples, dtype=float)
     if samples.shape != (54, 3):
         raise ValueError(f"expected 54×3 samples, got {samples.shape}")
+    if parts is not None and np.shape(parts) != (54, 2, 3):
+        raise ValueError(f"expected 54×2×3 parts, got {np.shape(parts)}")
     if samples.max() > 1.0:
         samples = photo.srgb_to_linear(samples)
-    return _classify_linear(samples, np.zeros(54) if spread is None else spread, settings)
+    return _classify_linear(samples, np.zeros(54) if spread is None else spread, settings, parts=parts)
 
 
 def _unseen(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings) -> dict[int, str]:
@@ -558,10 +651,13 @@ def _unseen(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings) -
 
 
 def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSettings,
-                     grids: dict | None = None, turns: dict | None = None) -> Reading:
+                     grids: dict | None = None, turns: dict | None = None, parts: np.ndarray | None = None) -> Reading:
     unseen = _unseen(samples, spread, settings)
-    model = _colour_model(samples, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)))
+    model = _colour_model(samples, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)),
+                          _visible_parts(parts, unseen))
     unseen.update({int(k): "unlike any of the six colours: covered?" for k in np.nonzero(model.unlike)[0]})
+    for k in np.nonzero(model.partly)[0]:
+        unseen[int(k)] = "partly covered: read from the part that is one colour"
     centres = list(CENTRE_FACELETS)
     d = model.distance
     cd = np.array([[d[centres[a], b] for b in range(6)] for a in range(6)]) + np.eye(6) * 99
@@ -599,7 +695,18 @@ def _classify_linear(samples: np.ndarray, spread: np.ndarray, settings: VisionSe
     Cube.from_facelets(facelets)
     srgb = photo.linear_to_srgb(model.balanced)
     return Reading(facelets, srgb, own, margins, confidence, grids or {}, turns or {},
-                   tuple(sorted(facelet_name(k) for k in unseen)))
+                   tuple(sorted(facelet_name(k) for k in unseen if not model.partly[k])),
+                   partly_seen=tuple(sorted(facelet_name(k) for k in np.nonzero(model.partly)[0])))
+
+
+def _visible_parts(parts: np.ndarray | None, unseen: dict[int, str]) -> np.ndarray | None:
+    """The stickers' point groups, without those of stickers too dark to see."""
+    if parts is None:
+        return None
+    dark = [k for k, why in unseen.items() if why.startswith("too dark")]
+    out = np.array(parts, float)
+    out[dark] = np.nan
+    return out
 
 
 def read_faces(images: dict[str, np.ndarray], settings: VisionSettings = DEFAULT) -> Reading:
@@ -661,8 +768,10 @@ def read_samples(found: dict, settings: VisionSettings = DEFAULT) -> Reading:
 def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettings) -> Reading:
     raw = np.vstack([found[f].colours for f in FACES])
     raw_spread = np.concatenate([found[f].spread for f in FACES])
+    raw_parts = _parts_of([found[f] for f in FACES])
     unseen = _unseen(raw, raw_spread, settings)
-    model = _colour_model(raw, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)))
+    model = _colour_model(raw, np.arange(54) // 9, settings, np.isin(np.arange(54), list(unseen)),
+                          _visible_parts(raw_parts, unseen))
     labels = model.distance.argmin(axis=1).reshape(6, 9)
     labels[:, 4] = np.arange(6)
     deviations = np.array([found[f].deviations for f in FACES])
@@ -705,15 +814,24 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
             warnings.append(f"face {FACES[f]} was read with its top at the top of its picture; turned by {turn} "
                             f"it makes a valid cube too: if the photo was taken another way up, retake it with "
                             f"the face's top edge ({_TOP_OF[FACES[f]]}) at the top")
-    samples = np.vstack([found[f].oriented(choice[i])[0] for i, f in enumerate(FACES)])
-    spread = np.concatenate([found[f].oriented(choice[i])[1] for i, f in enumerate(FACES)])
+    oriented = [found[f].oriented(choice[i]) for i, f in enumerate(FACES)]
+    samples = np.vstack([o.colours for o in oriented])
+    spread = np.concatenate([o.spread for o in oriented])
     turns = {f: choice[i] for i, f in enumerate(FACES)}
     try:
-        reading = _classify_linear(samples, spread, settings, {f: found[f].grid for f in FACES}, turns)
+        reading = _classify_linear(samples, spread, settings, {f: found[f].grid for f in FACES}, turns,
+                                   _parts_of(oriented))
         return replace(reading, warnings=tuple(dict.fromkeys(warnings)))
     except UnreadableFaceletError as exc:
         exc.turns = turns  # where the named stickers are in each image (for drawing them)
         raise
+
+
+def _parts_of(faces: list["photo.FaceSamples"]) -> np.ndarray | None:
+    """The six faces' point groups as 54×2×3, or None when a face has none (rectified crops)."""
+    if any(f.parts is None for f in faces):
+        return None
+    return np.concatenate([f.parts for f in faces])
 
 
 _TOP_OF = {"U": "B", "D": "F", "R": "U", "F": "U", "L": "U", "B": "U"}
