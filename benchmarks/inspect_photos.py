@@ -125,8 +125,8 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False, photos:
     print(f"refused with a named face and sticker (exit 1): {refused} = {100 * refused / cubes:.1f} %")
     for reason, count in reasons.most_common():
         print(f"    {count} × {reason}")
-    print(f"answered with a warning (a face's way up taken from its picture): {warned}, of which wrong: "
-          f"{warned_wrong}")
+    print(f"answered with a warning (a face's way up taken from its picture, or a face read from another "
+          f"grid in it): {warned}, of which wrong: {warned_wrong}")
     print(f"wrong without a warning: {wrong}")
     if len(t):
         c = np.array(cpu_times)

@@ -482,3 +482,24 @@ def test_a_centre_washed_by_glare_does_not_swap_two_colours(seed):
     except vision.InvalidCubeError:
         unexchanged = None
     assert unexchanged != cube.facelets
+
+
+def test_a_face_read_from_its_second_lattice_says_so():
+    """When the most face-like lattice of a photo makes no cube (a chequered cloth beside the face)
+    and another lattice of that photo does, the answer carries a warning naming the face: a second
+    lattice that made a confident but wrong cube would otherwise be given silently."""
+    cube = Cube.random(77)
+    samples = _linear_samples(cube)
+    grid = photo.Grid(np.eye(3), ())
+    upright = (0.0, 90.0, 180.0, 90.0)
+    faces = {f: photo.FaceSamples(grid, samples[9 * i:9 * i + 9], np.zeros(9), upright)
+             for i, f in enumerate(FACES)}
+    cloth = samples[9:18].copy()
+    cloth[[0, 2, 4, 6, 8]] = samples[18 + 4]          # a chequer of the F centre's colour
+    cloth[[1, 3, 5, 7]] = samples[4]                   # and of the U centre's
+    found = {f: [faces[f]] for f in FACES}
+    found["R"] = [photo.FaceSamples(grid, cloth, np.zeros(9), upright), faces["R"]]
+    reading = vision.read_samples(found)
+    assert reading.facelets == cube.facelets
+    assert any("face R was read from another grid" in w for w in reading.warnings)
+    assert not vision.read_samples({f: [faces[f]] for f in FACES}).warnings

@@ -739,7 +739,8 @@ def read_samples(found: dict, settings: VisionSettings = DEFAULT) -> Reading:
     that photo). The best of each is read first; when that makes no confident, valid cube, each
     other lattice is tried in its photo's place (the faces whose stickers the error names first).
     The readings that succeed must agree: two different confident cubes are an error naming the
-    faces, never a choice. If none succeeds, the first error stands."""
+    faces, never a choice; the one given says, in a warning, which face was read from another
+    lattice. If none succeeds, the first error stands."""
     options = {f: (v if isinstance(v, list) else [v]) for f, v in found.items()}
     first = {f: options[f][0] for f in FACES}
     try:
@@ -762,7 +763,10 @@ def read_samples(found: dict, settings: VisionSettings = DEFAULT) -> Reading:
         raise UnreadableFaceletError(
             f"face{'s' if len(faces) > 1 else ''} {', '.join(faces)}: more than one grid of stickers in the "
             "picture makes a cube: take the photo with only the cube's face in view", [f"{f}5" for f in faces])
-    return max((r for _f, r in readings), key=lambda r: float(r.confidence.min()))
+    face, reading = max(readings, key=lambda item: float(item[1].confidence.min()))
+    note = (f"face {face} was read from another grid of stickers than the most face-like one in its picture "
+            "(with that one the stickers made no cube): check it with --debug")
+    return replace(reading, warnings=reading.warnings + (note,))
 
 
 def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettings) -> Reading:
