@@ -7,7 +7,9 @@ docs/inspect.md describes the method and its limits. In short:
 2. every photo gets its own white balance and exposure, estimated with the other photos: the
    sticker colours are shared by all six, so each photo's gain is the median ratio of its stickers
    to the colour of their class, and the white class (the least saturated centre) is made neutral;
-3. colours are compared in CIELAB with a model of each class (mean and spread);
+3. colours are compared in CIELAB with a model of each class (mean and spread); a sticker partly
+   covered is priced by the part of it that is one colour, and a centre washed out by glare is kept
+   from handing its class to another colour;
 4. each face's reading orientation is the one of its four quarter turns that makes the most real
    pieces with the other faces; ties go to the orientation nearest the image's own up;
 5. the stickers are assigned jointly, piece by piece: each corner and edge position gets the cube's
@@ -99,7 +101,7 @@ class Reading:
     turns: dict = field(default_factory=dict)        # face → quarter turns applied to the grid's reading
     inferred: tuple[str, ...] = ()   # stickers no photo showed (too dark, covered): read from the rest of the cube
     partly_seen: tuple[str, ...] = ()  # stickers partly covered, read from the part that is one colour
-    warnings: tuple[str, ...] = ()   # what the reading rests on besides the photos (a face's way up)
+    warnings: tuple[str, ...] = ()   # what the reading rests on besides the photos (a face's way up, a second grid)
 
 
 def facelet_name(k: int) -> str:
@@ -268,8 +270,8 @@ def _unswapped(x: np.ndarray, photo_of: np.ndarray, known: np.ndarray, settings:
     two centres far from their classes. When a centre lies far from its own class, each exchange of
     its class's stickers with another's is fitted again, and one is taken only if it leaves fewer
     centres far from their classes (the true labelling leaves the washed centre alone an outlier),
-    the one of least total cost among those. The exchanges tried are those of the two centres farthest from
-    their classes, each with the two classes nearest its colour."""
+    the one of least total cost among those. The exchanges tried are those of the two centres
+    farthest from their classes, each with the two classes nearest its colour."""
     def rank(total: float, centre_distance: np.ndarray) -> tuple[int, float]:
         return int((np.diag(centre_distance) > settings.centre_outlier).sum()), total
 
