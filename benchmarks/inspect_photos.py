@@ -13,8 +13,9 @@ and read back by `load_image` + `read_faces`, as `rubikbot inspect` does.
     python benchmarks/inspect_photos.py --libraries                  # numpy against OpenCV / scikit-image
 
 Prints the fraction of cubes read exactly, the refusals (exit 1: the reader named a face and sticker
-it was unsure of), any wrong answer given without a warning (the target is none), and the time
-per face image.
+it was unsure of), any wrong answer given without a warning (the target is none), the time per face
+image, and how often the stickers seen beyond a face's rim vote for its true turn against a wrong
+one (what a reading whose turn the cube leaves open rests on).
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False, photos:
     image_times: list[float] = []
     cpu_times: list[float] = []
     labels: list[str] = []       # which cube and face each time is of
+    votes: collections.Counter[str] = collections.Counter()   # rim votes, true turn against wrong ones
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         folder = save or Path(tmp)
@@ -108,6 +110,9 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False, photos:
                           flush=True)
             if not diff:
                 exact += 1
+                used = {f: next(s for s in found[f] if s.grid is reading.grids[f]) for f in FACES}
+                for _face, _turn, right, wrong_votes in vision.rim_votes(used, reading):
+                    votes[("right" if not wrong_votes else "mixed") if right else ("wrong" if wrong_votes else "none")] += 1
             elif not reading.warnings:
                 wrong += 1
                 print(f"  WRONG without warning: cube {n}: {', '.join(diff)}", flush=True)
@@ -128,6 +133,10 @@ def run(cubes: int, seed: int, save: Path | None, verbose: bool = False, photos:
     print(f"answered with a warning (a face's way up taken from its picture, or a face read from another "
           f"grid in it): {warned}, of which wrong: {warned_wrong}")
     print(f"wrong without a warning: {wrong}")
+    if votes:
+        print(f"rim votes, each face's true turn against each wrong one ({sum(votes.values())} comparisons in "
+              f"the cubes read exactly): for the true turn only {votes['right']}, for the wrong one only "
+              f"{votes['wrong']}, both {votes['mixed']}, none {votes['none']}")
     if len(t):
         c = np.array(cpu_times)
         print(f"time per face image (load + find + sample, joint step on the last): median {np.median(t):.3f} s, "

@@ -503,3 +503,44 @@ def test_a_face_read_from_its_second_lattice_says_so():
     assert reading.facelets == cube.facelets
     assert any("face R was read from another grid" in w for w in reading.warnings)
     assert not vision.read_samples({f: [faces[f]] for f in FACES}).warnings
+
+
+def test_the_stickers_beyond_a_rim_settle_a_face_the_cube_leaves_open():
+    """After R U2 D2, face R read a quarter turn off is a valid cube too. With R's photo upright in
+    the wrong turn the reader takes that turn (with a warning); the first rows of the faces next to
+    R, seen beyond its rim, say which turn is right, and the reader takes that one (still with a
+    warning, since rim stickers are small)."""
+    cube = Cube.from_scramble("R U2 D2")
+    samples = _linear_samples(cube)
+    grid = photo.Grid(np.eye(3), ())
+    r = FACES.index("R")
+
+    def faces(with_rim: bool) -> dict:
+        out = {}
+        for i, f in enumerate(FACES):
+            deviations = (90.0, 0.0, 90.0, 180.0) if f == "R" else (0.0, 90.0, 180.0, 90.0)
+            rim = samples[list(vision.RIM_NEIGHBOURS[r])] if f == "R" and with_rim else None
+            out[f] = [photo.FaceSamples(grid, samples[9 * i:9 * i + 9], np.zeros(9), deviations, None, rim)]
+        return out
+
+    guessed = vision.read_samples(faces(with_rim=False))
+    assert guessed.facelets != cube.facelets and guessed.warnings
+    settled = vision.read_samples(faces(with_rim=True))
+    assert settled.facelets == cube.facelets
+    assert any(w.startswith("face R turned by") and "beyond the rims rule that out" in w for w in settled.warnings)
+
+
+def test_rim_samples_of_a_tilted_photo_vote_for_the_true_turn(tmp_path):
+    """A clean photo set taken 30° off head on: the stickers seen beyond the rims vote for each
+    face's true turn and never for a wrong one."""
+    rng = np.random.default_rng(12)
+    cube = Cube.random(12)
+    conditions = replace(photoshoot.Conditions.clean(640, 480), tilt=30, tilt_azimuth=35)
+    write_set(tmp_path, cube, rng, conditions)
+    found = {f: photo.read_face_candidates(vision.load_image(tmp_path / f"{f}.png")) for f in FACES}
+    reading = vision.read_samples(found)
+    assert reading.facelets == cube.facelets
+    used = {f: next(s for s in found[f] if s.grid is reading.grids[f]) for f in FACES}
+    votes = vision.rim_votes(used, reading)
+    assert sum(right for _f, _t, right, _w in votes) >= 6
+    assert sum(wrong for _f, _t, _r, wrong in votes) == 0

@@ -19,7 +19,8 @@ The reader (docs/inspect.md) works on a copy of the photo scaled so that its sho
 4. **Samples.** The homography maps a grid of points within each cell's middle to the full-size
    photo; the sample is the per-channel median of those points after dropping highlights (glare),
    and the spread of the points is kept as a measure of how uniform the sticker is, with the colours
-   of the two groups its points fall into (a finger over part of a sticker).
+   of the two groups its points fall into (a finger over part of a sticker) and the neighbouring
+   faces' stickers seen just beyond the rim.
 
 Only numpy and Pillow (for resizing) are used; docs/inspect.md gives the measurement behind that.
 """
@@ -113,13 +114,15 @@ class FaceSamples:
     spread: np.ndarray             # 9: median absolute deviation of each cell's points (linear units)
     deviations: tuple[float, ...]  # 4: angle of the face's up from the image's up, per quarter turn
     parts: np.ndarray | None = None  # 9×2×3 linear RGB of the two groups of each cell's points (NaN: none)
+    rim: np.ndarray | None = None    # 12×3 linear RGB of the stickers seen just beyond the rim (NaN: none)
 
     def oriented(self, quarter_turns: int) -> "FaceSamples":
         """The samples in reading order when the face's up is the grid's up turned clockwise
         `quarter_turns` times (0 = the grid as found)."""
         order = rotation_order(quarter_turns)
         return FaceSamples(self.grid, self.colours[order], self.spread[order], self.deviations,
-                           None if self.parts is None else self.parts[order])
+                           None if self.parts is None else self.parts[order],
+                           None if self.rim is None else np.roll(self.rim, -3 * quarter_turns, axis=0))
 
 
 def rotation_order(quarter_turns: int) -> np.ndarray:
@@ -638,7 +641,73 @@ def sample_grid(image: np.ndarray, grid: Grid, settings: FinderSettings = DEFAUL
     for q in range(4):
         # The face turned q quarter turns clockwise in the grid has its up at up_angle + 90·q.
         deviations.append(abs((up + 90 * q + 180) % 360 - 180))
-    return FaceSamples(grid, colours, spread, tuple(deviations), parts)
+    return FaceSamples(grid, colours, spread, tuple(deviations), parts, rim_samples(image, grid, colours))
+
+
+RIM_SIDES = (((-1.0, -1.5), (0.0, -1.0), (1.0, 0.0)),    # top: base of position 0, outward, along
+             ((1.5, -1.0), (1.0, 0.0), (0.0, 1.0)),      # right
+             ((1.0, 1.5), (0.0, 1.0), (-1.0, 0.0)),      # bottom
+             ((-1.5, 1.0), (-1.0, 0.0), (0.0, -1.0)))    # left
+"""The face's four sides clockwise from the top (as the grid reads), in lattice coordinates: where
+the first of its three positions meets the rim, the outward direction and the direction along it
+(clockwise), so that a quarter turn of the face is a shift of the twelve rim positions by three."""
+
+
+def rim_samples(image: np.ndarray, grid: Grid, colours: np.ndarray, reach: float = 0.8,
+                dark: float = 0.45) -> np.ndarray:
+    """The colours (linear RGB) of the neighbouring faces' stickers seen just beyond the face's rim:
+    12×3, the four sides clockwise from the top and three positions along each (see `RIM_SIDES`),
+    NaN where no sticker is seen. A face seen at an angle shows the next faces' first rows beside
+    its rim, foreshortened: along a ray out of the rim (up to `reach` pitches in the face's plane)
+    the dark plastic of the edge comes first, then that row's sticker. Positions count only in
+    pairs of neighbours that show a colour with a dark point between them (stickers in their frame,
+    not a wall or a cloth behind the cube). Which way up a face is can rest on them when the
+    cube alone does not settle it."""
+    h, w = image.shape[:2]
+    out = np.full((12, 3), np.nan)
+    steps = np.linspace(-0.12, reach, 30)   # from the face's own dark border outwards
+    bright = float(np.median(linear_to_srgb(np.clip(colours, 0, 1)).max(axis=1)))
+    threshold = dark * bright
+
+    def at(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p = grid.to_image(points)
+        inside = (p[:, 0] >= 0) & (p[:, 0] < w) & (p[:, 1] >= 0) & (p[:, 1] < h)
+        xs = np.clip(np.round(p[:, 0]).astype(int), 0, w - 1)
+        ys = np.clip(np.round(p[:, 1]).astype(int), 0, h - 1)
+        rgb = image[ys, xs, :3]
+        return rgb, (rgb.max(axis=1) >= threshold) & inside, inside
+
+    for side, (base, outward, along) in enumerate(RIM_SIDES):
+        base, outward, along = np.array(base), np.array(outward), np.array(along)
+        found: dict[int, np.ndarray] = {}
+        depths: dict[int, float] = {}
+        for position in range(3):
+            rgb, lit, inside = at(base + position * along + steps[:, None] * outward)
+            edge = int(np.argmin(lit))           # the dark edge: the face's border, the cube's edge
+            if lit[edge] or steps[edge] > 0.12:
+                continue
+            start = edge + int(np.argmax(lit[edge:]))   # the first lit point beyond it
+            if not lit[start] or steps[start] > 0.45:
+                continue
+            stop = start + int(np.argmin(lit[start:])) if not lit[start:].all() else len(lit)
+            if stop - start < 2 or not inside[:stop + 1].all():
+                continue
+            found[position] = np.median(srgb_to_linear(rgb[start:stop]), axis=0)
+            depths[position] = steps[start]
+        # Two neighbouring positions at least, with dark plastic between them: looked for along the
+        # side between the two, just beyond the edge (farther out the neighbouring face recedes in
+        # perspective and its gaps drift from the face's lattice).
+        seen = set()
+        for pair in (0, 1):
+            if pair in found and pair + 1 in found:
+                depth = max(depths[pair], depths[pair + 1]) + 0.04
+                between = np.linspace(pair + 0.25, pair + 0.75, 9)
+                _rgb, lit, inside = at(base + between[:, None] * along + depth * outward)
+                if inside.all() and not lit.all():
+                    seen.update((pair, pair + 1))
+        for position in seen:
+            out[3 * side + position] = found[position]
+    return out
 
 
 def point_groups(points: np.ndarray, smallest: float = 0.2, rounds: int = 6) -> np.ndarray:

@@ -26,6 +26,7 @@ a PNG through Pillow.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -140,6 +141,17 @@ class _ColourModel:
     distance: np.ndarray   # 54×6: distance in class spreads
     unlike: np.ndarray     # 54: far from every class (left to the cube, like an unseen sticker)
     partly: np.ndarray     # 54: not one colour as a whole, priced by the part of it that is a sticker colour
+    gains: np.ndarray      # photos×3: each photo's linear RGB divisor
+    white_point: np.ndarray  # 3: the divisor that makes the white class neutral
+    means: np.ndarray      # 6×3: each class's mean (L* weighted CIELAB)
+    sigma: np.ndarray      # 6: each class's spread
+    lightness_weight: float
+
+    def distance_of(self, colours: np.ndarray, photo_index: int) -> np.ndarray:
+        """n×6: the distance (class spreads) of linear RGB colours seen in one photo from each class."""
+        f = lab(np.maximum(np.asarray(colours, float), 1e-4) / self.gains[photo_index] / self.white_point)
+        f = f * np.array([self.lightness_weight, 1.0, 1.0])
+        return np.linalg.norm(f[:, None, :] - self.means[None], axis=2) / self.sigma[None]
 
 
 def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSettings,
@@ -176,12 +188,10 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
     costs = _class_costs(d, sigma, settings)
     free = ~known | unlike
     partly = np.zeros(len(x), bool)
+    model = _ColourModel(y, costs, d, unlike, partly, gains, white_point, means, sigma, settings.lightness_weight)
     if parts is not None:
         for k in np.nonzero(free & np.isfinite(parts).all(axis=2).any(axis=1))[0]:
-            seen = parts[k][np.isfinite(parts[k]).all(axis=1)]
-            part_lab = lab(np.maximum(seen, 1e-4) / gains[photo_of[k]] / white_point)
-            dp = np.linalg.norm((part_lab * np.array([settings.lightness_weight, 1.0, 1.0]))[:, None, :]
-                                - means[None], axis=2) / sigma[None]
+            dp = model.distance_of(parts[k][np.isfinite(parts[k]).all(axis=1)], int(photo_of[k]))
             dp = dp[~unlike_all(dp, sigma)]
             if len(dp):
                 partly[k] = True
@@ -192,7 +202,7 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
     d[free] = 0.0
     costs[free] = 0.0
     costs[centres] = np.where(np.eye(6, dtype=bool), 0.0, np.inf)
-    return _ColourModel(y, costs, d, unlike, partly)
+    return model
 
 
 def _class_costs(distance: np.ndarray, sigma: np.ndarray, settings: VisionSettings) -> np.ndarray:
@@ -787,7 +797,7 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
     best = tuple(int(q) for q in np.unravel_index(flat[0], score.shape))
     # Rivals within the margin are settled by the full joint reading (each piece used once, twist,
     # flip and parity), which the per-position score above leaves out.
-    rivals: dict[bytes, tuple[float, float, tuple[int, ...]]] = {}
+    rivals: dict[bytes, tuple[float, float, tuple[int, ...], str]] = {}
     for index in flat[:64]:
         turns = tuple(int(q) for q in np.unravel_index(index, score.shape))
         if cost[turns] - cost[best] > settings.orientation_margin:
@@ -796,17 +806,36 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
         if key in rivals:
             continue
         order = np.concatenate([9 * f + photo.rotation_order(q) for f, q in enumerate(turns)])
-        _c, _e, total = _solve_pieces(model.costs[order])
-        rivals[key] = (total, float(dev[turns]), turns)
-    lowest = min(total for total, _d, _t in rivals.values())
-    equal = sorted((d, t) for total, d, t in rivals.values() if total - lowest <= settings.orientation_margin)
-    choice = equal[0][1]
-    # Readings that fit as well (a cube near solved can be a real cube with faces turned): the one
-    # nearest the images' up, if every face where they differ is within `upright_within` of up, with
-    # a warning (the photo may have been taken another way up); otherwise an error.
+        corners, edges, total = _solve_pieces(model.costs[order])
+        rivals[key] = (total, float(dev[turns]), turns, _facelets_of(corners, edges))
+    lowest = min(total for total, _d, _t, _f in rivals.values())
+    equal = sorted((d, t, f) for total, d, t, f in rivals.values() if total - lowest <= settings.orientation_margin)
+    # Readings that fit as well (a cube near solved can be a real cube with faces turned): those the
+    # stickers seen beyond the rims rule out go, with a warning; of the rest, the one nearest the
+    # images' up, if every face where they differ is within `upright_within` of up, with a warning
+    # (the photo may have been taken another way up); otherwise an error.
+    ruled_out = (_ruled_out_by_rims(found, model, labels, [(t, f) for _d, t, f in equal], settings)
+                 if len(equal) > 1 else set())
+    if len(ruled_out) == len(equal):
+        ruled_out = set()
+    choice = next(t for i, (_d, t, _f) in enumerate(equal) if i not in ruled_out)
+    read = _oriented_labels(labels, choice).reshape(6, 9)
+
+    def faces_read_otherwise(other: tuple[int, ...]) -> list[int]:
+        return [f for f in range(6) if not np.array_equal(_oriented_labels(labels, other).reshape(6, 9)[f], read[f])]
+
     warnings = []
-    for _d, other in equal[1:]:
-        faces = [f for f in range(6) if other[f] != choice[f]]
+    for i, (_d, other, _f) in enumerate(equal):
+        if i in ruled_out:
+            for f in faces_read_otherwise(other):
+                turn = _TURN_NAMES[(other[f] - choice[f]) % 4]
+                warnings.append(f"face {FACES[f]} turned by {turn} makes a valid cube too; the neighbouring faces' "
+                                f"stickers seen beyond the rims rule that out: if in doubt, retake it with the "
+                                f"face's top edge ({_TOP_OF[FACES[f]]}) at the top")
+    for i, (_d, other, _f) in enumerate(equal):
+        if i in ruled_out or other == choice:
+            continue
+        faces = faces_read_otherwise(other)
         doubtful = [FACES[f] for f in faces if deviations[f][choice[f]] > settings.upright_within]
         if doubtful:
             names = [f"{f}5" for f in doubtful]
@@ -815,8 +844,7 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
                 "quarter turn as well: take the photo with the face's top edge at the top of the picture",
                 names)
         for f in faces:
-            turn = {1: "a quarter turn clockwise", 2: "a half turn", 3: "a quarter turn anticlockwise"}[
-                (other[f] - choice[f]) % 4]
+            turn = _TURN_NAMES[(other[f] - choice[f]) % 4]
             warnings.append(f"face {FACES[f]} was read with its top at the top of its picture; turned by {turn} "
                             f"it makes a valid cube too: if the photo was taken another way up, retake it with "
                             f"the face's top edge ({_TOP_OF[FACES[f]]}) at the top")
@@ -833,12 +861,124 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
         raise
 
 
+def _rim_neighbours() -> tuple[tuple[int, ...], ...]:
+    """For each face, the 12 facelets of the neighbouring faces just across its rim, in the order of
+    `photo.RIM_SIDES` read in facelet order: its top side left to right, its right side top to
+    bottom, its bottom side right to left, its left side bottom to top."""
+    partner = {}
+    for pair in EDGE_FACELETS:
+        partner[pair[0]], partner[pair[1]] = pair[1], pair[0]
+    corner_of = {k: triple for triple in CORNER_FACELETS for k in triple}
+    out = []
+    for face in range(6):
+        across = []
+        for side in ((0, 1, 2), (2, 5, 8), (8, 7, 6), (6, 3, 0)):
+            first, middle, last = (9 * face + i for i in side)
+            neighbour = partner[middle] // 9
+            across += [next(k for k in corner_of[first] if k // 9 == neighbour), partner[middle],
+                       next(k for k in corner_of[last] if k // 9 == neighbour)]
+        out.append(tuple(across))
+    return tuple(out)
+
+
+RIM_NEIGHBOURS = _rim_neighbours()
+
+
+def _ruled_out_by_rims(found: dict[str, "photo.FaceSamples"], model: _ColourModel, labels: np.ndarray,
+                       candidates: list[tuple[tuple[int, ...], str]], settings: VisionSettings) -> set[int]:
+    """Which of several equally fitting readings (face turns, facelets) the stickers seen beyond the
+    faces' rims rule out: those that another reading beats in every way their rims can lie
+    (`_rim_votes`: some votes for the other, none against). A face photographed at an angle shows
+    the first rows of the faces next to it, and each reading says which colours those are; a face
+    that looks the same turned (a half turn of a face in two-colour stripes) is one reading with
+    several ways its rim can lie. Measured (`benchmarks/inspect_photos.py`): such votes pick a
+    face's true turn over a wrong one about 15 times as often as the wrong one, so a reading that
+    rests on them is given with a warning, never silently."""
+    rims = _rims_seen(found, model)
+    if not rims:
+        return set()
+    variants = [_rim_variants(labels, turns, rims) for turns, _f in candidates]
+    if sum(len(v) for v in variants) > 64:
+        return set()
+
+    def beats(a: tuple[tuple[int, ...], str], b: tuple[tuple[int, ...], str]) -> bool:
+        wins, losses = _rim_votes(rims, a, b, settings)
+        return wins > 0 and losses == 0
+
+    return {i for i, (_t, facelets) in enumerate(candidates)
+            if all(any(beats((other, other_facelets), (turns, facelets))
+                       for j, (_o, other_facelets) in enumerate(candidates) if j != i for other in variants[j])
+                   for turns in variants[i])}
+
+
+def _rim_variants(labels: np.ndarray, turns: tuple[int, ...], rims: dict) -> list[tuple[int, ...]]:
+    """The face turns that read every face with rim samples as `turns` does (a face that looks the
+    same turned has several)."""
+    options = []
+    for i, f in enumerate(FACES):
+        same = [q for q in range(4) if f in rims and
+                np.array_equal(labels[i][photo.rotation_order(q)], labels[i][photo.rotation_order(turns[i])])]
+        options.append(same or [turns[i]])
+    return [tuple(t) for t in itertools.product(*options)]
+
+
+def _rims_seen(found: dict[str, "photo.FaceSamples"], model: _ColourModel) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per face with rim samples: which of its 12 grid rim positions show a sticker, and their
+    distances (12×6) from each class."""
+    return {f: (np.isfinite(found[f].rim).all(axis=1), model.distance_of(np.nan_to_num(found[f].rim), FACES.index(f)))
+            for f in FACES if found[f].rim is not None}
+
+
+def _rim_votes(rims: dict[str, tuple[np.ndarray, np.ndarray]], a: tuple[tuple[int, ...], str],
+               b: tuple[tuple[int, ...], str], settings: VisionSettings) -> tuple[int, int]:
+    """(votes for reading a, votes for reading b): rim stickers where the two readings put different
+    colours, and one looks like a's colour (within `looks_within` spreads) and clearly unlike b's
+    (beyond `max_distance`), or the other way round. A reading is (face turns, facelets)."""
+    def predicted(reading, f: str, g: int) -> int:
+        turns, facelets = reading
+        i = FACES.index(f)
+        return FACES.index(facelets[RIM_NEIGHBOURS[i][(g - 3 * turns[i]) % 12]])
+
+    wins = losses = 0
+    for f, (seen, distance) in rims.items():
+        for g in np.nonzero(seen)[0]:
+            ca, cb = predicted(a, f, g), predicted(b, f, g)
+            if ca != cb:
+                da, db = distance[g, ca], distance[g, cb]
+                wins += bool(da <= settings.looks_within and db > settings.max_distance)
+                losses += bool(db <= settings.looks_within and da > settings.max_distance)
+    return wins, losses
+
+
+def rim_votes(found: dict[str, "photo.FaceSamples"], reading: Reading,
+              settings: VisionSettings = DEFAULT) -> list[tuple[str, int, int, int]]:
+    """For a reading and the samples it came from (`found[face]` the one it used), the rim votes
+    for each face's turn against each of its three other turns: (face, other turn, votes for the
+    reading's turn, votes for the other). What `_ruled_out_by_rims` relies on, for measuring it."""
+    oriented = [found[f].oriented(reading.turns[f]) for f in FACES]
+    model = _colour_model(np.vstack([o.colours for o in oriented]), np.arange(54) // 9, settings)
+    turns = tuple(reading.turns[f] for f in FACES)
+    rims = _rims_seen(found, model)
+    out = []
+    for i, f in enumerate(FACES):
+        if f not in rims:
+            continue
+        for other in range(4):
+            if other != turns[i]:
+                wrong = turns[:i] + (other,) + turns[i + 1:]
+                votes = _rim_votes({f: rims[f]}, (turns, reading.facelets), (wrong, reading.facelets), settings)
+                out.append((f, other, *votes))
+    return out
+
+
 def _parts_of(faces: list["photo.FaceSamples"]) -> np.ndarray | None:
     """The six faces' point groups as 54×2×3, or None when a face has none (rectified crops)."""
     if any(f.parts is None for f in faces):
         return None
     return np.concatenate([f.parts for f in faces])
 
+
+_TURN_NAMES = {1: "a quarter turn clockwise", 2: "a half turn", 3: "a quarter turn anticlockwise"}
 
 _TOP_OF = {"U": "B", "D": "F", "R": "U", "F": "U", "L": "U", "B": "U"}
 """The neighbouring face at the top of each face in facelet order."""
