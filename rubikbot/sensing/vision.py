@@ -898,7 +898,7 @@ def _ruled_out_by_rims(found: dict[str, "photo.FaceSamples"], model: _ColourMode
     if not rims:
         return set()
     variants = [_rim_variants(labels, turns, rims) for turns, _f in candidates]
-    if sum(len(v) for v in variants) > 64:
+    if sum(len(v) for v in variants) > 16:      # many equal readings (a cube near solved): left to the pictures
         return set()
 
     def beats(a: tuple[tuple[int, ...], str], b: tuple[tuple[int, ...], str]) -> bool:
