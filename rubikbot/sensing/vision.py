@@ -891,9 +891,9 @@ def _ruled_out_by_rims(found: dict[str, "photo.FaceSamples"], model: _ColourMode
     (`_rim_votes`: some votes for the other, none against). A face photographed at an angle shows
     the first rows of the faces next to it, and each reading says which colours those are; a face
     that looks the same turned (a half turn of a face in two-colour stripes) is one reading with
-    several ways its rim can lie. Measured (`benchmarks/inspect_photos.py`): such votes pick a
-    face's true turn over a wrong one about 15 times as often as the wrong one, so a reading that
-    rests on them is given with a warning, never silently."""
+    several ways its rim can lie. Measured (`benchmarks/inspect_photos.py`, four sets of 100
+    cubes): such votes picked a face's true turn over a wrong one 2,282 times and a wrong one 76
+    times, so a reading that rests on them is given with a warning, never silently."""
     rims = _rims_seen(found, model)
     if not rims:
         return set()
