@@ -188,6 +188,7 @@ def _colour_model(samples: np.ndarray, photo_of: np.ndarray, settings: VisionSet
     costs = _class_costs(d, sigma, settings)
     free = ~known | unlike
     partly = np.zeros(len(x), bool)
+    # The model prices the parts below; its arrays (costs, d, unlike, partly) are then completed in place.
     model = _ColourModel(y, costs, d, unlike, partly, gains, white_point, means, sigma, settings.lightness_weight)
     if parts is not None:
         for k in np.nonzero(free & np.isfinite(parts).all(axis=2).any(axis=1))[0]:
@@ -826,16 +827,16 @@ def _read_oriented(found: dict[str, "photo.FaceSamples"], settings: VisionSettin
 
     warnings = []
     for i, (_d, other, _f) in enumerate(equal):
+        if other == choice:
+            continue
+        faces = faces_read_otherwise(other)
         if i in ruled_out:
-            for f in faces_read_otherwise(other):
+            for f in faces:
                 turn = _TURN_NAMES[(other[f] - choice[f]) % 4]
                 warnings.append(f"face {FACES[f]} turned by {turn} makes a valid cube too; the neighbouring faces' "
                                 f"stickers seen beyond the rims rule that out: if in doubt, retake it with the "
                                 f"face's top edge ({_TOP_OF[FACES[f]]}) at the top")
-    for i, (_d, other, _f) in enumerate(equal):
-        if i in ruled_out or other == choice:
             continue
-        faces = faces_read_otherwise(other)
         doubtful = [FACES[f] for f in faces if deviations[f][choice[f]] > settings.upright_within]
         if doubtful:
             names = [f"{f}5" for f in doubtful]
