@@ -745,6 +745,69 @@ def test_premove_views_give_solutions_that_end_with_the_premoves(solver_tables):
         assert cube.apply_indices(moves).is_solved() and len(moves) <= 24
 
 
+def _level_results(tables, cube: Cube, premoves: tuple[int, ...], level: int, bound: int,
+                   bulk_after_ticks: int) -> tuple[set, int]:
+    """Every solution (shorten off) that one view's search of one level meets, and its ticks."""
+    searcher = search.level_searcher(tables, search.LengthBound(bound), Budget(60.0),
+                                     shorten=False, bulk_after_ticks=bulk_after_ticks)
+    view = search.ViewSearch(searcher, cube, premoves)
+    found, ticks = set(), 0
+    for item in view.level(level):
+        if item is None:
+            ticks += 1
+        else:
+            assert item not in found          # one path, one solution
+            found.add(item)
+    return found, ticks
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(min_value=0, max_value=2**32), st.sampled_from([(), (3,), (12, 1)]),
+       st.integers(min_value=1, max_value=2))
+def test_bulk_search_meets_the_same_solutions_in_the_same_ticks(solver_tables, seed, premoves,
+                                                                 slack):
+    """Numpy's layer-by-layer expansion (bulk_after_ticks=0: from the first node) walks the same
+    phase-1 paths as the Python search: the same solutions, the same number of ticks."""
+    cube = Cube.random(seed)
+    view = search.ViewSearch(search.level_searcher(solver_tables, search.LengthBound(30),
+                                                   Budget(1.0)), cube, premoves)
+    level = view.phase1_distance + slack
+    bound = level + 10                       # phase 2 of at most 10 moves: some ends are solutions
+    python = _level_results(solver_tables, cube, premoves, level, bound, 10**9)
+    bulk = _level_results(solver_tables, cube, premoves, level, bound, 0)
+    assert bulk == python
+    for moves in bulk[0]:
+        assert cube.apply_indices(view.solution(moves)).is_solved()
+
+
+@pytest.mark.parametrize("seed", [3, 11, 2026])
+def test_bulk_multi_search_gives_short_verified_solutions(solver_tables, seed):
+    """In bulk from the start, the whole search (all views, shortening) still gives solutions of at
+    most 20 moves that replay, each shorter than the one before."""
+    cube = Cube.random(seed)
+    budget = Budget(60.0)
+    budget.limit_ticks(3000)
+    lengths = []
+    for moves in search.multi_search(solver_tables, cube, 20, budget, bulk_after_ticks=0):
+        assert cube.apply_indices(moves).is_solved()
+        lengths.append(len(moves))
+    assert lengths and lengths[0] <= 20 and lengths == sorted(lengths, reverse=True)
+    assert len(set(lengths)) == len(lengths)
+
+
+def test_bulk_search_keeps_to_a_budget_of_ticks(solver_tables):
+    """A tick budget stops a search in bulk as it stops the Python one (numpy's nodes are counted
+    into ticks as they are expanded)."""
+    cube = Cube.from_facelets("ULDLUURDDFRFDRBDBLFLRDFRBUBRFRUDDLBUFUUFLFBBULFLRBRBLD")
+    budget = Budget(60.0)
+    budget.limit_ticks(50)
+    searcher = search.level_searcher(solver_tables, search.LengthBound(20), budget,
+                                     bulk_after_ticks=0)
+    view = search.ViewSearch(searcher, cube)
+    ticks = sum(item is None for item in view.level(view.phase1_distance + 2))
+    assert ticks == 50 and budget.ticks < 0
+
+
 class JumpyTime:
     """The `time` module with a `perf_counter` that jumps ahead by a random one of `jumps` seconds
     at each read (as a loaded machine's clock does between two reads of a search)."""

@@ -15,7 +15,10 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import dataclass
 from typing import Callable, Iterator, NamedTuple
+
+import numpy as np
 
 from rubikbot.cube import FACES, MOVE_CUBIES, Cube
 from rubikbot.limits import Budget
@@ -29,6 +32,16 @@ TICK_NODES = 32
 TURN_TICKS = 4
 """Ticks one view searches before the next one takes its turn (about 1 ms of one core): turns are
 counted in nodes, not in seconds, so that a cube gets the same first solution on any machine."""
+BULK_DEPTH = 11
+"""Phase-1 moves left at which a search in bulk hands a node over to numpy (see `level_searcher`)."""
+BULK_ROOTS = 256
+"""Nodes handed over before numpy expands them together."""
+BULK_AFTER_TICKS = 1000
+"""Ticks (over all the views of a cube) after which the search goes on in bulk: only the rare hard
+cube, whose levels are large, pays numpy's fixed cost per call."""
+BULK_SLICE = 1 << 17
+"""Most nodes numpy expands at once (a larger layer is split, bounding the memory and the time
+between two reads of the clock)."""
 # Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
 # and of two opposite faces only U before D, R before L, F before B.
 NEXT_MOVES = tuple(
@@ -257,7 +270,7 @@ class LevelSearcher(NamedTuple):
 
 
 def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
-                   shorten: bool = True) -> LevelSearcher:
+                   shorten: bool = True, bulk_after_ticks: int = BULK_AFTER_TICKS) -> LevelSearcher:
     """The search of one level, shared by the views of a cube (made once per cube, not per view
     and level). `level(start, root_moves, root, phase1_length)` yields move-index tuples that solve
     the cube whose coordinates are `start` (as `cube_coordinates`) with a phase 1 of exactly
@@ -270,6 +283,13 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     clock, stops if `budget.deadline` has passed (the caller may move it) or `budget.ticks` has run
     out (it spends one), and else yields None: a tick. The views take turns counted in ticks, so the solutions they meet, and their order,
     depend on the cube and the bound alone, never on the clock or the machine's load.
+
+    After `bulk_after_ticks` ticks the search goes on in bulk: a node BULK_DEPTH phase-1 moves from
+    the end of its path (or the root's successors, for a shorter level) is not searched further in
+    Python but collected, and BULK_ROOTS collected nodes are expanded together, layer by layer, with
+    numpy (`BulkTables.expand`): the same paths and the same nodes counted, two to three times
+    faster per node; their solutions come when the batch is full (or the level ends), in the order
+    of their paths.
     """
     twist_move = tables.twist_move
     slice_move = tables.slice_sorted_move
@@ -304,6 +324,9 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     clock = time.perf_counter
     counter = 0                # phase-1 nodes so far, over all the views
     next_tick = TICK_NODES
+    bulk_after = bulk_after_ticks * TICK_NODES
+    bulk_depth, bulk_roots = BULK_DEPTH, BULK_ROOTS
+    arrays: BulkTables | None = None
 
     def phase2(moves: list[int], corners: int, ud: int, slc: int, depth: int, togo: int,
                last: int) -> bool:
@@ -373,10 +396,11 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
 
     def phase1(moves: list[int], root: int, twist: int, fs: int, slc: int, corners: int,
                edges: tuple[int, int], depth: int, togo: int, allowed: int,
-               distance: int) -> Iterator[tuple[int, ...] | None]:
+               distance: int, batch: list, handoff: int) -> Iterator[tuple[int, ...] | None]:
         """Phase-1 paths of exactly `togo` more moves (togo >= 2, or 1 at the root) whose first
         move is in the mask `allowed`; `fs` is the flipslice coordinate, `slc` the slice_sorted
-        one (only phase 2 needs the order), `distance` the state's exact distance to H."""
+        one (only phase 2 needs the order), `distance` the state's exact distance to H. In bulk,
+        nodes `handoff` moves from the end go to `batch` (the level's) instead."""
         nonlocal counter, next_tick
         counter += 1
         if counter >= next_tick:
@@ -427,10 +451,15 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 fs2 = fs_move[fb + m] & flipslice_bits
                 tw = twist_move[tb + m]
                 moves[depth] = m
-                if togo > 1:
+                if togo == handoff and counter >= bulk_after:
+                    batch.append((tuple(moves[root:depth + 1]), tw, fs2, slice_move[slc * 18 + m],
+                                  corners_move[corners * 18 + m], m // 3))
+                    if len(batch) >= bulk_roots:
+                        yield from run_batch(batch, root, edges, depth + 1 + togo, togo)
+                elif togo > 1:
                     yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
                                       corners_move[corners * 18 + m], edges, depth + 1, togo,
-                                      next_masks[m // 3], after)
+                                      next_masks[m // 3], after, batch, handoff)
                 else:
                     counter += 1
                     if after == 1:
@@ -456,9 +485,15 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             if after > togo:
                 continue
             moves[depth] = m
-            yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
-                              corners_move[corners * 18 + m], edges, depth + 1, togo,
-                              next_masks[m // 3], after)
+            if togo == handoff and counter >= bulk_after:
+                batch.append((tuple(moves[root:depth + 1]), tw, fs2, slice_move[slc * 18 + m],
+                              corners_move[corners * 18 + m], m // 3))
+                if len(batch) >= bulk_roots:
+                    yield from run_batch(batch, root, edges, depth + 1 + togo, togo)
+            else:
+                yield from phase1(moves, root, tw, fs2, slice_move[slc * 18 + m],
+                                  corners_move[corners * 18 + m], edges, depth + 1, togo,
+                                  next_masks[m // 3], after, batch, handoff)
             if depth + togo >= bound.length:
                 return
 
@@ -476,12 +511,197 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                     yield tuple(moves[root:length])
             else:
                 distance = tables.phase1_distance(fs, twist)
+                batch: list = []
+                handoff = min(bulk_depth, phase1_length - root - 1)
                 yield from phase1(moves, root, twist, fs, slc, corners, (ue, de), root,
-                                  phase1_length - root, move_mask(root_moves), distance)
+                                  phase1_length - root, move_mask(root_moves), distance, batch,
+                                  handoff)
+                if batch and phase1_length <= bound.length:
+                    yield from run_batch(batch, root, (ue, de), phase1_length, handoff)
         except Deadline:
             return
 
+    def pay(nodes: int) -> Iterator[None]:
+        """Count `nodes` phase-1 nodes that numpy expanded, with the ticks they make."""
+        nonlocal counter, next_tick
+        counter += nodes
+        while counter >= next_tick:
+            next_tick += TICK_NODES
+            budget.ticks -= 1
+            if budget.ticks < 0 or clock() > budget.deadline:
+                raise Deadline
+            yield None
+
+    def run_batch(batch: list, root: int, edges: tuple[int, int], end: int,
+                  handoff: int) -> Iterator[tuple[int, ...] | None]:
+        """Expand the collected nodes (`batch`, emptied here), `handoff` moves from the end of
+        their paths, to phase-1 paths ending at depth `end` with numpy, and finish in Python the
+        few ends that corners, slice and U/D edges let through; yield ticks and solutions as
+        `phase1` does."""
+        nonlocal arrays
+        if arrays is None:
+            arrays = BulkTables.of(tables)
+        prefixes = [entry[0] for entry in batch]
+        first = bulk_start(batch, edges)
+        batch.clear()
+        yield from pay(len(prefixes))
+        below = end - handoff            # the depth of the collected nodes
+        pending = [(first, handoff)]
+        bulk_moves = [0] * 40
+        while pending:
+            layer, togo = pending.pop()
+            if togo > 1:
+                layer = arrays.expand(layer, togo - 1)
+                yield from pay(len(layer.code))
+                pending.extend((part, togo - 1) for part in reversed(layer.split(BULK_SLICE)))
+                continue
+            for code, corners, slc, ue, de in arrays.ends(layer, bound.length - end):
+                path = []
+                for _ in range(handoff):
+                    path.append(code & 31)
+                    code >>= 5
+                prefix = prefixes[code]
+                bulk_moves[root:below] = prefix
+                bulk_moves[below:end] = reversed(path)
+                length = start_phase2(bulk_moves, root, corners, slc, ue, de, end)
+                if length >= 0:
+                    if shorten:
+                        bound.length = length - 1
+                    yield tuple(bulk_moves[root:length])
+                    if end > bound.length:
+                        return
+
+    def bulk_start(batch: list, edges: tuple[int, int]) -> "BulkLayer":
+        """The collected nodes as columns, their U and D edges followed along their moves from
+        the searched cube's `edges`."""
+        ue0, de0 = edges
+        u_edges, d_edges = [], []
+        for entry in batch:
+            ue, de = ue0, de0
+            for done in entry[0]:
+                ue = u_move[ue * 18 + done]
+                de = d_move[de * 18 + done]
+            u_edges.append(ue)
+            d_edges.append(de)
+        return BulkLayer.of(batch, u_edges, d_edges)
+
     return LevelSearcher(tables, bound, level)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Phase 1 in bulk: many nodes expanded at once with numpy
+
+
+class BulkLayer(NamedTuple):
+    """Phase-1 nodes as columns: their coordinates, the face of the move that led to each (NO_FACE
+    for none), and `code`, the index of the collected node it grew from followed by the moves since
+    (five bits each, the latest lowest)."""
+
+    code: np.ndarray
+    twist: np.ndarray
+    flipslice: np.ndarray
+    slice_sorted: np.ndarray
+    corners: np.ndarray
+    u_edges: np.ndarray
+    d_edges: np.ndarray
+    face: np.ndarray
+
+    @classmethod
+    def of(cls, batch: list, u_edges: list[int], d_edges: list[int]) -> "BulkLayer":
+        """The collected nodes: (moves so far, twist, flipslice, slice_sorted, corners, face) each."""
+        columns = np.array([entry[1:] for entry in batch], dtype=np.int64).reshape(-1, 5)
+        return cls(np.arange(len(batch), dtype=np.int64), columns[:, 0], columns[:, 1],
+                   columns[:, 2], columns[:, 3], np.array(u_edges, dtype=np.int64),
+                   np.array(d_edges, dtype=np.int64), columns[:, 4])
+
+    def split(self, size: int) -> list["BulkLayer"]:
+        """Consecutive parts of at most `size` nodes, in order."""
+        n = len(self.code)
+        if n <= size:
+            return [self]
+        return [BulkLayer(*(column[start:start + size] for column in self))
+                for start in range(0, n, size)]
+
+
+@dataclass(frozen=True)
+class BulkTables:
+    """The tables that `BulkLayer`s are moved with, as numpy arrays (the big ones shared with
+    `Tables`, the small ones as int64 so that index arithmetic cannot overflow)."""
+
+    flipslice_move: np.ndarray
+    flipslice_row: np.ndarray
+    phase1_prun: np.ndarray
+    twist_move: np.ndarray
+    twist_conj: np.ndarray
+    slice_sorted_move: np.ndarray
+    corners_move: np.ndarray
+    u_edges_move: np.ndarray
+    d_edges_move: np.ndarray
+    ud_edges_from_edge4: np.ndarray
+    ud_edges_conj: np.ndarray
+    corner_class: np.ndarray
+    corner_sym: np.ndarray
+    cornslice_prun: np.ndarray
+    phase2_prun: np.ndarray
+    allowed: np.ndarray         # [face of the last move, move]: may the move follow it
+    ends_allowed: np.ndarray    # the same, for a last move of phase 1 (a quarter turn of R, F, L, B)
+
+    @classmethod
+    def of(cls, tables: Tables) -> "BulkTables":
+        def small(view: memoryview) -> np.ndarray:
+            return np.asarray(view).astype(np.int64)
+
+        allowed = np.zeros((7, 18), dtype=bool)
+        for last, moves in enumerate(NEXT_MOVES):
+            allowed[last, list(moves)] = True
+        ends_allowed = allowed & np.array([m in PHASE1_LAST for m in range(18)])
+        return cls(np.asarray(tables.flipslice_move), np.asarray(tables.flipslice_row),
+                   np.asarray(tables.phase1_prun), small(tables.twist_move),
+                   small(tables.twist_conj), small(tables.slice_sorted_move),
+                   small(tables.corners_move), small(tables.u_edges_move),
+                   small(tables.d_edges_move), small(tables.ud_edges_from_edge4),
+                   small(tables.ud_edges_conj), small(tables.corner_class),
+                   small(tables.corner_sym), np.asarray(tables.cornslice_prun),
+                   np.asarray(tables.phase2_prun), allowed, ends_allowed)
+
+    def expand(self, layer: BulkLayer, togo: int) -> BulkLayer:
+        """The successors of `layer`'s nodes that are at most `togo` moves from H, in path order."""
+        node, move = np.nonzero(self.allowed[layer.face])
+        packed = self.flipslice_move[layer.flipslice[node] * 18 + move]
+        keep = packed < (togo + 1) << 20           # flip and slice alone not too far
+        node, move = node[keep], move[keep]
+        flipslice = (packed[keep] & FLIPSLICE_BITS).astype(np.int64)
+        twist = self.twist_move[layer.twist[node] * 18 + move]
+        row = self.flipslice_row[flipslice].astype(np.int64)
+        distance = self.phase1_prun[(row >> 4) + self.twist_conj[twist * 16 + (row & 15)]]
+        keep = distance <= togo
+        node, move, flipslice, twist = node[keep], move[keep], flipslice[keep], twist[keep]
+        return BulkLayer(layer.code[node] * 32 + move, twist, flipslice,
+                         self.slice_sorted_move[layer.slice_sorted[node] * 18 + move],
+                         self.corners_move[layer.corners[node] * 18 + move],
+                         self.u_edges_move[layer.u_edges[node] * 18 + move],
+                         self.d_edges_move[layer.d_edges[node] * 18 + move], move // 3)
+
+    def ends(self, layer: BulkLayer, limit: int) -> list[tuple[int, int, int, int, int]]:
+        """The last moves of phase 1 from `layer`'s nodes (each one move from the end) into H whose
+        corners, slice and U/D edges may be solved in at most `limit` phase-2 moves: (code with the
+        move, corners, slice_sorted, u_edges, d_edges) each, in path order."""
+        node, move = np.nonzero(self.ends_allowed[layer.face])
+        home = ((self.flipslice_move[layer.flipslice[node] * 18 + move] & FLIPSLICE_BITS) == 0) \
+            & (self.twist_move[layer.twist[node] * 18 + move] == 0)
+        node, move = node[home], move[home]
+        slc = self.slice_sorted_move[layer.slice_sorted[node] * 18 + move]
+        corners = self.corners_move[layer.corners[node] * 18 + move]
+        keep = self.cornslice_prun[corners * 24 + slc] <= limit
+        node, move, slc, corners = node[keep], move[keep], slc[keep], corners[keep]
+        ue = self.u_edges_move[layer.u_edges[node] * 18 + move]
+        de = self.d_edges_move[layer.d_edges[node] * 18 + move]
+        ud = self.ud_edges_from_edge4[ue * 24 + de % 24]
+        keep = self.phase2_prun[self.corner_class[corners] * 40320
+                                + self.ud_edges_conj[ud * 16 + self.corner_sym[corners]]] <= limit
+        code = layer.code[node[keep]] * 32 + move[keep]
+        return list(zip(code.tolist(), corners[keep].tolist(), slc[keep].tolist(),
+                        ue[keep].tolist(), de[keep].tolist()))
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -555,11 +775,13 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
                  shorten: bool = True, directions: int = 6,
                  premoves: tuple[tuple[int, ...], ...] = PREMOVES,
                  later_premoves: tuple[tuple[int, ...], ...] = PREMOVE_PAIRS,
-                 later_after: int = PAIRS_AFTER) -> Iterator[tuple[int, ...]]:
+                 later_after: int = PAIRS_AFTER,
+                 bulk_after_ticks: int = BULK_AFTER_TICKS) -> Iterator[tuple[int, ...]]:
     """Search up to six views of the cube (three axes, each for the cube and its inverse) and, for
     each, the view with each of `premoves` done first (a solution that ends with the premoves),
     sharing one length bound; yield the solutions of `cube` they find (in `cube`'s own moves).
-    The views with `later_premoves` join `later_after` levels after the first.
+    The views with `later_premoves` join `later_after` levels after the first. After
+    `bulk_after_ticks` ticks the search goes on in bulk (`level_searcher`).
 
     The searches go level by level: every view's phase-1 paths of length L (premoves count) are
     tried, taking turns of TURN_TICKS ticks, before any view tries L + 1. A level costs about 13
@@ -576,7 +798,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
         axes.append((s_k.multiply(base).multiply(s_k_inv), back, inverted))
     views: list[tuple[ViewSearch, tuple[int, ...], bool]] = []
     seen_views: set = set()
-    searcher = level_searcher(tables, bound, budget, shorten)
+    searcher = level_searcher(tables, bound, budget, shorten, bulk_after_ticks)
     # Views coincide for a cube that a symmetry keeps (or turns into its inverse): then two views
     # of the six coincide, or a symmetry keeping the U-D axis keeps the flipslice coordinate of
     # one. Other cubes skip the comparisons.
