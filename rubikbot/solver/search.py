@@ -8,7 +8,8 @@ shortest-last. Several views of the cube (three axes, the cube and its inverse, 
 without premoves) are searched level by level, taking turns counted in search nodes
 (`multi_search`); docs/solver.md describes the order.
 
-Hot loops use flat memoryviews, bit masks of moves, local variables, and no numpy scalars.
+Hot loops use flat memoryviews, bit masks of moves, local variables, and no numpy scalars; a hard
+cube's search goes on in bulk, its deep nodes expanded many at a time with numpy (`BulkTables`).
 """
 
 from __future__ import annotations
