@@ -780,6 +780,28 @@ def test_bulk_search_meets_the_same_solutions_in_the_same_ticks(solver_tables, s
         assert cube.apply_indices(view.solution(moves)).is_solved()
 
 
+def test_bulk_search_split_into_small_slices_keeps_the_paths_and_their_order(solver_tables,
+                                                                            monkeypatch):
+    """A layer larger than BULK_SLICE is expanded in consecutive slices: with slices of 7 nodes
+    the level still meets the Python search's solutions, in its order (the order of the paths:
+    every path passes one collected node, collected in that order)."""
+    cube = Cube.random(4)
+    view = search.ViewSearch(search.level_searcher(solver_tables, search.LengthBound(30),
+                                                   Budget(1.0)), cube)
+    level = view.phase1_distance + 2
+
+    def ordered(bulk_after_ticks):
+        searcher = search.level_searcher(solver_tables, search.LengthBound(level + 10),
+                                         Budget(60.0), shorten=False,
+                                         bulk_after_ticks=bulk_after_ticks)
+        return [f for f in search.ViewSearch(searcher, cube).level(level) if f is not None]
+
+    whole = ordered(0)
+    monkeypatch.setattr(search, "BULK_SLICE", 7)
+    sliced = ordered(0)
+    assert len(whole) > 5 and sliced == whole == ordered(10**9)
+
+
 @pytest.mark.parametrize("seed", [3, 11, 2026])
 def test_bulk_multi_search_gives_short_verified_solutions(solver_tables, seed):
     """In bulk from the start, the whole search (all views, shortening) still gives solutions of at

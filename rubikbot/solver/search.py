@@ -40,7 +40,7 @@ BULK_ROOTS = 256
 BULK_AFTER_TICKS = 1000
 """Ticks (over all the views of a cube) after which the search goes on in bulk: only the rare hard
 cube, whose levels are large, pays numpy's fixed cost per call."""
-BULK_SLICE = 1 << 17
+BULK_SLICE = 1 << 15
 """Most nodes numpy expands at once (a larger layer is split, bounding the memory and the time
 between two reads of the clock)."""
 # Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
