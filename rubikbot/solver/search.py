@@ -402,14 +402,10 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
         move is in the mask `allowed`; `fs` is the flipslice coordinate, `slc` the slice_sorted
         one (only phase 2 needs the order), `distance` the state's exact distance to H. In bulk,
         nodes `handoff` moves from the end go to `batch` (the level's) instead."""
-        nonlocal counter, next_tick
+        nonlocal counter
         counter += 1
         if counter >= next_tick:
-            next_tick += TICK_NODES
-            budget.ticks -= 1
-            if budget.ticks < 0 or clock() > budget.deadline:
-                raise Deadline
-            yield None
+            yield from pay(0)
         togo -= 1
         if togo == 0:  # only at the root, when the cube is one move from H
             yield from finish(moves, root, slc, corners, edges, depth,
@@ -523,7 +519,9 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             return
 
     def pay(nodes: int) -> Iterator[None]:
-        """Count `nodes` phase-1 nodes that numpy expanded, with the ticks they make."""
+        """Count `nodes` more phase-1 nodes (numpy's, or none: the Python search counts its own)
+        and yield the ticks they complete, each after reading the clock and spending one of the
+        budget's ticks."""
         nonlocal counter, next_tick
         counter += nodes
         while counter >= next_tick:
