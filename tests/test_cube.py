@@ -13,7 +13,7 @@ from rubikbot.cube import (
     ALL_MOVES, CORNERS, EDGES, FACES, MOVE_CUBIES, Cube, CornerTwistError, DuplicateCentreError,
     DuplicatePieceError, EdgeFlipError, ImpossiblePieceError, InvalidCubeError, InvalidMoveError,
     Move, ParityError, WrongLengthError, WrongSymbolsError, as_cube, format_moves, invert_moves,
-    looks_like_moves, parse_moves, permutation_parity,
+    looks_like_moves, parse_moves, permutation_parity, stickers,
 )
 
 SOLVED = "".join(f * 9 for f in FACES)
@@ -526,3 +526,17 @@ def test_two_corners_swapped(seed, pair):
                            CORNER_FACELETS[pair[1]])
     with pytest.raises(ParityError):
         Cube.from_facelets(text)
+
+
+@given(st.integers(min_value=0, max_value=2**32),
+       st.lists(st.integers(min_value=0, max_value=17), max_size=30))
+def test_replay_on_stickers_agrees_with_the_cubie_replay(seed, indices):
+    """`is_solved_by` (48-sticker permutations) says what `apply_indices(...).is_solved()` says,
+    for random sequences and for the inverse of a sequence (which must solve)."""
+    cube = Cube.random(seed)
+    assert cube.is_solved_by(indices) == cube.apply_indices(indices).is_solved()
+    scrambled = Cube.solved().apply_indices(indices)
+    undo = [(m // 3) * 3 + 2 - m % 3 for m in reversed(indices)]
+    assert scrambled.is_solved_by(undo)
+    assert stickers(cube.multiply(scrambled).cubies) == tuple(
+        stickers(cube.cubies)[x] for x in stickers(scrambled.cubies))

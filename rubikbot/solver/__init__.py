@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass
 from typing import Iterable, Iterator
 
-from rubikbot.cube import Cube, CubeLike, MoveLike, as_cube, format_moves, invert_moves, Move
+from rubikbot.cube import ALL_MOVES, Cube, CubeLike, MoveLike, as_cube, format_moves, invert_moves
 from rubikbot.limits import Budget, check_seconds
 
 __all__ = ["Solution", "NoSolutionError", "UnverifiedSolutionError", "solve", "solutions",
@@ -52,9 +52,14 @@ def _load_tables():
     return tables.load()
 
 
+MOVE_NAMES = tuple(str(m) for m in ALL_MOVES)
+"""The move names by `Move.index`."""
+
+
 def _verified(cube: Cube, indices: Iterable[int], started: float) -> Solution:
-    moves = tuple(str(Move.from_index(i)) for i in indices)
-    if not cube.apply(moves).is_solved():
+    indices = tuple(indices)
+    moves = tuple(MOVE_NAMES[i] for i in indices)
+    if not cube.is_solved_by(indices):
         raise UnverifiedSolutionError(
             f"the search returned {' '.join(moves) or 'no moves'}, which is not a solution (damaged "
             "tables? `rubikbot tables build --force` rebuilds them)")
