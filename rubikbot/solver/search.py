@@ -327,6 +327,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     next_tick = TICK_NODES
     bulk_after = bulk_after_ticks * TICK_NODES
     bulk_depth, bulk_roots = BULK_DEPTH, BULK_ROOTS
+    phase2_moves = PHASE2_MOVES
     arrays: BulkTables | None = None
 
     def phase2(moves: list[int], corners: int, ud: int, slc: int, depth: int, togo: int,
@@ -554,21 +555,26 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 yield from pay(len(layer.code))
                 pending.extend((part, togo - 1) for part in reversed(layer.split(BULK_SLICE)))
                 continue
-            for code, corners, slc, ue, de in arrays.ends(layer, bound.length - end):
+            ends = arrays.ends(layer, bound.length - end)
+            lengths, phase2_codes = arrays.phase2(ends, bound.length - end)
+            for code, length2, code2 in zip(ends.code.tolist(), lengths.tolist(),
+                                            phase2_codes.tolist()):
+                if length2 < 0 or end + length2 > bound.length:
+                    continue        # none, or longer than a solution found since
                 path = []
                 for _ in range(handoff):
                     path.append(code & 31)
                     code >>= 5
-                prefix = prefixes[code]
-                bulk_moves[root:below] = prefix
+                bulk_moves[root:below] = prefixes[code]
                 bulk_moves[below:end] = reversed(path)
-                length = start_phase2(bulk_moves, root, corners, slc, ue, de, end)
-                if length >= 0:
-                    if shorten:
-                        bound.length = length - 1
-                    yield tuple(bulk_moves[root:length])
-                    if end > bound.length:
-                        return
+                for k in range(length2):
+                    bulk_moves[end + k] = phase2_moves[code2 >> 4 * (length2 - 1 - k) & 15]
+                length = end + length2
+                if shorten:
+                    bound.length = length - 1
+                yield tuple(bulk_moves[root:length])
+                if end > bound.length:
+                    return
 
     def bulk_start(batch: list, edges: tuple[int, int]) -> "BulkLayer":
         """The collected nodes as columns, their U and D edges followed along their moves from
@@ -642,8 +648,11 @@ class BulkTables:
     corner_sym: np.ndarray
     cornslice_prun: np.ndarray
     phase2_prun: np.ndarray
+    ud_edges_move: np.ndarray   # [ud * 10 + i]: after the phase-2 move PHASE2_MOVES[i]
     allowed: np.ndarray         # [face of the last move, move]: may the move follow it
     ends_allowed: np.ndarray    # the same, for a last move of phase 1 (a quarter turn of R, F, L, B)
+    allowed2: np.ndarray        # the same, for the phase-2 moves, by index into PHASE2_MOVES
+    phase2_moves: np.ndarray    # PHASE2_MOVES
 
     @classmethod
     def of(cls, tables: Tables) -> "BulkTables":
@@ -654,6 +663,7 @@ class BulkTables:
         for last, moves in enumerate(NEXT_MOVES):
             allowed[last, list(moves)] = True
         ends_allowed = allowed & np.array([m in PHASE1_LAST for m in range(18)])
+        phase2_moves = np.array(PHASE2_MOVES, dtype=np.int64)
         return cls(np.asarray(tables.flipslice_move), np.asarray(tables.flipslice_row),
                    np.asarray(tables.phase1_prun), small(tables.twist_move),
                    small(tables.twist_conj), small(tables.slice_sorted_move),
@@ -661,7 +671,8 @@ class BulkTables:
                    small(tables.d_edges_move), small(tables.ud_edges_from_edge4),
                    small(tables.ud_edges_conj), small(tables.corner_class),
                    small(tables.corner_sym), np.asarray(tables.cornslice_prun),
-                   np.asarray(tables.phase2_prun), allowed, ends_allowed)
+                   np.asarray(tables.phase2_prun), small(tables.ud_edges_move), allowed,
+                   ends_allowed, allowed[:, phase2_moves], phase2_moves)
 
     def expand(self, layer: BulkLayer, togo: int) -> BulkLayer:
         """The successors of `layer`'s nodes that are at most `togo` moves from H, in path order."""
@@ -681,26 +692,78 @@ class BulkTables:
                          self.u_edges_move[layer.u_edges[node] * 18 + move],
                          self.d_edges_move[layer.d_edges[node] * 18 + move], move // 3)
 
-    def ends(self, layer: BulkLayer, limit: int) -> list[tuple[int, int, int, int, int]]:
+    def ends(self, layer: BulkLayer, limit: int) -> "BulkEnds":
         """The last moves of phase 1 from `layer`'s nodes (each one move from the end) into H whose
-        corners, slice and U/D edges may be solved in at most `limit` phase-2 moves: (code with the
-        move, corners, slice_sorted, u_edges, d_edges) each, in path order."""
+        corners, slice and U/D edges may be solved in at most `limit` phase-2 moves, in path order."""
         node, move = np.nonzero(self.ends_allowed[layer.face])
         home = ((self.flipslice_move[layer.flipslice[node] * 18 + move] & FLIPSLICE_BITS) == 0) \
             & (self.twist_move[layer.twist[node] * 18 + move] == 0)
         node, move = node[home], move[home]
         slc = self.slice_sorted_move[layer.slice_sorted[node] * 18 + move]
         corners = self.corners_move[layer.corners[node] * 18 + move]
-        keep = self.cornslice_prun[corners * 24 + slc] <= limit
-        node, move, slc, corners = node[keep], move[keep], slc[keep], corners[keep]
+        near = self.cornslice_prun[corners * 24 + slc]
+        keep = near <= limit
+        node, move, slc, corners, near = node[keep], move[keep], slc[keep], corners[keep], near[keep]
         ue = self.u_edges_move[layer.u_edges[node] * 18 + move]
         de = self.d_edges_move[layer.d_edges[node] * 18 + move]
         ud = self.ud_edges_from_edge4[ue * 24 + de % 24]
-        keep = self.phase2_prun[self.corner_class[corners] * 40320
-                                + self.ud_edges_conj[ud * 16 + self.corner_sym[corners]]] <= limit
-        code = layer.code[node[keep]] * 32 + move[keep]
-        return list(zip(code.tolist(), corners[keep].tolist(), slc[keep].tolist(),
-                        ue[keep].tolist(), de[keep].tolist()))
+        lower = np.maximum(near, self.phase2_distance(corners, ud))
+        keep = lower <= limit
+        return BulkEnds(layer.code[node[keep]] * 32 + move[keep], corners[keep], slc[keep], ud[keep],
+                        move[keep] // 3, lower[keep].astype(np.int64))
+
+    def phase2_distance(self, corners: np.ndarray, ud: np.ndarray) -> np.ndarray:
+        return self.phase2_prun[self.corner_class[corners] * 40320
+                                + self.ud_edges_conj[ud * 16 + self.corner_sym[corners]]]
+
+    def phase2(self, ends: "BulkEnds", limit: int) -> tuple[np.ndarray, np.ndarray]:
+        """For each end, the first shortest phase 2 of at most `limit` moves that the Python search
+        (`start_phase2`) finds: its length (-1: none) and its moves as indices into PHASE2_MOVES,
+        four bits each, the first highest. Iterative deepening as there, each depth breadth-first
+        over all the ends still open, in the Python search's order of moves."""
+        n = len(ends.code)
+        length = np.full(n, -1, dtype=np.int64)
+        found = np.zeros(n, dtype=np.int64)
+        if n == 0:
+            return length, found
+        for togo in range(int(ends.lower.min()), limit + 1):
+            start = np.flatnonzero((length < 0) & (ends.lower <= togo))
+            if len(start) == 0:
+                if (length >= 0).all():
+                    break
+                continue
+            which, corners, slc, ud, face = (start, ends.corners[start], ends.slice_sorted[start],
+                                             ends.ud[start], ends.face[start])
+            code = np.zeros(len(start), dtype=np.int64)
+            for left in range(togo - 1, -1, -1):
+                node, i = np.nonzero(self.allowed2[face])
+                m = self.phase2_moves[i]
+                c2 = self.corners_move[corners[node] * 18 + m]
+                s2 = self.slice_sorted_move[slc[node] * 18 + m]
+                keep = self.cornslice_prun[c2 * 24 + s2] <= left
+                node, i, m, c2, s2 = node[keep], i[keep], m[keep], c2[keep], s2[keep]
+                u2 = self.ud_edges_move[ud[node] * 10 + i]
+                keep = self.phase2_distance(c2, u2) <= left
+                node, i = node[keep], i[keep]
+                which, corners, slc, ud = which[node], c2[keep], s2[keep], u2[keep]
+                face, code = m[keep] // 3, code[node] * 16 + i
+            # at depth `togo` every node left is solved (both exact tables at 0); the first per end
+            ended, first = np.unique(which, return_index=True)
+            length[ended] = togo
+            found[ended] = code[first]
+        return length, found
+
+
+class BulkEnds(NamedTuple):
+    """Phase-1 ends in H as columns: `code` as in `BulkLayer` with the last move, the phase-2
+    coordinates, the face of the last move, and the phase-2 tables' lower bound on the moves left."""
+
+    code: np.ndarray
+    corners: np.ndarray
+    slice_sorted: np.ndarray
+    ud: np.ndarray
+    face: np.ndarray
+    lower: np.ndarray
 
 
 # ---------------------------------------------------------------------------------------------------
