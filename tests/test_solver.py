@@ -746,10 +746,12 @@ def test_premove_views_give_solutions_that_end_with_the_premoves(solver_tables):
 
 
 def _level_results(tables, cube: Cube, premoves: tuple[int, ...], level: int, bound: int,
-                   bulk_after_ticks: int) -> tuple[set, int]:
-    """Every solution (shorten off) that one view's search of one level meets, and its ticks."""
+                   bulk_after: int) -> tuple[set, int]:
+    """Every solution (shorten off) that one view's search of one level meets, and its ticks;
+    in bulk after `bulk_after` ticks or phase-2 searches."""
     searcher = search.level_searcher(tables, search.LengthBound(bound), Budget(60.0),
-                                     shorten=False, bulk_after_ticks=bulk_after_ticks)
+                                     shorten=False, bulk_after_ticks=bulk_after,
+                                     bulk_after_ends=bulk_after)
     view = search.ViewSearch(searcher, cube, premoves)
     found, ticks = set(), 0
     for item in view.level(level):
@@ -790,10 +792,10 @@ def test_bulk_search_split_into_small_slices_keeps_the_paths_and_their_order(sol
                                                    Budget(1.0)), cube)
     level = view.phase1_distance + 2
 
-    def ordered(bulk_after_ticks):
+    def ordered(bulk_after):
         searcher = search.level_searcher(solver_tables, search.LengthBound(level + 10),
                                          Budget(60.0), shorten=False,
-                                         bulk_after_ticks=bulk_after_ticks)
+                                         bulk_after_ticks=bulk_after, bulk_after_ends=bulk_after)
         return [f for f in search.ViewSearch(searcher, cube).level(level) if f is not None]
 
     whole = ordered(0)

@@ -40,6 +40,9 @@ BULK_ROOTS = 256
 BULK_AFTER_TICKS = 1000
 """Ticks (over all the views of a cube) after which the search goes on in bulk: only the rare hard
 cube, whose levels are large, pays numpy's fixed cost per call."""
+BULK_AFTER_ENDS = 2000
+"""...or after this many phase-2 searches in Python (a loose bound, as `alternatives` takes, makes
+phase 2 most of the work, and ticks count phase-1 nodes only)."""
 BULK_SLICE = 1 << 15
 """Most nodes numpy expands at once (a larger layer is split, bounding the memory and the time
 between two reads of the clock)."""
@@ -271,7 +274,8 @@ class LevelSearcher(NamedTuple):
 
 
 def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
-                   shorten: bool = True, bulk_after_ticks: int = BULK_AFTER_TICKS) -> LevelSearcher:
+                   shorten: bool = True, bulk_after_ticks: int = BULK_AFTER_TICKS,
+                   bulk_after_ends: int = BULK_AFTER_ENDS) -> LevelSearcher:
     """The search of one level, shared by the views of a cube (made once per cube, not per view
     and level). `level(start, root_moves, root, phase1_length)` yields move-index tuples that solve
     the cube whose coordinates are `start` (as `cube_coordinates`) with a phase 1 of exactly
@@ -285,7 +289,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     out (it spends one), and else yields None: a tick. The views take turns counted in ticks, so the solutions they meet, and their order,
     depend on the cube and the bound alone, never on the clock or the machine's load.
 
-    After `bulk_after_ticks` ticks the search goes on in bulk: a node BULK_DEPTH phase-1 moves from
+    After `bulk_after_ticks` ticks, or `bulk_after_ends` phase-2 searches, the search goes on in bulk: a node BULK_DEPTH phase-1 moves from
     the end of its path (or the root's successors, for a shorter level) is not searched further in
     Python but collected, and BULK_ROOTS collected nodes are expanded together, layer by layer, with
     numpy (`BulkTables.expand`): the same paths and the same nodes counted, two to three times
@@ -326,6 +330,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     counter = 0                # phase-1 nodes so far, over all the views
     next_tick = TICK_NODES
     bulk_after = bulk_after_ticks * TICK_NODES
+    phase2_runs = 0            # phase-2 searches of the Python search so far (not counted in ticks)
     bulk_depth, bulk_roots = BULK_DEPTH, BULK_ROOTS
     phase2_moves = PHASE2_MOVES
     arrays: BulkTables | None = None
@@ -373,6 +378,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
         land in H); `edges` are the U and D edge coordinates of the searched cube, which phase 1
         does not carry: they are followed along the path only for an end that corners and slice
         let through. A plain function, not a generator: it runs at most phase-1 nodes."""
+        nonlocal phase2_runs
         found = []
         limit = bound.length - depth - 1
         for m in bits_low[ends & 511] + bits_high[ends >> 9]:
@@ -386,6 +392,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             for done in moves[root:depth + 1]:
                 ue = u_move[ue * 18 + done]
                 de = d_move[de * 18 + done]
+            phase2_runs += 1
             length = start_phase2(moves, root, c2, sl, ue, de, depth + 1)
             if length >= 0:
                 if shorten:
@@ -449,7 +456,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 fs2 = fs_move[fb + m] & flipslice_bits
                 tw = twist_move[tb + m]
                 moves[depth] = m
-                if togo == handoff and counter >= bulk_after:
+                if togo == handoff and (counter >= bulk_after or phase2_runs >= bulk_after_ends):
                     batch.append((tuple(moves[root:depth + 1]), tw, fs2, slice_move[slc * 18 + m],
                                   corners_move[corners * 18 + m], m // 3))
                     if len(batch) >= bulk_roots:
@@ -483,7 +490,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
             if after > togo:
                 continue
             moves[depth] = m
-            if togo == handoff and counter >= bulk_after:
+            if togo == handoff and (counter >= bulk_after or phase2_runs >= bulk_after_ends):
                 batch.append((tuple(moves[root:depth + 1]), tw, fs2, slice_move[slc * 18 + m],
                               corners_move[corners * 18 + m], m // 3))
                 if len(batch) >= bulk_roots:
@@ -540,7 +547,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
         `phase1` does."""
         nonlocal arrays
         if arrays is None:
-            arrays = BulkTables.of(tables)
+            arrays = BulkTables.for_tables(tables)
         prefixes = [entry[0] for entry in batch]
         first = bulk_start(batch, edges)
         batch.clear()
@@ -655,6 +662,15 @@ class BulkTables:
     phase2_moves: np.ndarray    # PHASE2_MOVES
 
     @classmethod
+    def for_tables(cls, tables: Tables) -> "BulkTables":
+        """`of(tables)`, made once per `Tables` object (a process loads its tables once; making
+        them costs ~0.05-0.1 s, which a planner running many short searches would pay each time)."""
+        made = _BULK_TABLES.get(id(tables))
+        if made is None or made[0] is not tables:
+            made = _BULK_TABLES[id(tables)] = (tables, cls.of(tables))
+        return made[1]
+
+    @classmethod
     def of(cls, tables: Tables) -> "BulkTables":
         def small(view: memoryview) -> np.ndarray:
             return np.asarray(view).astype(np.int64)
@@ -754,6 +770,10 @@ class BulkTables:
         return length, found
 
 
+_BULK_TABLES: dict[int, tuple[Tables, BulkTables]] = {}
+"""The `BulkTables` made for each `Tables` object (kept with it, so that its id is not reused)."""
+
+
 class BulkEnds(NamedTuple):
     """Phase-1 ends in H as columns: `code` as in `BulkLayer` with the last move, the phase-2
     coordinates, the face of the last move, and the phase-2 tables' lower bound on the moves left."""
@@ -838,12 +858,14 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
                  premoves: tuple[tuple[int, ...], ...] = PREMOVES,
                  later_premoves: tuple[tuple[int, ...], ...] = PREMOVE_PAIRS,
                  later_after: int = PAIRS_AFTER,
-                 bulk_after_ticks: int = BULK_AFTER_TICKS) -> Iterator[tuple[int, ...]]:
+                 bulk_after_ticks: int = BULK_AFTER_TICKS,
+                 bulk_after_ends: int = BULK_AFTER_ENDS) -> Iterator[tuple[int, ...]]:
     """Search up to six views of the cube (three axes, each for the cube and its inverse) and, for
     each, the view with each of `premoves` done first (a solution that ends with the premoves),
     sharing one length bound; yield the solutions of `cube` they find (in `cube`'s own moves).
     The views with `later_premoves` join `later_after` levels after the first. After
-    `bulk_after_ticks` ticks the search goes on in bulk (`level_searcher`).
+    `bulk_after_ticks` ticks or `bulk_after_ends` phase-2 searches the search goes on in bulk
+    (`level_searcher`).
 
     The searches go level by level: every view's phase-1 paths of length L (premoves count) are
     tried, taking turns of TURN_TICKS ticks, before any view tries L + 1. A level costs about 13
@@ -860,7 +882,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
         axes.append((s_k.multiply(base).multiply(s_k_inv), back, inverted))
     views: list[tuple[ViewSearch, tuple[int, ...], bool]] = []
     seen_views: set = set()
-    searcher = level_searcher(tables, bound, budget, shorten, bulk_after_ticks)
+    searcher = level_searcher(tables, bound, budget, shorten, bulk_after_ticks, bulk_after_ends)
     # Views coincide for a cube that a symmetry keeps (or turns into its inverse): then two views
     # of the six coincide, or a symmetry keeping the U-D axis keeps the flipslice coordinate of
     # one. Other cubes skip the comparisons.

@@ -6,7 +6,9 @@ function below (`search` runs them for a cube):
 1. `solver_candidates`: the solver's first solution (and `turns`, if given), its successively shorter
    solutions, then many different solutions up to the shortest length + `slack`; for a symmetric cube
    also the images of the first and the shorter solutions under the cube's symmetries (the solver
-   skips them as duplicates; the robot is not symmetric);
+   skips them as duplicates; the robot is not symmetric); it pauses at `SEARCH_SHARE` of the budget
+   and goes on after stage 4 until only the reserve for stages 5-6 is left (`RESERVE_SHARE`,
+   `RESERVE_S`: a long budget is used, not ended at three quarters);
 2. each candidate is priced by the segment model of `rubikbot.motion.bounds`
    (`completions.SegmentModel`), and by the robot (`Screen`, a quick look-ahead `Pricer`) only if it is
    the first or a shorter solution or within `MODEL_MARGIN` of the best model cost (measured: the
@@ -58,6 +60,8 @@ COMPLETION_SLACK = 2    # a completion's phase 2 may be this many moves longer t
 PRICE_SHARE = 0.05     # ... then for pricing what those found, cheapest by the model first
 MODEL_MARGIN = 15.0     # candidates whose segment-model cost is this far above the best model cost are not priced
 SHORTER_SHARE = 0.1     # ... of which the solver's shorter solutions may take this share
+RESERVE_SHARE = 0.25    # after the stages above, the solver's candidates go on until this share of
+RESERVE_S = 1.0         # the budget, or this many seconds, whichever is less, is left for the end
 COST_SEARCH_SHARE = 0.0  # share for the cost-guided search after that (measured: no gain; docs/joint.md)
 INF = float("inf")
 
@@ -246,13 +250,21 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
     shortest = min(len(c) for c in pool.moves)
     completions = Completions(SegmentModel.of(mp.table, mp.pretouch), cube, slack=COMPLETION_SLACK,
                               max_length=min(max_length + slack, shortest + slack), margin=MODEL_MARGIN)
-    for cand, alternative in solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
-                                               search_share=SEARCH_SHARE):
+    reserve = min(RESERVE_SHARE, RESERVE_S / total) if total > 0 else RESERVE_SHARE
+    solver = solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
+                               search_share=1.0 - reserve)   # the reserve: refining, exact schedules
+
+    def take(cand: tuple[int, ...], alternative: bool) -> None:
         completions.add(cand)
         if not alternative or completions.model.cost(cand) <= completions.best + MODEL_MARGIN:
             screen.offer(cand)        # the first and the shorter solutions always (sequential-optimal's)
         else:
             stats.model_skipped += 1
+
+    for cand, alternative in solver:
+        take(cand, alternative)
+        if time.perf_counter() > started + SEARCH_SHARE * total:
+            break                     # the solver goes on after the model's stages (below)
     found = completions.run(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE) * total
                                        - time.perf_counter())))
     stats.completion_prefixes = completions.prefixes
@@ -265,6 +277,8 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
         if pool.add(cand) is not None:
             stats.completions_found += 1
             screen.offer(cand)
+    for cand, alternative in solver:  # the rest of the budget but the reserve: more of the solver's
+        take(cand, alternative)
     if cost_search_share > 0 and screen.sequences():
         shortest = min(len(c) for c in pool.moves)
         for price, cand in guided_candidates(pricer, cube, screen.best_price(), cost_search_share,
