@@ -784,8 +784,9 @@ def test_bulk_search_meets_the_same_solutions_in_the_same_ticks(solver_tables, s
 
 def test_bulk_search_split_into_small_slices_keeps_the_paths_and_their_order(solver_tables,
                                                                             monkeypatch):
-    """A layer larger than BULK_SLICE is expanded in consecutive slices: with slices of 7 nodes
-    the level still meets the Python search's solutions, in its order (the order of the paths:
+    """A layer larger than BULK_SLICE is expanded in consecutive slices, and ends get their phase 2
+    BULK_ENDS at a time: with slices of 7 nodes and 3 ends the level still meets the Python
+    search's solutions, in its order (the order of the paths:
     every path passes one collected node, collected in that order)."""
     cube = Cube.random(4)
     view = search.ViewSearch(search.level_searcher(solver_tables, search.LengthBound(30),
@@ -800,6 +801,7 @@ def test_bulk_search_split_into_small_slices_keeps_the_paths_and_their_order(sol
 
     whole = ordered(0)
     monkeypatch.setattr(search, "BULK_SLICE", 7)
+    monkeypatch.setattr(search, "BULK_ENDS", 3)
     sliced = ordered(0)
     assert len(whole) > 5 and sliced == whole == ordered(10**9)
 

@@ -43,6 +43,8 @@ cube, whose levels are large, pays numpy's fixed cost per call."""
 BULK_AFTER_ENDS = 2000
 """...or after this many phase-2 searches in Python (a loose bound, as `alternatives` takes, makes
 phase 2 most of the work, and ticks count phase-1 nodes only)."""
+BULK_ENDS = 512
+"""Most phase-1 ends whose phase 2 numpy searches at once."""
 BULK_SLICE = 1 << 15
 """Most nodes numpy expands at once (a larger layer is split, bounding the memory and the time
 between two reads of the clock)."""
@@ -542,9 +544,9 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
     def run_batch(batch: list, root: int, edges: tuple[int, int], end: int,
                   handoff: int) -> Iterator[tuple[int, ...] | None]:
         """Expand the collected nodes (`batch`, emptied here), `handoff` moves from the end of
-        their paths, to phase-1 paths ending at depth `end` with numpy, and finish in Python the
-        few ends that corners, slice and U/D edges let through; yield ticks and solutions as
-        `phase1` does."""
+        their paths, to phase-1 paths ending at depth `end`, and the ends that corners, slice and
+        U/D edges let through to their phase 2 (BULK_ENDS at a time, reading the clock between),
+        all with numpy; yield ticks and solutions as `phase1` does."""
         nonlocal arrays
         if arrays is None:
             arrays = BulkTables.for_tables(tables)
@@ -552,7 +554,6 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
         first = bulk_start(batch, edges)
         batch.clear()
         yield from pay(len(prefixes))
-        below = end - handoff            # the depth of the collected nodes
         pending = [(first, handoff)]
         bulk_moves = [0] * 40
         while pending:
@@ -562,26 +563,40 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 yield from pay(len(layer.code))
                 pending.extend((part, togo - 1) for part in reversed(layer.split(BULK_SLICE)))
                 continue
-            ends = arrays.ends(layer, bound.length - end)
-            lengths, phase2_codes = arrays.phase2(ends, bound.length - end)
-            for code, length2, code2 in zip(ends.code.tolist(), lengths.tolist(),
-                                            phase2_codes.tolist()):
-                if length2 < 0 or end + length2 > bound.length:
-                    continue        # none, or longer than a solution found since
-                path = []
-                for _ in range(handoff):
-                    path.append(code & 31)
-                    code >>= 5
-                bulk_moves[root:below] = prefixes[code]
-                bulk_moves[below:end] = reversed(path)
-                for k in range(length2):
-                    bulk_moves[end + k] = phase2_moves[code2 >> 4 * (length2 - 1 - k) & 15]
-                length = end + length2
-                if shorten:
-                    bound.length = length - 1
-                yield tuple(bulk_moves[root:length])
+            all_ends = arrays.ends(layer, bound.length - end)
+            for start in range(0, len(all_ends.code), BULK_ENDS):
+                if clock() > budget.deadline:
+                    raise Deadline
+                ends = BulkEnds(*(column[start:start + BULK_ENDS] for column in all_ends))
+                lengths, phase2_codes = arrays.phase2(ends, bound.length - end)
+                yield from solutions_of(ends, lengths, phase2_codes, prefixes, root, end, handoff,
+                                        bulk_moves)
                 if end > bound.length:
                     return
+
+    def solutions_of(ends: "BulkEnds", lengths: np.ndarray, phase2_codes: np.ndarray,
+                     prefixes: list, root: int, end: int, handoff: int,
+                     bulk_moves: list[int]) -> Iterator[tuple[int, ...]]:
+        """The solutions of the ends whose phase 2 `BulkTables.phase2` found, in order, each within
+        the bound as it is when its turn comes (each one lowers it, when shortening)."""
+        below = end - handoff            # the depth of the collected nodes
+        for code, length2, code2 in zip(ends.code.tolist(), lengths.tolist(), phase2_codes.tolist()):
+            if length2 < 0 or end + length2 > bound.length:
+                continue        # none, or longer than a solution found since
+            path = []
+            for _ in range(handoff):
+                path.append(code & 31)
+                code >>= 5
+            bulk_moves[root:below] = prefixes[code]
+            bulk_moves[below:end] = reversed(path)
+            for k in range(length2):
+                bulk_moves[end + k] = phase2_moves[code2 >> 4 * (length2 - 1 - k) & 15]
+            length = end + length2
+            if shorten:
+                bound.length = length - 1
+            yield tuple(bulk_moves[root:length])
+            if end > bound.length:
+                return
 
     def bulk_start(batch: list, edges: tuple[int, int]) -> "BulkLayer":
         """The collected nodes as columns, their U and D edges followed along their moves from
