@@ -234,7 +234,7 @@ def test_fuzz_plan_and_simulate_options(runner, rng, solver_tables, tmp_path, mo
 def plan_document(runner, tmp_path_factory):
     result = runner.invoke(main, ["plan", "R U F", "--turns", "F' U' R'", "--json"])  # no solver: fixed
     assert result.exit_code == 0, result.output
-    return json.loads(result.output)
+    return json.loads(result.stdout)
 
 
 def _paths(doc, prefix=()):

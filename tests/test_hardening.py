@@ -328,7 +328,7 @@ def test_scramble_output_pipes_into_solve(solver_tables):
         assert result.exit_code == 0, result.output
         import json
 
-        docs = [json.loads(line) for line in result.output.splitlines()]
+        docs = [json.loads(line) for line in result.stdout.splitlines()]
         sources = lines.splitlines()
         assert len(docs) == 3
         for doc, source in zip(docs, sources):
@@ -374,7 +374,7 @@ def test_simulate_keeps_the_scramble_of_a_long_move_sequence():
     for cube, scramble in ((moves, moves), ("R U", "R U"), (ROWS_OF_THREE, None)):
         result = CliRunner().invoke(main, ["simulate", cube, "--trials", "1", "--no-errors", "--json"])
         assert result.exit_code == 0, result.output
-        assert json.loads(result.output)["plan"]["scramble"] == scramble
+        assert json.loads(result.stdout)["plan"]["scramble"] == scramble
 
 
 # -- library arguments -------------------------------------------------------------------------------
@@ -483,7 +483,7 @@ def test_an_integer_beyond_the_float_range_is_bad_input_not_a_traceback(tmp_path
     runner = CliRunner()
     if where == "plan":
         r = runner.invoke(main, ["plan", "R", "--json"])
-        doc = json.loads(r.output)
+        doc = json.loads(r.stdout)
         action = next(a for a in doc["actions"] if a.get("trajectory"))
         action["trajectory"]["positions"][0][0] = 0.5
         text = json.dumps(doc).replace(json.dumps(action["trajectory"]["positions"][0][0]), huge, 1)

@@ -49,7 +49,7 @@ def test_reads_phone_photos(tmp_path, seed):
     args = write_set(tmp_path, cube, rng)
     res = CliRunner().invoke(main, ["inspect", "--json", *args])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.output)
+    doc = json.loads(res.stdout)
     assert doc["facelets"] == cube.facelets
     assert set(doc["confidence"]) == {vision.facelet_name(k) for k in range(54)}
     assert doc["min_confidence"] >= vision.DEFAULT.min_confidence
@@ -198,7 +198,7 @@ def test_one_unreadable_sticker_is_deduced_from_the_other_faces(tmp_path):
     _paint(tmp_path / "F.png", [k], (np.array(scheme["red"]) + scheme["orange"]) // 2)
     res = CliRunner().invoke(main, ["inspect", "--json", *[str(tmp_path / f"{f}.png") for f in FACES]])
     assert res.exit_code == 0, res.output
-    assert json.loads(res.output)["facelets"] == cube.facelets
+    assert json.loads(res.stdout)["facelets"] == cube.facelets
 
 
 def test_stickers_between_two_colours_are_named_not_guessed(tmp_path):
@@ -230,7 +230,7 @@ def test_json_and_debug_overlays(tmp_path):
     args = write_set(tmp_path, cube, rng, replace(photoshoot.Conditions.clean(320, 240), roll=30, tilt=20))
     res = CliRunner().invoke(main, ["inspect", "--json", "--debug", str(tmp_path / "dbg"), *args])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.output)
+    doc = json.loads(res.stdout)
     assert doc["facelets"] == cube.facelets
     assert all(0.0 <= v <= 1.0 for v in doc["confidence"].values())
     assert doc["inferred"] == [] and doc["partly_seen"] == []
@@ -412,7 +412,7 @@ def test_a_face_whose_way_up_the_cube_does_not_settle_is_read_as_shown_with_a_wa
     args = write_set(tmp_path, cube, rng, photoshoot.Conditions.clean(240, 240))
     res = CliRunner().invoke(main, ["inspect", "--json", *args])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.output)
+    doc = json.loads(res.stdout)
     assert doc["facelets"] == cube.facelets
     assert any(w.startswith("face D was read with its top at the top") for w in doc["warnings"])
     d_path = tmp_path / "D.png"

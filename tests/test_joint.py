@@ -365,7 +365,7 @@ def test_sequential_keeps_the_given_turns(model):
 def test_cli_compare_json():
     r = CliRunner().invoke(main, ["plan", "R U", "--compare", "--time-budget", "0.5", "--json"])
     assert r.exit_code == 0, r.output
-    doc = json.loads(r.output)
+    doc = json.loads(r.stdout)
     names = [row["planner"] for row in doc["planners"]]
     assert names == ["fsm", "sequential-optimal", "joint"]
     t = {row["planner"]: row["estimated_time_s"] for row in doc["planners"]}
@@ -376,7 +376,7 @@ def test_cli_joint_json_and_errors():
     runner = CliRunner()
     r = runner.invoke(main, ["plan", "R U", "--joint", "--json"])
     assert r.exit_code == 0, r.output
-    doc = json.loads(r.output)
+    doc = json.loads(r.stdout)
     assert doc["planner"] == "joint" and "planner_stats" in doc
     r = runner.invoke(main, ["plan", "R U", "--joint", "--planner", "sequential-optimal"])
     assert r.exit_code == 2 and "contradicts" in r.output
@@ -543,7 +543,7 @@ def test_time_budget_only_for_planners_that_take_it():
     assert r.exit_code == 2 and "--time-budget does not apply to planner sequential-optimal" in r.output
     r = runner.invoke(main, ["plan", "R U", "--planner", "fsm", "--json"])       # the default is no error
     assert r.exit_code == 0, r.output
-    assert "planner_stats" not in json.loads(r.output)
+    assert "planner_stats" not in json.loads(r.stdout)
 
 
 def test_long_sequences_report_progress_off_a_terminal_and_keep_the_budget():

@@ -125,7 +125,7 @@ def test_validated_table_needs_a_kinematics_section(tmp_path):
 def test_robot_command_prints_the_model():
     result = CliRunner().invoke(main, ["robot", "--json"])
     assert result.exit_code == 0, result.output
-    doc = json.loads(result.output)
+    doc = json.loads(result.stdout)
     assert doc["name"] == "pr2" and doc["urdf"][0].endswith("pr2.urdf")
     assert [a["name"] for a in doc["arms"]] == ["left", "right"]
     left = doc["arms"][0]

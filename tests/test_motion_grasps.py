@@ -165,7 +165,7 @@ def test_grasps_cli_json_and_table():
     runner = CliRunner()
     result = runner.invoke(main, ["grasps", "--json"])
     assert result.exit_code == 0, result.output
-    data = json.loads(result.output)
+    data = json.loads(result.stdout)
     assert (data["single_hand"], data["second_hand"], data["two_hand"]) == (120, 100, 12000)
     assert data["two_hand_feasible"] == rules.grasp_counts(PR2)["two_hand_feasible"]
     result = runner.invoke(main, ["grasps"])

@@ -23,7 +23,7 @@ def test_plan_with_given_turns_json_round_trips(tmp_path):
     out = tmp_path / "plan.json"
     result = run("R U", "--turns", "U' R'", "--json", "--output", str(out))
     assert result.exit_code == 0, result.output
-    doc = json.loads(result.output)
+    doc = json.loads(result.stdout)
     assert doc["planner"] == "fsm" and doc["robot"] == "pr2" and doc["turns"] == ["U'", "R'"]
     assert doc["scramble"] == "R U" and doc["facelets"] == Cube.from_scramble("R U").facelets
     assert set(doc["summary"]) == {"turns", "motions", "primitive_moves", "estimated_time_s", "by_kind"}
@@ -49,7 +49,7 @@ def test_plan_table_output_and_yaml(tmp_path):
 def test_plan_calls_the_solver(solver_tables):
     result = run("R U R' U'", "--json")
     assert result.exit_code == 0, result.output
-    doc = json.loads(result.output)
+    doc = json.loads(result.stdout)
     assert Cube.from_scramble("R U R' U'").apply(doc["turns"]).is_solved()
     assert doc["summary"]["turns"] == len(doc["turns"]) <= 20
 
@@ -68,10 +68,10 @@ def test_plan_with_example_profile(tmp_path):
     from pathlib import Path
 
     example = Path(__file__).resolve().parent.parent / "examples" / "fast_arms.yaml"
-    slow = json.loads(run("R U", "--turns", "U' R'", "--json").output)
+    slow = json.loads(run("R U", "--turns", "U' R'", "--json").stdout)
     fast = run("R U", "--turns", "U' R'", "--json", "--robot", str(example))
     assert fast.exit_code == 0, fast.output
-    doc = json.loads(fast.output)
+    doc = json.loads(fast.stdout)
     assert doc["robot"] != "pr2"
     assert doc["summary"]["estimated_time_s"] < slow["summary"]["estimated_time_s"]
 

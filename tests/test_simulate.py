@@ -21,7 +21,7 @@ def run(*args: str):
 def run_json(*args: str) -> dict:
     result = run(*args, "--json")
     assert result.exit_code == 0, result.output
-    return json.loads(result.output)
+    return json.loads(result.stdout)
 
 
 # -- statistics ---------------------------------------------------------------------------------------

@@ -159,10 +159,17 @@ def replay_transitions(table, count: int, seed: int) -> tuple[int, set[str]]:
     return len(picked), kinds
 
 
+SAME_SOLUTION_RAD = 0.01
+"""Two joint configurations closer than this in every joint are the same IK solution."""
+
+
 def configurations_agree_with_a_fresh_validation(table, heading: int) -> int:
-    """Validate `table`'s profile now on the grasps of one heading only; assert that of every
-    configuration both know, the two keep the same joint configuration (the table is what this code
-    computes). Returns how many were compared."""
+    """Validate `table`'s profile now on the grasps of one heading only; assert that the two know the
+    same configurations and keep the same IK solution for each (the table is what this code
+    computes). The IK stops once the pose error is a tenth of its tolerances, so the last digits
+    depend on the numpy build, and a 7-joint arm may drift along its redundancy: with numpy 2.4.6,
+    up to 2.2e-5 rad (PR2) and 8.9e-4 rad (Panda) from the shipped tables. SAME_SOLUTION_RAD (0.57°)
+    allows that and not much more. Returns how many were compared."""
     import pytest
 
     from rubikbot.kinematics.table import ValidatedTable
@@ -179,6 +186,6 @@ def configurations_agree_with_a_fresh_validation(table, heading: int) -> int:
                 mine, stored = small.configuration(arm, 3 * g.index + mode), table.configuration(arm, 3 * g.index + mode)
                 assert (mine is None) == (stored is None), (arm, g.id, mode)
                 if mine is not None:
-                    assert mine == pytest.approx(stored, abs=1e-9), (arm, g.id, mode)
+                    assert mine == pytest.approx(stored, abs=SAME_SOLUTION_RAD), (arm, g.id, mode)
                     compared += 1
     return compared
