@@ -5,14 +5,16 @@
 Prints, per planner: median / p10 / p90 estimated execution time, motions and regrasps (grasp changes
 that are not turns or reorientations) per turn, planning time median and p95; then the ratios the
 README's targets name and the lower bound of `rubikbot.motion.bounds` as a share of each median.
-Every plan is validated; the joint planner's CPU time is printed beside its wall time (on a shared
-machine the wall time counts other processes' work). The one-off table loads (solver tables, turn-macro classes) happen before
+Every plan is validated; the joint planner's CPU time, its forked helper's included (on a machine
+with a spare core a second process searches half of the solver's views), is printed beside its wall
+time (on a shared machine the wall time counts other processes' work). The one-off table loads (solver tables, turn-macro classes) happen before
 the timed runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -26,6 +28,13 @@ from rubikbot.motion.validate import validate
 def pct(xs, q):
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process and of its children that have ended (the joint planner's forked
+    helper)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def main() -> None:
@@ -44,9 +53,9 @@ def main() -> None:
         cube = Cube.random(args.seed + i)
         for n in names:
             opts = {"time_budget": args.time_budget} if "time_budget" in planners.options(n) else {}
-            t0, c0 = time.perf_counter(), time.process_time()
+            t0, c0 = time.perf_counter(), cpu_seconds()
             p = planners.get(n)(model, cube, **opts)
-            dt, dc = time.perf_counter() - t0, time.process_time() - c0
+            dt, dc = time.perf_counter() - t0, cpu_seconds() - c0
             validate(p, model, cube)
             if n == "joint":
                 stats.append(dict(p.stats))
@@ -81,7 +90,7 @@ def main() -> None:
     plan_s = [x[3] for x in rows["joint"]]
     cpu_s = [x[5] for x in rows["joint"]]
     print(f"joint planning time: median {statistics.median(plan_s):.2f} s (target <= 2 s at a 2 s budget), "
-          f"p95 {pct(plan_s, .95):.2f} s (target <= 5 s); CPU time median {statistics.median(cpu_s):.2f} s, "
+          f"p95 {pct(plan_s, .95):.2f} s (target <= 5 s); CPU time (with its helper process) median {statistics.median(cpu_s):.2f} s, "
           f"p95 {pct(cpu_s, .95):.2f} s")
     print(f"joint candidates per state: median {statistics.median(x['candidates'] for x in stats):g}, "
           f"p10 {pct([x['candidates'] for x in stats], .1):g}, p90 {pct([x['candidates'] for x in stats], .9):g}; "

@@ -343,13 +343,17 @@ def test_schedule_turns_are_moves(model):
     assert mp.schedule([m.index for m in parse_moves("R U F")]).turns == (3, 0, 6)
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_plans_valid_and_joint_not_worse(model, seed):
+@pytest.mark.parametrize("seed, processes", [(0, 1), (1, 1), (2, 2), (3, 2)])
+def test_plans_valid_and_joint_not_worse(model, seed, processes):
+    """Every plan validates and joint is never slower than sequential-optimal, with the solver's
+    alternatives searched in this process alone or with a forked helper (the default on 2 cores)."""
     cube = Cube.random(1000 + seed)
     seq = planners.get("sequential-optimal")(model, cube)
     validate(seq, model, cube)
-    joint = planners.get("joint")(model, cube, seq.turns, time_budget=1.0)   # the same first solution
+    joint = planners.get("joint")(model, cube, seq.turns, time_budget=1.0,   # the same first solution
+                                  processes=processes)
     validate(joint, model, cube)
+    assert joint.stats["candidates"] > 1
     assert joint.summary.estimated_time_s <= seq.summary.estimated_time_s + 1e-6
     fsm = planners.get("fsm")(model, cube, seq.turns)
     assert seq.summary.estimated_time_s <= fsm.summary.estimated_time_s

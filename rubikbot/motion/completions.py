@@ -190,10 +190,13 @@ class Completions:
         b = T.phase2_prun[T.corner_class[c] * 40320 + T.ud_edges_conj[ud * 16 + T.corner_sym[c]]]
         return a if a > b else b
 
-    def add(self, moves: Sequence[int]) -> int:
-        """Queue the new prefixes of a solution (how many were new); its model cost counts as found."""
+    def add(self, moves: Sequence[int], prefixes: bool = True) -> int:
+        """Queue the new prefixes of a solution, unless `prefixes` is false (how many were new); its
+        model cost counts as found."""
         self.best = min(self.best, self.model.cost(moves))
         new = 0
+        if not prefixes:
+            return new
         for pre in self.prefixes_of(moves):
             key = (pre.axis, pre.moves)
             if key in self._seen:

@@ -14,10 +14,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Iterable, Iterator
+from typing import TYPE_CHECKING, Iterable, Iterator
 
 from rubikbot.cube import ALL_MOVES, Cube, CubeLike, MoveLike, as_cube, format_moves, invert_moves
 from rubikbot.limits import Budget, check_seconds
+
+if TYPE_CHECKING:
+    from rubikbot.solver.search import ViewShare
 
 __all__ = ["Solution", "NoSolutionError", "UnverifiedSolutionError", "solve", "solutions",
            "alternatives", "random_scramble", "IMPROVE_NODES"]
@@ -78,8 +81,8 @@ def _check_limits(max_length: int, timeout: float) -> float:
 
 
 def _run(c: Cube, max_length: int, timeout: float, budget: Budget | None,
-         shorten: bool) -> Iterator[Solution]:
-    from rubikbot.solver.search import multi_search
+         shorten: bool, share: ViewShare | None = None) -> Iterator[Solution]:
+    from rubikbot.solver.search import ViewShare, multi_search
 
     if c.is_solved():
         yield Solution((), 0.0)
@@ -90,7 +93,7 @@ def _run(c: Cube, max_length: int, timeout: float, budget: Budget | None,
         budget = Budget(timeout)
     else:
         budget.restart(timeout)
-    for found in multi_search(tables, c, max_length, budget, shorten=shorten):
+    for found in multi_search(tables, c, max_length, budget, shorten=shorten, share=share or ViewShare()):
         yield _verified(c, found, started)
 
 
@@ -105,11 +108,13 @@ def solutions(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
 
 
 def alternatives(cube: CubeLike | Iterable[MoveLike], max_length: int = 20,
-                 timeout: float = 10.0, budget: Budget | None = None) -> Iterator[Solution]:
+                 timeout: float = 10.0, budget: Budget | None = None,
+                 share: ViewShare | None = None) -> Iterator[Solution]:
     """Different solutions of at most `max_length` moves, in the order the search meets them
-    (`budget` and the argument checks as for `solutions`)."""
+    (`budget` and the argument checks as for `solutions`); with a `share`
+    (`rubikbot.solver.search.ViewShare`), those of that share of the search's views only."""
     seconds = _check_limits(max_length, timeout)
-    return _run(as_cube(cube), max_length, seconds, budget, shorten=False)
+    return _run(as_cube(cube), max_length, seconds, budget, shorten=False, share=share)
 
 
 IMPROVE_NODES = 12_000

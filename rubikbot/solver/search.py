@@ -868,19 +868,28 @@ PAIRS_AFTER = 1
 first two levels hold no solution pays for them."""
 
 
+class ViewShare(NamedTuple):
+    """Of the views `multi_search` would search, the ones numbered `index` modulo `count`, in the
+    order they are made: `count` searches with indices 0 .. count - 1 split the views between them."""
+
+    index: int = 0
+    count: int = 1
+
+
 def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
                  shorten: bool = True, directions: int = 6,
                  premoves: tuple[tuple[int, ...], ...] = PREMOVES,
                  later_premoves: tuple[tuple[int, ...], ...] = PREMOVE_PAIRS,
                  later_after: int = PAIRS_AFTER,
                  bulk_after_ticks: int = BULK_AFTER_TICKS,
-                 bulk_after_ends: int = BULK_AFTER_ENDS) -> Iterator[tuple[int, ...]]:
+                 bulk_after_ends: int = BULK_AFTER_ENDS,
+                 share: ViewShare = ViewShare()) -> Iterator[tuple[int, ...]]:
     """Search up to six views of the cube (three axes, each for the cube and its inverse) and, for
     each, the view with each of `premoves` done first (a solution that ends with the premoves),
     sharing one length bound; yield the solutions of `cube` they find (in `cube`'s own moves).
     The views with `later_premoves` join `later_after` levels after the first. After
     `bulk_after_ticks` ticks or `bulk_after_ends` phase-2 searches the search goes on in bulk
-    (`level_searcher`).
+    (`level_searcher`). With a `share`, only that share of the views is searched.
 
     The searches go level by level: every view's phase-1 paths of length L (premoves count) are
     tried, taking turns of TURN_TICKS ticks, before any view tries L + 1. A level costs about 13
@@ -888,6 +897,8 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
     depends on L, not on the view: so a view whose solution needs a longer phase 1 never holds up
     one whose solution is a level shorter, and the more views there are, the more paths a level
     holds before the search must go one deeper (min2phase's reason for premoves)."""
+    if not 0 <= share.index < share.count:
+        raise ValueError(f"a view share needs 0 <= index < count, got {share}")
     bound = LengthBound(max_length)
     axes = []
     for k in range(min(directions, 6)):
@@ -897,6 +908,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
         axes.append((s_k.multiply(base).multiply(s_k_inv), back, inverted))
     views: list[tuple[ViewSearch, tuple[int, ...], bool]] = []
     seen_views: set = set()
+    made = 0                   # views made so far, for the share
     searcher = level_searcher(tables, bound, budget, shorten, bulk_after_ticks, bulk_after_ends)
     # Views coincide for a cube that a symmetry keeps (or turns into its inverse): then two views
     # of the six coincide, or a symmetry keeping the U-D axis keeps the flipslice coordinate of
@@ -905,6 +917,7 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
         ViewSearch(searcher, view).symmetric for view, _, _ in axes)
 
     def add_views(premove_set: tuple[tuple[int, ...], ...]) -> None:
+        nonlocal made
         for view, back, inverted in axes:
             keeping = _stabiliser(view) if symmetric else []
             taken: set = set()
@@ -923,16 +936,20 @@ def multi_search(tables: Tables, cube: Cube, max_length: int, budget: Budget,
                     if search.cube.cubies in seen_views:
                         continue  # a symmetric cube looks the same from several views: search each once
                     seen_views.add(search.cube.cubies)
-                views.append((search, back, inverted))
+                made += 1
+                if (made - 1) % share.count == share.index:
+                    views.append((search, back, inverted))
 
     add_views(((),))
     add_views(premoves)
-    primary = len(views)
+    primary = made
     seen: set[tuple[int, ...]] = set()
     shortest = max_length + 1       # with `shorten`, only solutions shorter than every earlier one
+    if not views:
+        return
     first_level = phase1_length = min(search.phase1_distance for search, _, _ in views)
     while phase1_length <= bound.length and not budget.expired():
-        if later_premoves and phase1_length >= first_level + later_after and len(views) == primary:
+        if later_premoves and phase1_length >= first_level + later_after and made == primary:
             add_views(later_premoves)
         # Within a level, the views with the least slack (level - phase-1 distance) first: their
         # paths are few and cheap, and they meet short phase-2 ends most often per node.

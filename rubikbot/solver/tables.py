@@ -353,7 +353,7 @@ def _compact(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return out
 
 
-def _die_with_parent(parent_pid: int) -> None:
+def die_with_parent(parent_pid: int) -> None:
     """End this worker process when the process that started it ends, however it ends (a killed
     build must not leave two searches of a gigabyte each running): on Linux the kernel sends SIGKILL
     on the parent's death (PR_SET_PDEATHSIG); everywhere, a thread watches the parent's sentinel
@@ -387,7 +387,7 @@ def _die_with_parent(parent_pid: int) -> None:
 def _worker(which: str, small: dict[str, np.ndarray], buffer, queue, parent_pid: int) -> None:
     import signal
 
-    _die_with_parent(parent_pid)
+    die_with_parent(parent_pid)
     # Ctrl-C is the parent's to handle: it stops this process (no traceback from each worker)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     out = np.frombuffer(buffer, dtype=np.uint8)

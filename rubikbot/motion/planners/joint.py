@@ -158,12 +158,14 @@ class SolverCandidate(NamedTuple):
 
 
 def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_length: int, slack: int,
-                      search_share: float) -> Iterator[SolverCandidate]:
+                      search_share: float, processes: int = 1) -> Iterator[SolverCandidate]:
     """New candidates for `cube` as the solver finds them (see the module docstring, stage 1), until
     `search_share` of `budget`'s time is used; those already in `pool` at the start are yielded first
-    (with their symmetric images)."""
+    (with their symmetric images). With `processes` 2, a forked child searches half of the views of
+    `alternatives` (`rubikbot.solver.forked`) and its solutions are taken as they arrive."""
     from rubikbot.solver import alternatives, solutions
-    from rubikbot.solver.search import symmetry_move_maps
+    from rubikbot.solver.forked import ForkedAlternatives
+    from rubikbot.solver.search import ViewShare, symmetry_move_maps
 
     started = time.perf_counter()
     total = budget.remaining()
@@ -187,11 +189,25 @@ def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_lengt
             yield from with_images(cand)
         shortest = min(shortest, len(sol))
     until = started + search_share * total
-    for sol in alternatives(cube, max_length=min(max_length + slack, shortest + slack),
-                            timeout=max(0.05, until - time.perf_counter()), budget=solver):
-        cand = pool.add(sol.moves)
-        if cand is not None:
-            yield SolverCandidate(cand, True)
+    length = min(max_length + slack, shortest + slack)
+    seconds = max(0.05, until - time.perf_counter())
+    if processes < 2:
+        for sol in alternatives(cube, max_length=length, timeout=seconds, budget=solver):
+            cand = pool.add(sol.moves)
+            if cand is not None:
+                yield SolverCandidate(cand, True)
+        return
+    with ForkedAlternatives(cube, length, seconds, ViewShare(1, 2)) as helper:
+        for sol in alternatives(cube, max_length=length, timeout=seconds, budget=solver,
+                                share=ViewShare(0, 2)):
+            for moves in (sol.moves, *helper.take()):
+                cand = pool.add(moves)
+                if cand is not None:
+                    yield SolverCandidate(cand, True)
+        for moves in helper.drain(until):
+            cand = pool.add(moves)
+            if cand is not None:
+                yield SolverCandidate(cand, True)
 
 
 def guided_candidates(pricer: QuickPricer, cube: Cube, bound: float, seconds: float,
@@ -241,7 +257,7 @@ def exact_schedules(first: tuple[int, ...], ranked: list[tuple[float, tuple[int,
 
 
 def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats: JointStats, *,
-           max_length: int, slack: int, cost_search_share: float = 0.0) -> Schedule:
+           max_length: int, slack: int, cost_search_share: float = 0.0, processes: int = 1) -> Schedule:
     """The stages of the module docstring for an unsolved cube whose first solution is in `pool`."""
     total = budget.remaining()
     started = time.perf_counter()
@@ -252,33 +268,37 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
                               max_length=min(max_length + slack, shortest + slack), margin=MODEL_MARGIN)
     reserve = min(RESERVE_SHARE, RESERVE_S / total) if total > 0 else RESERVE_SHARE
     solver = solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
-                               search_share=1.0 - reserve)   # the reserve: refining, exact schedules
+                               search_share=1.0 - reserve,   # the reserve: refining, exact schedules
+                               processes=processes)
 
-    def take(cand: tuple[int, ...], alternative: bool) -> None:
-        completions.add(cand)
+    def take(cand: tuple[int, ...], alternative: bool, prefixes: bool = True) -> None:
+        completions.add(cand, prefixes)
         if not alternative or completions.model.cost(cand) <= completions.best + MODEL_MARGIN:
             screen.offer(cand)        # the first and the shorter solutions always (sequential-optimal's)
         else:
             stats.model_skipped += 1
 
-    for cand, alternative in solver:
-        take(cand, alternative)
-        if time.perf_counter() > started + SEARCH_SHARE * total:
-            break                     # the solver goes on after the model's stages (below)
-    found = completions.run(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE) * total
-                                       - time.perf_counter())))
-    stats.completion_prefixes = completions.prefixes
-    found += completions.search(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE) * total
+    try:
+        for cand, alternative in solver:
+            take(cand, alternative)
+            if time.perf_counter() > started + SEARCH_SHARE * total:
+                break                     # the solver goes on after the model's stages (below)
+        found = completions.run(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE) * total
                                            - time.perf_counter())))
-    until = started + (SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE + PRICE_SHARE) * total
-    for _, cand in sorted(found):
-        if time.perf_counter() > until:
-            break
-        if pool.add(cand) is not None:
-            stats.completions_found += 1
-            screen.offer(cand)
-    for cand, alternative in solver:  # the rest of the budget but the reserve: more of the solver's
-        take(cand, alternative)
+        stats.completion_prefixes = completions.prefixes
+        found += completions.search(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE) * total
+                                               - time.perf_counter())))
+        until = started + (SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE + PRICE_SHARE) * total
+        for _, cand in sorted(found):
+            if time.perf_counter() > until:
+                break
+            if pool.add(cand) is not None:
+                stats.completions_found += 1
+                screen.offer(cand)
+        for cand, alternative in solver:  # the rest of the budget but the reserve: more of the solver's
+            take(cand, alternative, prefixes=False)   # (their prefixes would not be searched)
+    finally:
+        solver.close()                # ends the forked helper, if any
     if cost_search_share > 0 and screen.sequences():
         shortest = min(len(c) for c in pool.moves)
         for price, cand in guided_candidates(pricer, cube, screen.best_price(), cost_search_share,
@@ -300,13 +320,15 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
          timeout: float = 10.0, time_budget: float = 2.0, slack: int = 4,
          cost_search_share: float = COST_SEARCH_SHARE,
-         progress: Callable[[int, int], None] | None = None) -> Plan:
+         progress: Callable[[int, int], None] | None = None, processes: int | None = None) -> Plan:
     """The fastest plan found for `cube` within `time_budget` seconds (see the module docstring).
 
     `turns`, when given, is one more candidate (e.g. a task plan from the command line); with no
     cube, only that sequence (and its re-orderings) is planned: exactly, unless `time_budget` runs out
     first (a sequence of thousands of turns), when the rest is planned with a narrow beam.
-    `progress(done, total)` is called as the first sequence's turns are planned.
+    `progress(done, total)` is called as the first sequence's turns are planned. `processes` (1 or 2;
+    default 2 where this process may run on a second core and fork) is how many processes search the
+    solver's alternatives.
     """
     from rubikbot.solver import IMPROVE_NODES, NoSolutionError, solve
 
@@ -329,8 +351,12 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
         stats = JointStats(exact=1, first_solution_cost_s=round(best.cost, 3))
     else:
         stats = JointStats()
+        if processes is None:
+            from rubikbot.solver.forked import can_fork
+
+            processes = 2 if can_fork() else 1
         best = search(mp, cube, pool, budget, stats, max_length=max_length, slack=slack,
-                      cost_search_share=cost_search_share * time_budget)
+                      cost_search_share=cost_search_share * time_budget, processes=processes)
     stats.candidates = len(pool)
     stats.joint_cost_s = round(best.cost, 3)
     stats.planning_s = round(time.perf_counter() - started, 3)
