@@ -390,6 +390,23 @@ def test_cli_joint_json_and_errors():
     assert r.exit_code == 0 and "sequential" in r.output
 
 
+def test_cli_processes():
+    """`--processes 1|2` reaches the joint planner; other counts, or a planner that takes none, are
+    one-line errors (exit 2)."""
+    runner = CliRunner()
+    for n in ("1", "2"):
+        r = runner.invoke(main, ["plan", "R U F", "--joint", "--processes", n, "--time-budget", "0.3", "--json"])
+        assert r.exit_code == 0, r.output
+        assert json.loads(r.stdout)["planner"] == "joint"
+    for bad in ("0", "3", "x"):
+        r = runner.invoke(main, ["plan", "R U", "--joint", "--processes", bad])
+        assert r.exit_code == 2 and "--processes" in r.output and "Traceback" not in r.output
+    r = runner.invoke(main, ["plan", "R U", "--planner", "fsm", "--processes", "2"])
+    assert r.exit_code == 2 and "--processes does not apply to planner fsm" in r.output
+    with pytest.raises(ValueError, match="processes must be 1 or 2"):
+        planners.get("joint")(load_model(), Cube.from_scramble("R U"), processes=3)
+
+
 def test_macro_tables_cached_on_disk(model, tmp_path, monkeypatch):
     """The class tables are built once, saved under a key of the robot model, and loaded (not rebuilt)
     by a fresh planner; the loaded tables give the same schedules as the built ones."""

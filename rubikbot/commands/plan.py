@@ -112,6 +112,9 @@ def grasps(robot: str | None, as_json: bool) -> None:
 @click.option("--time-budget", default=2.0, show_default=True, type=seconds_type(),
               metavar="S", help="Seconds the joint planner may spend; it always completes one plan, "
                                 "so it takes at least about 1.5 s whatever the budget.")
+@click.option("--processes", default=None, type=click.IntRange(1, 2), metavar="N",
+              help="Processes that search the joint planner's candidates: 1 or 2 (default: 2 where "
+                   "this process may use a second core, else 1).")
 @click.option("--compare", is_flag=True,
               help="Plan with fsm, sequential-optimal and joint and print them side by side.")
 @click.option("--json", "as_json", is_flag=True, help="Print the plan document as JSON.")
@@ -121,8 +124,8 @@ def grasps(robot: str | None, as_json: bool) -> None:
 @click.option("--html", "html_file", metavar="FILE", default=None,
               help="Also write a web page that replays the plan in 3D (see `rubikbot view`).")
 def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str | None, pretouch: bool,
-         max_length: int, timeout: float, joint: bool, time_budget: float, compare: bool, as_json: bool,
-         table: str | None, output: str | None, html_file: str | None) -> None:
+         max_length: int, timeout: float, joint: bool, time_budget: float, processes: int | None,
+         compare: bool, as_json: bool, table: str | None, output: str | None, html_file: str | None) -> None:
     """Plan the face turns and the gripper motions that solve CUBE.
 
     CUBE is a scramble ("R U R' U'") or 54 facelets in URFDLB order. The task plan comes from the
@@ -165,13 +168,14 @@ def plan(cube: str, planner_name: str | None, robot: str | None, turns_text: str
         planner_name = "joint"
     planner_name = planner_name or "fsm"
     if compare:
-        _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json, table)
+        _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout,
+                 {"time_budget": time_budget, "processes": processes}, as_json, table)
         return
     try:
         planner_fn = planners.get(planner_name)
     except planners.UnknownPlannerError as exc:
         die(str(exc))
-    extra = _planner_options(planner_name, {"time_budget": time_budget})
+    extra = _planner_options(planner_name, {"time_budget": time_budget, "processes": processes})
     model = _model(robot, table)
     turns = _task_turns(start, turns_text, max_length, timeout)
     try:
@@ -247,9 +251,10 @@ def _task_turns(start, turns_text: str | None, max_length: int, timeout: float):
         die(str(exc), EXIT_FAILED)
 
 
-def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, time_budget, as_json,
+def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, options: dict, as_json,
              table=None) -> None:
-    """fsm, sequential-optimal and joint on the same cube, side by side (all validated)."""
+    """fsm, sequential-optimal and joint on the same cube, side by side (all validated); each planner
+    gets the `options` it declares."""
     import time
 
     from rubikbot.console import EXIT_FAILED, print_json, progress, stdout_console
@@ -261,7 +266,7 @@ def _compare(start, scramble, robot, turns_text, pretouch, max_length, timeout, 
     rows = []
     for name in ("fsm", "sequential-optimal", "joint"):
         fn = planners.get(name)
-        opts = {k: v for k, v in {"time_budget": time_budget}.items() if k in planners.options(name)}
+        opts = {k: v for k, v in options.items() if k in planners.options(name)}
         t0 = time.perf_counter()
         try:
             with progress(f"planning {name}", None):

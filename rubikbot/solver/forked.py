@@ -3,8 +3,9 @@
 
 The joint planner's pool of candidates grows with the solutions found per second (docs/joint.md), and
 the search is pure Python on one core. On a machine with a spare core, a forked child searches the
-other share of the views (`ViewShare`) and writes each solution to a pipe, a byte per move; the
-parent reads them without waiting. The child inherits the parent's loaded tables (fork: nothing is
+other share of the views (`ViewShare`) and writes each solution to a pipe, a byte per move (what
+the pipe cannot take yet waits in the child, which searches on); the parent reads them without
+waiting. The child inherits the parent's loaded tables (fork: nothing is
 loaded twice), dies with the parent (`die_with_parent`), ignores Ctrl-C (the parent's to handle) and
 is killed when the parent closes it or its time is up.
 """
@@ -51,9 +52,20 @@ class ForkedAlternatives:
                 die_with_parent(parent)
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
                 signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                # The parent reads only between its own stages: a full pipe must not stop the search,
+                # so what does not fit waits in a backlog here until the pipe takes it.
+                os.set_blocking(write, False)
+                backlog = bytearray()
                 for sol in alternatives(cube, max_length=max_length, timeout=seconds, share=share):
                     moves = tuple(MOVE_INDEX[name] for name in sol.moves)
-                    os.write(write, bytes((len(moves),) + moves))
+                    backlog += bytes((len(moves),) + moves)
+                    try:
+                        del backlog[:os.write(write, backlog)]
+                    except BlockingIOError:
+                        pass
+                os.set_blocking(write, True)
+                while backlog:
+                    del backlog[:os.write(write, backlog)]
             except BaseException:                       # a closed pipe, a kill: nothing to report
                 pass
             finally:

@@ -43,7 +43,8 @@ from rubikbot.motion.plan import Plan
 from rubikbot.motion.planners.sequential import PlannerError, macro_planner, plan_of
 from rubikbot.motion.schedule import Schedule, ScheduleError, move_indices
 
-OPTIONS = frozenset({"time_budget", "max_length", "timeout", "slack", "cost_search_share", "progress"})
+OPTIONS = frozenset({"time_budget", "max_length", "timeout", "slack", "cost_search_share", "progress",
+                     "processes"})
 """The keyword options `plan` takes beyond the common ones (the CLI passes only these)."""
 
 SCREEN_BEAM = 6         # quick pricing of every candidate: nodes expanded per turn / entries per node /
@@ -63,6 +64,7 @@ SHORTER_SHARE = 0.1     # ... of which the solver's shorter solutions may take t
 RESERVE_SHARE = 0.25    # after the stages above, the solver's candidates go on until this share of
 RESERVE_S = 1.0         # the budget, or this many seconds, whichever is less, is left for the end
 COST_SEARCH_SHARE = 0.0  # share for the cost-guided search after that (measured: no gain; docs/joint.md)
+FINISH_S = 0.03         # left after the last optional exact schedule for making the plan (measured 18-25 ms)
 INF = float("inf")
 
 
@@ -232,7 +234,7 @@ def exact_schedules(first: tuple[int, ...], ranked: list[tuple[float, tuple[int,
     the cost of a real schedule), then the first solution's (bounded by the best so far: so the plan
     is never slower than the first solution's exact schedule, i.e. than sequential-optimal), both
     whatever the budget says; then the other ranked sequences and `also`, each while another exact
-    schedule (as long as the last one took) fits in the budget."""
+    schedule (as long as the last one took) and FINISH_S fit in the budget."""
     best: Schedule | None = None
     done: set[tuple[int, ...]] = set()
     last_s = 0.0
@@ -240,7 +242,7 @@ def exact_schedules(first: tuple[int, ...], ranked: list[tuple[float, tuple[int,
     for i, (price, cand) in enumerate(todo):
         if cand in done:
             continue
-        if i >= 2 and budget.remaining() <= last_s:
+        if i >= 2 and budget.remaining() <= last_s + FINISH_S:
             break
         done.add(cand)
         stats.exact += 1
@@ -332,6 +334,8 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     """
     from rubikbot.solver import IMPROVE_NODES, NoSolutionError, solve
 
+    if processes not in (None, 1, 2) or isinstance(processes, bool):
+        raise ValueError(f"processes must be 1 or 2, got {processes!r}")
     started = time.perf_counter()
     budget = Budget(time_budget)
     mp = macro_planner(model, pretouch)
