@@ -117,3 +117,19 @@ def test_can_fork_needs_a_spare_core(monkeypatch):
 def test_a_share_out_of_range_is_refused(solver_tables):
     with pytest.raises(ValueError, match="0 <= index < count"):
         next(alternatives("R U", max_length=4, timeout=1.0, share=ViewShare(2, 2)))
+
+
+def test_the_planner_searches_alone_when_it_cannot_fork(monkeypatch):
+    """A fork that fails (out of processes or memory) leaves the joint planner in one process."""
+    from rubikbot.motion import planners
+    from rubikbot.motion.model import load_model
+    from rubikbot.motion.validate import validate
+
+    def no_fork():
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", no_fork)
+    model, cube = load_model(), Cube.random(21)
+    plan = planners.get("joint")(model, cube, time_budget=0.5, processes=2)
+    validate(plan, model, cube)
+    assert plan.stats["candidates"] > 1

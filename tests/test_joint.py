@@ -350,10 +350,14 @@ def test_plans_valid_and_joint_not_worse(model, seed, processes):
     cube = Cube.random(1000 + seed)
     seq = planners.get("sequential-optimal")(model, cube)
     validate(seq, model, cube)
+    import psutil
+
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
     joint = planners.get("joint")(model, cube, seq.turns, time_budget=1.0,   # the same first solution
                                   processes=processes)
     validate(joint, model, cube)
     assert joint.stats["candidates"] > 1
+    assert {p.pid for p in psutil.Process().children(recursive=True)} <= before   # the helper is gone
     assert joint.summary.estimated_time_s <= seq.summary.estimated_time_s + 1e-6
     fsm = planners.get("fsm")(model, cube, seq.turns)
     assert seq.summary.estimated_time_s <= fsm.summary.estimated_time_s

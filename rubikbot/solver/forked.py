@@ -1,13 +1,12 @@
 """A share of `alternatives` searched in a second process (`ForkedAlternatives`; docs/joint.md,
 "joint").
 
-The joint planner's pool of candidates grows with the solutions found per second (docs/joint.md), and
-the search is pure Python on one core. On a machine with a spare core, a forked child searches the
-other share of the views (`ViewShare`) and writes each solution to a pipe, a byte per move (what
-the pipe cannot take yet waits in the child, which searches on); the parent reads them without
-waiting. The child inherits the parent's loaded tables (fork: nothing is
-loaded twice), dies with the parent (`die_with_parent`), ignores Ctrl-C (the parent's to handle) and
-is killed when the parent closes it or its time is up.
+The joint planner's pool of candidates grows with the solutions found per second, and the search is
+pure Python. On a machine with a spare core, a forked child searches another share of the views
+(`ViewShare`) and writes each solution to a pipe, a byte per move; what the pipe cannot take yet
+waits in the child, which searches on. The parent reads without waiting. The child inherits the
+parent's loaded tables (nothing is loaded twice), dies with the parent (`die_with_parent`), ignores
+Ctrl-C (the parent's to handle) and is killed when the parent closes it or its time is up.
 """
 
 from __future__ import annotations
@@ -43,9 +42,15 @@ class ForkedAlternatives:
     manager."""
 
     def __init__(self, cube: Cube, max_length: int, seconds: float, share: ViewShare) -> None:
+        """Start the child (OSError if the system cannot fork now)."""
         parent = os.getpid()
         read, write = os.pipe()
-        pid = os.fork()
+        try:
+            pid = os.fork()
+        except OSError:
+            os.close(read)
+            os.close(write)
+            raise
         if pid == 0:                                    # the child: search, write, never return
             try:
                 os.close(read)
@@ -74,7 +79,6 @@ class ForkedAlternatives:
         self.pid: int | None = pid
         self._read: int | None = read
         self._buffer = bytearray()
-        self.received = 0
 
     def take(self, wait: float = 0.0) -> list[tuple[int, ...]]:
         """The solutions that have arrived, waiting up to `wait` seconds for the first bytes."""
@@ -95,7 +99,6 @@ class ForkedAlternatives:
             out.append(tuple(buf[start + 1:start + 1 + n]))
             start += 1 + n
         del buf[:start]
-        self.received += len(out)
         return out
 
     def finished(self) -> bool:

@@ -180,36 +180,39 @@ def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_lengt
             if image is not None:
                 yield SolverCandidate(image, False)
 
-    for cand in list(pool.moves):
-        yield from with_images(cand)
-    shortest = min(len(c) for c in pool.moves)
-    solver = Budget(total)
-    for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, SHORTER_SHARE * total),
-                         budget=solver):
-        cand = pool.add(sol.moves)
-        if cand is not None:
-            yield from with_images(cand)
-        shortest = min(shortest, len(sol))
     until = started + search_share * total
-    length = min(max_length + slack, shortest + slack)
-    seconds = max(0.05, until - time.perf_counter())
-    if processes < 2:
-        for sol in alternatives(cube, max_length=length, timeout=seconds, budget=solver):
+    shortest = min(len(c) for c in pool.moves)
+    try:                      # the helper starts now, with the first solution's length bound
+        helper = (ForkedAlternatives(cube, min(max_length + slack, shortest + slack),
+                                     max(0.05, until - time.perf_counter()), ViewShare(1, 2))
+                  if processes > 1 else None)
+    except OSError:           # no fork now (out of processes or memory): this process searches alone
+        helper = None
+    try:
+        for cand in list(pool.moves):
+            yield from with_images(cand)
+        solver = Budget(total)
+        for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, SHORTER_SHARE * total),
+                             budget=solver):
             cand = pool.add(sol.moves)
             if cand is not None:
-                yield SolverCandidate(cand, True)
-        return
-    with ForkedAlternatives(cube, length, seconds, ViewShare(1, 2)) as helper:
-        for sol in alternatives(cube, max_length=length, timeout=seconds, budget=solver,
-                                share=ViewShare(0, 2)):
-            for moves in (sol.moves, *helper.take()):
+                yield from with_images(cand)
+            shortest = min(shortest, len(sol))
+        own = alternatives(cube, max_length=min(max_length + slack, shortest + slack),
+                           timeout=max(0.05, until - time.perf_counter()), budget=solver,
+                           share=ViewShare(0, 2) if helper is not None else None)
+        for sol in own:
+            for moves in (sol.moves, *(helper.take() if helper is not None else ())):
                 cand = pool.add(moves)
                 if cand is not None:
                     yield SolverCandidate(cand, True)
-        for moves in helper.drain(until):
+        for moves in helper.drain(until) if helper is not None else ():
             cand = pool.add(moves)
             if cand is not None:
                 yield SolverCandidate(cand, True)
+    finally:
+        if helper is not None:
+            helper.close()
 
 
 def guided_candidates(pricer: QuickPricer, cube: Cube, bound: float, seconds: float,
