@@ -8,7 +8,9 @@ function below (`search` runs them for a cube):
    also the images of the first and the shorter solutions under the cube's symmetries (the solver
    skips them as duplicates; the robot is not symmetric); it pauses at `SEARCH_SHARE` of the budget
    and goes on after stage 4 until only the reserve for stages 5-6 is left (`RESERVE_SHARE`,
-   `RESERVE_S`: a long budget is used, not ended at three quarters);
+   `RESERVE_S`: a long budget is used, not ended at three quarters); with `processes` 2 (the default
+   where this process may run on a second core) a forked helper searches half of the views of the
+   solver's alternatives all that time (`rubikbot.solver.forked`);
 2. each candidate is priced by the segment model of `rubikbot.motion.bounds`
    (`completions.SegmentModel`), and by the robot (`Screen`, a quick look-ahead `Pricer`) only if it is
    the first or a shorter solution or within `MODEL_MARGIN` of the best model cost (measured: the
