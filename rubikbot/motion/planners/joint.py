@@ -182,6 +182,12 @@ def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_lengt
             if image is not None:
                 yield SolverCandidate(image, False)
 
+    def new_alternatives(found: Iterable[Iterable[int | MoveLike]]) -> Iterator[SolverCandidate]:
+        for moves in found:
+            cand = pool.add(moves)
+            if cand is not None:
+                yield SolverCandidate(cand, True)
+
     until = started + search_share * total
     shortest = min(len(c) for c in pool.moves)
     try:                      # the helper starts now, with the first solution's length bound
@@ -204,14 +210,9 @@ def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_lengt
                            timeout=max(0.05, until - time.perf_counter()), budget=solver,
                            share=ViewShare(0, 2) if helper is not None else None)
         for sol in own:
-            for moves in (sol.moves, *(helper.take() if helper is not None else ())):
-                cand = pool.add(moves)
-                if cand is not None:
-                    yield SolverCandidate(cand, True)
-        for moves in helper.drain(until) if helper is not None else ():
-            cand = pool.add(moves)
-            if cand is not None:
-                yield SolverCandidate(cand, True)
+            yield from new_alternatives((sol.moves, *(helper.take() if helper is not None else ())))
+        if helper is not None:
+            yield from new_alternatives(helper.drain(until))
     finally:
         if helper is not None:
             helper.close()
