@@ -18,6 +18,7 @@ DOCUMENTED = {
     "fsm_calibration.py": ["--no-pretouch", "--table"],
     "joint_vs_fsm.py": ["--states", "--time-budget"],
     "joint_bounds.py": ["--joint"],
+    "joint_pool.py": ["--states", "--time-budget"],
     "pretouch_calibration.py": ["--planners", "--workers"],
     "pybullet_backend.py": ["--trials", "--turns", "--workers", "{solve,inspect,errors}"],
     "view_page.py": ["--states"],
