@@ -3,14 +3,14 @@
     python benchmarks/joint_pool.py [--states 10] [--seed 0] [--time-budget 10] [--processes N]
 
 It tells whether the planner loses time in choosing among its candidates (the screen, the pricers)
-or in finding them (the solver's search). For each random state (PR2 profile, pre-touch) the joint planner's stages run as `plan` runs them
-(`joint.search`), keeping the pool of every candidate sequence they found. Then every candidate in
-the pool is priced by the refine pricer (bounded by the plan's cost, so only those that might beat
-it are priced to the end) and each that beats the plan is scheduled exactly. Prints per state the
-plan, the pool's best exact cost, the segment-model margin of the pool's best (how far its model
-cost was above the pool's best model cost; the planner prices only candidates within
-`joint.MODEL_MARGIN`), and the lengths: the winner's, the shortest in the pool, the first
-solution's. Then: on how many states the plan is the pool's best, the median of plan / pool best,
+or in finding them (the solver's search). For each random state (PR2 profile, pre-touch) the joint
+planner plans (its plan validated) and fills a pool with every candidate sequence it found
+(`plan(..., candidates=...)`). Then every candidate in the pool is priced by the refine pricer
+(bounded by the plan's cost, so only those that might beat it are priced to the end), and each that
+beats the plan is scheduled exactly. Prints per state the plan, the pool's best exact cost, the
+segment-model margin of the pool's best (how far its model cost was above the pool's best model
+cost; the planner prices only candidates within `joint.MODEL_MARGIN`), and the lengths: the plan's,
+the pool best's, the shortest in the pool, the first solution's. Then: on how many states the plan is the pool's best, the median of plan / pool best,
 and how often the winner is among the pool's shortest sequences.
 """
 
@@ -19,17 +19,28 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from typing import NamedTuple
 
 from rubikbot.cube import Cube
-from rubikbot.limits import Budget
 from rubikbot.motion import planners
 from rubikbot.motion.completions import SegmentModel
 from rubikbot.motion.costsearch import ExactPricer, QuickPricer
 from rubikbot.motion.model import load_model
 from rubikbot.motion.planners import joint
 from rubikbot.motion.planners.sequential import macro_planner
-from rubikbot.solver import IMPROVE_NODES, solve
+from rubikbot.motion.schedule import move_indices
+from rubikbot.motion.validate import validate
 from rubikbot.solver.forked import can_fork
+
+
+class StateRow(NamedTuple):
+    """One state's figures: seconds of execution, lengths in face turns."""
+
+    sequential_optimal_s: float
+    plan_s: float
+    pool_best_s: float
+    pool_best_length: int
+    shortest_length: int
 
 
 def commuted_form(moves) -> tuple[int, ...]:
@@ -71,15 +82,15 @@ def main() -> None:
         seed = args.seed + i
         cube = Cube.random(seed)
         base = seq_opt(model, cube).summary.estimated_time_s
-        budget = Budget(args.time_budget)
         pool = joint.Candidates()
-        pool.add(solve(cube, improve_nodes=IMPROVE_NODES).moves)
-        best = joint.search(mp, cube, pool, budget, joint.JointStats(), max_length=20, slack=4,
-                            processes=args.processes)
-        plan_s = best.cost
+        plan = joint.plan(model, cube, time_budget=args.time_budget, processes=args.processes,
+                          candidates=pool)
+        validate(plan, model, cube)
+        plan_s = plan.summary.estimated_time_s
+        plan_turns = move_indices(plan.turns)
         t0 = time.perf_counter()
         below = [c for c in pool.moves if fine.price(c, bound=plan_s - 1e-6) < plan_s - 1e-6]
-        pool_best, winner = plan_s, tuple(best.turns)
+        pool_best, winner = plan_s, plan_turns
         for cand in below:
             cost = exact.price(cand, bound=pool_best - 1e-6)
             if cost < pool_best - 1e-6:
@@ -89,14 +100,14 @@ def main() -> None:
         winner = by_form.get(commuted_form(winner), winner)    # the plan's turns may be re-ordered
         margin = segments.cost(winner) - min(segments.cost(c) for c in pool.moves)
         lengths = sorted(len(c) for c in pool.moves)
-        rows.append((base, plan_s, pool_best, len(winner), lengths[0], len(best.turns)))
+        rows.append(StateRow(base, plan_s, pool_best, len(winner), lengths[0]))
         print(f"state {seed}: seq-opt {base:.1f} s, plan {plan_s:.1f} s ({plan_s / base:.3f}), pool best "
               f"{pool_best:.1f} s ({pool_best / base:.3f}, model margin {margin:.1f} s), {len(pool)} candidates, "
-              f"{len(below)} priced below the plan; lengths: plan {len(best.turns)}, pool best {len(winner)}, "
+              f"{len(below)} priced below the plan; lengths: plan {len(plan_turns)}, pool best {len(winner)}, "
               f"shortest {lengths[0]}, first {len(pool.moves[0])} (pricing the pool {priced_s:.0f} s)", flush=True)
-    plans = [r[1] for r in rows]
-    bests = [r[2] for r in rows]
-    bases = [r[0] for r in rows]
+    plans = [r.plan_s for r in rows]
+    bests = [r.pool_best_s for r in rows]
+    bases = [r.sequential_optimal_s for r in rows]
     print()
     print(f"{args.states} states from seed {args.seed}, budget {args.time_budget:g} s, {args.processes} process(es)")
     print(f"plan is the pool's best on {sum(p <= b + 1e-6 for p, b in zip(plans, bests))} of {len(rows)} states; "
@@ -105,7 +116,7 @@ def main() -> None:
     print(f"joint / sequential-optimal (median of medians): plan {statistics.median(plans) / statistics.median(bases):.3f}, "
           f"pool best {statistics.median(bests) / statistics.median(bases):.3f}")
     print(f"winner among the pool's shortest sequences (shortest or one more): "
-          f"{sum(r[3] <= r[4] + 1 for r in rows)} of {len(rows)}")
+          f"{sum(r.pool_best_length <= r.shortest_length + 1 for r in rows)} of {len(rows)}")
 
 
 if __name__ == "__main__":

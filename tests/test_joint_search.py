@@ -110,3 +110,21 @@ def test_joint_plans_replay_at_their_price_and_beat_sequential(model, seed):
     assert cube.apply(joint.turns).is_solved()
     assert joint.stats["joint_cost_s"] == pytest.approx(joint.summary.estimated_time_s, abs=0.01)
     assert joint.summary.estimated_time_s <= seq.summary.estimated_time_s + 1e-6
+
+
+def test_the_candidates_a_plan_fills_solve_the_cube_and_hold_the_plans_sequence(model):
+    from collections import Counter
+
+    from rubikbot.motion.planners.joint import Candidates
+    from rubikbot.solver import IMPROVE_NODES, solve
+
+    cube = Cube.random(4242)
+    pool = Candidates()
+    plan = planners.get("joint")(model, cube, time_budget=0.5, candidates=pool)
+    assert len(pool) == plan.stats["candidates"] > 1
+    assert pool.moves[0] == move_indices(solve(cube, improve_nodes=IMPROVE_NODES).moves)
+    assert all(cube.is_solved_by(c) for c in pool.moves)
+    turns = Counter(move_indices(plan.turns))     # the plan may turn commuting faces in another order
+    assert any(Counter(c) == turns for c in pool.moves)
+    with pytest.raises(ValueError, match="empty"):
+        planners.get("joint")(model, cube, time_budget=0.5, candidates=pool)

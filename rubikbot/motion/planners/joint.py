@@ -328,7 +328,8 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
          timeout: float = 10.0, time_budget: float = 2.0, slack: int = 4,
          cost_search_share: float = COST_SEARCH_SHARE,
-         progress: Callable[[int, int], None] | None = None, processes: int | None = None) -> Plan:
+         progress: Callable[[int, int], None] | None = None, processes: int | None = None,
+         candidates: Candidates | None = None) -> Plan:
     """The fastest plan found for `cube` within `time_budget` seconds (see the module docstring).
 
     `turns`, when given, is one more candidate (e.g. a task plan from the command line); with no
@@ -336,7 +337,8 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     first (a sequence of thousands of turns), when the rest is planned with a narrow beam.
     `progress(done, total)` is called as the first sequence's turns are planned. `processes` (1 or 2;
     default 2 where this process may run on a second core and fork) is how many processes search the
-    solver's alternatives.
+    solver's alternatives. `candidates`, if given (empty), receives every candidate sequence the
+    search found (`benchmarks/joint_pool.py` audits them).
     """
     from rubikbot.solver import IMPROVE_NODES, NoSolutionError, solve
 
@@ -345,7 +347,9 @@ def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None
     started = time.perf_counter()
     budget = Budget(time_budget)
     mp = macro_planner(model, pretouch)
-    pool = Candidates()
+    pool = Candidates() if candidates is None else candidates
+    if len(pool):
+        raise ValueError("the candidates to fill must be empty")
     if turns is not None:
         pool.add(turns)
     if cube is None:
