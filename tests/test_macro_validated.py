@@ -192,7 +192,8 @@ def test_class_tables_cached_on_disk(small_model, tmp_path, monkeypatch):
     moves = [Move.parse(x).index for x in "R U F' D2 L".split()]
     built = TableMacroPlanner(table)
     a = built.schedule(moves)
-    files = [p.name for p in cache.entries()]
+    # (run alone, the test also caches the small model's compiled table: only the class tables count)
+    files = [p.name for p in cache.entries() if p.name.startswith("tablemacro-")]
     assert len(files) == 1 and files[0].startswith("tablemacro-pr2_two_headings-pt-")
     assert built.cache_version() in files[0]
 
@@ -204,4 +205,7 @@ def test_class_tables_cached_on_disk(small_model, tmp_path, monkeypatch):
     b = loaded.schedule(moves)
     assert b.cost == a.cost and b.steps == a.steps
     assert loaded.entries(loaded.start_class()) == built.entries(built.start_class())
+    for limit in (1, 3, 16):        # the cheapest few per key, as a pricer asks: the full lists' heads
+        full = loaded.entries(loaded.start_class())
+        assert loaded.entries(loaded.start_class(), limit) == {key: lst[:limit] for key, lst in full.items()}
     assert TableMacroPlanner(edited(small_model.table, 12, 0.8, 0.1, 0.4)).cache_version() != built.cache_version()

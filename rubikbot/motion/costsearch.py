@@ -86,8 +86,8 @@ class QuickPricer:
         ent = self._ent.get(c)
         if ent is None:
             fan = self.fan
-            ent = {key: [(it.cost, it.rotation, it.cls) for it in lst[:fan]]
-                   for key, lst in self.mp.entries(c).items()}
+            ent = {key: [(it.cost, it.rotation, it.cls) for it in lst]
+                   for key, lst in self.mp.entries(c, limit=fan).items()}
             self._ent[c] = ent
         return ent
 

@@ -320,9 +320,11 @@ class MacroPlanner:
                     best[tkey] = TurnEntry(d + ex.cost, w, ex.cls, rid, j)
         return {key: self._prune(sorted(lst.values())) for key, lst in raw.items()}
 
-    def entries(self, c: int) -> dict[int, list[TurnEntry]]:
-        """Class c's undominated single-turn entries by `entry_key` (cheapest first)."""
-        return self._class(c).entries
+    def entries(self, c: int, limit: int | None = None) -> dict[int, list[TurnEntry]]:
+        """Class c's undominated single-turn entries by `entry_key` (cheapest first; the `limit`
+        cheapest per key, if given)."""
+        entries = self._class(c).entries
+        return entries if limit is None else {key: lst[:limit] for key, lst in entries.items()}
 
     def runs(self, c0: int, direction: int, quarters: tuple[int, ...]) -> list[TurnEntry]:
         """Class c0's entries that turn the face along `direction` (in the class's frame) len(quarters)

@@ -105,7 +105,7 @@ class TableMacroPlanner:
         self._slot[self.targets] = np.arange(len(self.targets))
         self._arrays: dict[str, np.ndarray] | None = None
         self._extra: dict[int, dict[str, np.ndarray]] = {}    # classes outside the cache (other starts)
-        self._entry_lists: dict[int, dict[int, list[TurnEntry]]] = {}
+        self._entry_lists: dict[tuple[int, int | None], dict[int, list[TurnEntry]]] = {}
 
     @staticmethod
     def _group(n: int, sel: np.ndarray, src, tgt, dur, direction, angle, reorient: bool) -> _Group:
@@ -329,22 +329,25 @@ class TableMacroPlanner:
     def start_class(self) -> int:
         return self.table.start_state % self._n
 
-    def entries(self, c: int) -> dict[int, list[TurnEntry]]:
-        """Class c's undominated entries by `macro.entry_key` (cheapest first); `cls` is the
-        configuration after the turn, `origin` the relative state before it, `exit` the turn edge."""
-        out = self._entry_lists.get(c)
+    def entries(self, c: int, limit: int | None = None) -> dict[int, list[TurnEntry]]:
+        """Class c's undominated entries by `macro.entry_key` (cheapest first; the `limit` cheapest
+        per key, if given); `cls` is the configuration after the turn, `origin` the relative state
+        before it, `exit` the turn edge. A class has thousands: a pricer that reads a few per key
+        asks for those alone (a first plan in a process made all of them, 2.6 s)."""
+        out = self._entry_lists.get((c, limit))
         if out is None:
             a, i = self._block(c)
-            targets = self.targets
             out = {}
             for key in range(N_KEYS):
                 lo, hi = int(a["rows"][i * N_KEYS + key]), int(a["rows"][i * N_KEYS + key + 1])
+                if limit is not None:
+                    hi = min(hi, lo + limit)
                 if hi > lo:
-                    out[key] = [TurnEntry(float(cost), int(w), int(targets[end]), int(origin), int(ex))
-                                for cost, w, end, origin, ex in zip(a["e_cost"][lo:hi], a["e_w"][lo:hi],
-                                                                     a["e_end"][lo:hi], a["e_origin"][lo:hi],
-                                                                     a["e_exit"][lo:hi])]
-            self._entry_lists[c] = out
+                    out[key] = [TurnEntry(*entry) for entry in zip(
+                        a["e_cost"][lo:hi].astype(float).tolist(), a["e_w"][lo:hi].tolist(),
+                        self.targets[a["e_end"][lo:hi]].tolist(), a["e_origin"][lo:hi].tolist(),
+                        a["e_exit"][lo:hi].tolist())]
+            self._entry_lists[(c, limit)] = out
         return out
 
     def _path(self, cfg: int, origin: int) -> list[int]:
