@@ -128,3 +128,23 @@ def test_the_candidates_a_plan_fills_solve_the_cube_and_hold_the_plans_sequence(
     assert any(Counter(c) == turns for c in pool.moves)
     with pytest.raises(ValueError, match="empty"):
         planners.get("joint")(model, cube, time_budget=0.5, candidates=pool)
+
+
+def test_refine_prices_in_order_until_the_budget_runs_out():
+    from rubikbot.motion.planners.joint import refine
+
+    class Length:
+        def __init__(self):
+            self.priced = []
+
+        def price(self, moves, bound=float("inf")):
+            self.priced.append(moves)
+            return float(len(moves))
+
+    seqs = [(1, 2, 3), (4,), (5, 6)]
+    pricer = Length()
+    assert refine(seqs, pricer) == [(1.0, (4,)), (2.0, (5, 6)), (3.0, (1, 2, 3))]
+    pricer = Length()
+    assert refine(seqs, pricer, Budget(0.0)) == [(3.0, (1, 2, 3))]      # the first one always
+    assert pricer.priced == [(1, 2, 3)]
+    assert len(refine(seqs, Length(), Budget(60.0))) == 3

@@ -135,7 +135,8 @@ class Screen:
         return min((-v for v, _ in self._heap), default=INF)
 
     def sequences(self) -> list[tuple[int, ...]]:
-        return [c for _, c in self._heap]
+        """The kept sequences, cheapest first."""
+        return [c for _, c in sorted(self._heap, reverse=True)]
 
 
 # -- stages ------------------------------------------------------------------------------------------
@@ -229,9 +230,17 @@ def guided_candidates(pricer: QuickPricer, cube: Cube, bound: float, seconds: fl
             yield price, cand
 
 
-def refine(sequences: Iterable[tuple[int, ...]], pricer: Pricer) -> list[tuple[float, tuple[int, ...]]]:
-    """(price, sequence) by a finer pricer, cheapest first."""
-    return sorted((pricer.price(c), c) for c in sequences)
+def refine(sequences: Iterable[tuple[int, ...]], pricer: Pricer,
+           budget: Budget | None = None) -> list[tuple[float, tuple[int, ...]]]:
+    """(price, sequence) by a finer pricer, cheapest first; with a `budget`, the sequences in the
+    order given until it has run out (the first always: on a slow table, the validated PR2's, the
+    refining of 32 took 0.6 s where the reserve is 0.5 s)."""
+    priced = []
+    for cand in sequences:
+        if priced and budget is not None and budget.expired():
+            break
+        priced.append((pricer.price(cand), cand))
+    return sorted(priced)
 
 
 def exact_schedules(first: tuple[int, ...], ranked: list[tuple[float, tuple[int, ...]]], exact: ExactPricer,
@@ -315,7 +324,7 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
             if pool.add(cand) is not None:
                 screen.push(price, cand)
     finer = QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_FAN)
-    ranked = refine(screen.sequences(), finer)
+    ranked = refine(screen.sequences(), finer, budget)
     stats.screened, stats.refined = screen.screened, len(ranked)
     stats.first_solution_cost_s = round(finer.price(pool.moves[0]), 3)
     return exact_schedules(pool.moves[0], ranked, ExactPricer(mp), budget, stats,
