@@ -19,7 +19,8 @@ function below (`search` runs them for a cube):
 4. `Completions.search`: a two-phase search of the six views by the model, spread over phase-1 depths
    and views; what 3 and 4 find is priced by the robot, cheapest by the model first (optionally,
    `cost_search_share` > 0, off by default, the cost-guided search adds more);
-5. `refine`: the best screened are priced again by a finer pricer;
+5. `refine`: the best screened are priced again by a finer pricer, cheapest first, while the budget
+   lasts;
 6. `exact_schedules`: the best is scheduled exactly, then the first sequence exactly, bounded by it —
    so the plan is never slower than the first sequence's exact schedule —, then further candidates
    exactly while the budget lasts — with few candidates (short scrambles) all of them, so the plan is
