@@ -234,8 +234,9 @@ def guided_candidates(pricer: QuickPricer, cube: Cube, bound: float, seconds: fl
 def refine(sequences: Iterable[tuple[int, ...]], pricer: Pricer,
            budget: Budget | None = None) -> list[tuple[float, tuple[int, ...]]]:
     """(price, sequence) by a finer pricer, cheapest first; with a `budget`, the sequences in the
-    order given until it has run out (the first always: on a slow table, the validated PR2's, the
-    refining of 32 took 0.6 s where the reserve is 0.5 s)."""
+    order given until it has run out, the first always (a first plan on the validated PR2 table,
+    whose entries are made as the pricers first read them, can reach this stage with the budget
+    spent)."""
     priced = []
     for cand in sequences:
         if priced and budget is not None and budget.expired():
