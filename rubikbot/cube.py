@@ -151,6 +151,8 @@ def _parse_token(token: str) -> Move | None:
 
 
 ALL_MOVES: tuple[Move, ...] = tuple(Move(f, t) for f in FACES for t in (1, 2, 3))
+MOVE_INDEX: dict[str, int] = {str(m): m.index for m in ALL_MOVES}
+"""The index (`Move.index`) of each move's canonical name ("R", "R2", "R'")."""
 
 MoveLike = Union[Move, str]
 MovesLike = Union[str, Iterable[MoveLike]]

@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from rubikbot.cube import Cube
+from rubikbot.cube import MOVE_INDEX, Cube
 from rubikbot.solver import alternatives
-from rubikbot.solver.forked import MOVE_INDEX, ForkedAlternatives, can_fork
+from rubikbot.solver.forked import ForkedAlternatives, can_fork
 from rubikbot.solver.search import ViewShare
 
 needs_fork = pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork on this platform")

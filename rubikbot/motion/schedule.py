@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Iterable, NamedTuple, Sequence, Union
 
-from rubikbot.cube import ALL_MOVES, Move, MoveLike
+from rubikbot.cube import MOVE_INDEX, Move, MoveLike
 from rubikbot.motion.compiler import (AT, AWAY, CLOSED, K_APPROACH, K_CLOSE, K_OPEN, K_PRETOUCH, K_REPOSITION,
                                       K_RETREAT, K_TRANSIT, K_TURN, N_STATUS, PRE, Edge, TransitionTable,
                                       status, status_grasp, status_mode)
@@ -50,9 +50,6 @@ class ScheduleError(ValueError):
     """No schedule exists (the profile cannot perform some turn), or the start state is unsupported."""
 
 
-_INDEX_OF_NAME = {str(m): m.index for m in ALL_MOVES}
-
-
 def move_indices(moves: Iterable[int | MoveLike] | str) -> tuple[int, ...]:
     """Move indices (`Move.index`, 0..17) of a sequence of indices, `Move`s or move strings (a
     canonical name such as "R2" is a dict lookup: the joint planner turns thousands of solver
@@ -67,7 +64,7 @@ def _move_index(move: int | MoveLike) -> int:
         return move
     if isinstance(move, Move):
         return move.index
-    index = _INDEX_OF_NAME.get(move) if isinstance(move, str) else None
+    index = MOVE_INDEX.get(move) if isinstance(move, str) else None
     return Move.parse(str(move)).index if index is None else index
 
 

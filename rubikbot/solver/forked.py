@@ -16,13 +16,10 @@ import select
 import signal
 import time
 
-from rubikbot.cube import Cube
-from rubikbot.solver import MOVE_NAMES, alternatives
+from rubikbot.cube import MOVE_INDEX, Cube
+from rubikbot.solver import alternatives
 from rubikbot.solver.search import ViewShare
 from rubikbot.solver.tables import die_with_parent
-
-MOVE_INDEX = {name: i for i, name in enumerate(MOVE_NAMES)}
-
 
 def spare_cores() -> int:
     """The cores this process may run on beyond the one it uses (0 where that cannot be told)."""
