@@ -436,6 +436,8 @@ def test_macro_tables_cached_on_disk(model, tmp_path, monkeypatch):
     for c in [start] + [ex.cls for ex in built.exits(start)][:5]:
         assert loaded.entries(c) == built.entries(c)
         assert loaded.entries(c, 2) == {key: lst[:2] for key, lst in built.entries(c).items()}
+        assert loaded.turn_costs(c, 2) == {key: [(e.cost, e.rotation, e.cls) for e in lst[:2]]
+                                           for key, lst in built.entries(c).items()}
     # another key (no pre-touch) is a different entry
     assert MacroPlanner(model.table, pretouch=False).cache_version() != built.cache_version()
 

@@ -208,4 +208,7 @@ def test_class_tables_cached_on_disk(small_model, tmp_path, monkeypatch):
     for limit in (1, 3, 16):        # the cheapest few per key, as a pricer asks: the full lists' heads
         full = loaded.entries(loaded.start_class())
         assert loaded.entries(loaded.start_class(), limit) == {key: lst[:limit] for key, lst in full.items()}
+        # what the pricers read: the same entries' (cost, rotation, cls)
+        assert loaded.turn_costs(loaded.start_class(), limit) == {
+            key: [(e.cost, e.rotation, e.cls) for e in lst[:limit]] for key, lst in full.items()}
     assert TableMacroPlanner(edited(small_model.table, 12, 0.8, 0.1, 0.4)).cache_version() != built.cache_version()

@@ -85,10 +85,7 @@ class QuickPricer:
         """Class c's turn entries by `macro.entry_key`, the `fan` cheapest, as (cost, rotation, class)."""
         ent = self._ent.get(c)
         if ent is None:
-            fan = self.fan
-            ent = {key: [(it.cost, it.rotation, it.cls) for it in lst]
-                   for key, lst in self.mp.entries(c, limit=fan).items()}
-            self._ent[c] = ent
+            ent = self._ent[c] = self.mp.turn_costs(c, self.fan)
         return ent
 
     def step_move(self, vec: list, m: int, out: dict) -> None:

@@ -161,6 +161,7 @@ class MacroPlanner:
         self._run_table: dict[tuple[int, tuple[int, ...]], tuple] = {}
         self._comp = None
         self._classes: dict[int, _Class] = {}
+        self._turn_costs: dict[tuple[int, int], dict[int, list[tuple[float, int, int]]]] = {}
         self.open_s = self.graph.open_s
         self.lower = self.graph.lower
         self._store: dict | None = None
@@ -325,6 +326,16 @@ class MacroPlanner:
         cheapest per key, if given)."""
         entries = self._class(c).entries
         return entries if limit is None else {key: lst[:limit] for key, lst in entries.items()}
+
+    def turn_costs(self, c: int, limit: int) -> dict[int, list[tuple[float, int, int]]]:
+        """Class c's `limit` cheapest entries per key as (cost, rotation, cls): what the pricers read
+        (made once per class and limit: each plan's pricers read them again)."""
+        out = self._turn_costs.get((c, limit))
+        if out is None:
+            out = self._turn_costs[(c, limit)] = {
+                key: [(it.cost, it.rotation, it.cls) for it in lst[:limit]]
+                for key, lst in self._class(c).entries.items()}
+        return out
 
     def runs(self, c0: int, direction: int, quarters: tuple[int, ...]) -> list[TurnEntry]:
         """Class c0's entries that turn the face along `direction` (in the class's frame) len(quarters)

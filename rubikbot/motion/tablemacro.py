@@ -75,7 +75,8 @@ class _Back(NamedTuple):
 
 class TableMacroPlanner:
     """Exact cheapest schedules of face-turn sequences on any table (the public interface of
-    `macro.MacroPlanner`: `cost`, `schedule`, `entries`, `start_class`, `lower`, `open_s`)."""
+    `macro.MacroPlanner`: `cost`, `schedule`, `entries`, `turn_costs`, `start_class`, `lower`,
+    `open_s`)."""
 
     use_disk_cache = True
 
@@ -106,6 +107,7 @@ class TableMacroPlanner:
         self._arrays: dict[str, np.ndarray] | None = None
         self._extra: dict[int, dict[str, np.ndarray]] = {}    # classes outside the cache (other starts)
         self._entry_lists: dict[tuple[int, int | None], dict[int, list[TurnEntry]]] = {}
+        self._turn_costs: dict[tuple[int, int], dict[int, list[tuple[float, int, int]]]] = {}
 
     @staticmethod
     def _group(n: int, sel: np.ndarray, src, tgt, dur, direction, angle, reorient: bool) -> _Group:
@@ -348,6 +350,22 @@ class TableMacroPlanner:
                         self.targets[a["e_end"][lo:hi]].tolist(), a["e_origin"][lo:hi].tolist(),
                         a["e_exit"][lo:hi].tolist())]
             self._entry_lists[(c, limit)] = out
+        return out
+
+    def turn_costs(self, c: int, limit: int) -> dict[int, list[tuple[float, int, int]]]:
+        """Class c's `limit` cheapest entries per key as (cost, rotation, cls): what the pricers
+        read, made straight from the arrays (a named tuple per entry cost a first plan 0.2 s)."""
+        out = self._turn_costs.get((c, limit))
+        if out is None:
+            a, i = self._block(c)
+            out = {}
+            for key in range(N_KEYS):
+                lo, hi = int(a["rows"][i * N_KEYS + key]), int(a["rows"][i * N_KEYS + key + 1])
+                hi = min(hi, lo + limit)
+                if hi > lo:
+                    out[key] = list(zip(a["e_cost"][lo:hi].astype(float).tolist(), a["e_w"][lo:hi].tolist(),
+                                        self.targets[a["e_end"][lo:hi]].tolist()))
+            self._turn_costs[(c, limit)] = out
         return out
 
     def _path(self, cfg: int, origin: int) -> list[int]:
