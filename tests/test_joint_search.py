@@ -148,3 +148,32 @@ def test_refine_prices_in_order_until_the_budget_runs_out():
     assert refine(seqs, pricer, Budget(0.0)) == [(3.0, (1, 2, 3))]      # the first one always
     assert pricer.priced == [(1, 2, 3)]
     assert len(refine(seqs, Length(), Budget(60.0))) == 3
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10 ** 6))
+def test_the_first_schedule_is_the_first_solutions_optimum_and_bounds_the_plan(model, seed):
+    """Bounded by its screened price, the first solution's schedule is its exact optimum; the plan that
+    `exact_schedules` returns is never slower than it, whatever the ranked sequences cost, and the
+    first is not scheduled twice."""
+    from rubikbot.motion.costsearch import ExactPricer
+    from rubikbot.motion.planners.joint import FirstSchedule, JointStats, exact_schedules
+    from rubikbot.solver import alternatives, solve
+
+    cube = Cube.random(seed)
+    mp = macro_planner(model, True)
+    first = move_indices(solve(cube).moves)
+    exact = ExactPricer(mp)
+    price = QuickPricer(mp).price(first)
+    known = FirstSchedule.of(first, exact, price)
+    assert known.schedule.cost == pytest.approx(exact.schedule(first).cost, abs=1e-9) and known.seconds > 0
+    assert known.schedule.cost <= price + 1e-6
+    others = [move_indices(s.moves) for s in alternatives(cube, max_length=len(first) + 4, timeout=0.3)][:6]
+    pricer = QuickPricer(mp, beam=16, fan=64)
+    ranked = sorted((pricer.price(c), c) for c in others) or [(price, first)]
+    stats = JointStats()
+    plan = exact_schedules(known, ranked, exact, Budget(60.0), stats)
+    assert plan.cost <= known.schedule.cost + 1e-9
+    assert plan.cost == pytest.approx(min([known.schedule.cost] + [exact.schedule(c).cost for _, c in ranked]),
+                                      abs=1e-9)
+    assert stats.exact == len({c for _, c in ranked} - {first})

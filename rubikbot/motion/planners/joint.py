@@ -8,9 +8,13 @@ function below (`search` runs them for a cube):
    also the images of the first and the shorter solutions under the cube's symmetries (the solver
    skips them as duplicates; the robot is not symmetric); it pauses at `SEARCH_SHARE` of the budget
    and goes on after stage 4 until only the reserve for stages 5-6 is left (`RESERVE_SHARE`,
-   `RESERVE_S`: a long budget is used, not ended at three quarters); with `processes` 2 (the default
+   `RESERVE_S`, and at least room for one more exact schedule as long as the first solution's
+   took: a long budget is used, not ended at three quarters); with `processes` 2 (the default
    where this process may run on a second core) a forked helper searches half of the views of the
-   solver's alternatives all that time (`rubikbot.solver.forked`);
+   solver's alternatives all that time (`rubikbot.solver.forked`). The first solution is scheduled
+   exactly as soon as it is screened (`FirstSchedule`, bounded by its screened price), while the
+   helper searches: the plan is never slower than that schedule, i.e. than sequential-optimal, and
+   its time sizes the reserve for the table at hand;
 2. each candidate is priced by the segment model of `rubikbot.motion.bounds`
    (`completions.SegmentModel`), and by the robot (`Screen`, a quick look-ahead `Pricer`) only if it is
    the first or a shorter solution or within `MODEL_MARGIN` of the best model cost (measured: the
@@ -21,10 +25,9 @@ function below (`search` runs them for a cube):
    `cost_search_share` > 0, off by default, the cost-guided search adds more);
 5. `refine`: the best screened are priced again by a finer pricer, cheapest first, while the budget
    lasts;
-6. `exact_schedules`: the best is scheduled exactly, then the first sequence exactly, bounded by it —
-   so the plan is never slower than the first sequence's exact schedule —, then further candidates
-   exactly while the budget lasts — with few candidates (short scrambles) all of them, so the plan is
-   the exact optimum over the candidates.
+6. `exact_schedules`: the best is scheduled exactly, bounded by its price and the first solution's
+   schedule, then further candidates exactly while the budget lasts — with few candidates (short
+   scrambles) all of them, so the plan is the exact optimum over the candidates.
 
 The pricers are `costsearch.Pricer`s and the candidate sources are iterators: changing either is an
 edit of this file's `search`. Statistics come back on the plan (`Plan.stats`).
@@ -67,6 +70,8 @@ SHORTER_SHARE = 0.1     # ... of which the solver's shorter solutions may take t
 RESERVE_SHARE = 0.25    # after the stages above, the solver's candidates go on until this share of
 RESERVE_S = 1.0         # the budget, or this many seconds, whichever is less, is left for the end
 COST_SEARCH_SHARE = 0.0  # share for the cost-guided search after that (measured: no gain; docs/joint.md)
+EXACT_RESERVE = 1.5     # the reserve holds at least this many times the first exact schedule's time
+REFINE_RESERVE_S = 0.1  # ... and this for refining a few sequences (measured: the next one takes up to 1.3 times as long)
 FINISH_S = 0.03         # left after the last optional exact schedule for making the plan (measured 18-25 ms)
 INF = float("inf")
 
@@ -164,10 +169,12 @@ class SolverCandidate(NamedTuple):
 
 
 def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_length: int, slack: int,
-                      search_share: float, processes: int = 1) -> Iterator[SolverCandidate]:
+                      search_share: float, processes: int = 1,
+                      stop: Budget | None = None) -> Iterator[SolverCandidate]:
     """New candidates for `cube` as the solver finds them (see the module docstring, stage 1), until
-    `search_share` of `budget`'s time is used; those already in `pool` at the start are yielded first
-    (with their symmetric images). With `processes` 2, a forked child searches half of the views of
+    `search_share` of `budget`'s time is used, or `stop` (which the caller may move earlier while
+    iterating) has run out; those already in `pool` at the start are yielded first (with their
+    symmetric images). With `processes` 2, a forked child searches half of the views of
     `alternatives` (`rubikbot.solver.forked`) and its solutions are taken as they arrive."""
     from rubikbot.solver import alternatives, solutions
     from rubikbot.solver.forked import ForkedAlternatives
@@ -201,20 +208,20 @@ def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_lengt
     try:
         for cand in list(pool.moves):
             yield from with_images(cand)
-        solver = Budget(total)
+        stop = Budget(total) if stop is None else stop
         for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, SHORTER_SHARE * total),
-                             budget=solver):
+                             budget=Budget(total)):
             cand = pool.add(sol.moves)
             if cand is not None:
                 yield from with_images(cand)
             shortest = min(shortest, len(sol))
         own = alternatives(cube, max_length=min(max_length + slack, shortest + slack),
-                           timeout=max(0.05, until - time.perf_counter()), budget=solver,
+                           timeout=max(0.05, min(until, stop.deadline) - time.perf_counter()), budget=stop,
                            share=ViewShare(0, 2) if helper is not None else None)
         for sol in own:
             yield from new_alternatives((sol.moves, *(helper.take() if helper is not None else ())))
         if helper is not None:
-            yield from new_alternatives(helper.drain(until))
+            yield from new_alternatives(helper.drain(min(until, stop.deadline)))
     finally:
         if helper is not None:
             helper.close()
@@ -245,33 +252,47 @@ def refine(sequences: Iterable[tuple[int, ...]], pricer: Pricer,
     return sorted(priced)
 
 
-def exact_schedules(first: tuple[int, ...], ranked: list[tuple[float, tuple[int, ...]]], exact: ExactPricer,
+class FirstSchedule(NamedTuple):
+    """The first solution's exact schedule (the sequential-optimal plan's), and the seconds it took."""
+
+    moves: tuple[int, ...]
+    schedule: Schedule
+    seconds: float
+
+    @classmethod
+    def of(cls, moves: tuple[int, ...], exact: ExactPricer, price: float) -> "FirstSchedule":
+        """Bounded by `price`, the cost of a real schedule of `moves` (a pricer's)."""
+        t0 = time.perf_counter()
+        sched = exact.schedule(moves, bound=price + 1e-6)
+        if sched is None:         # not below its own price: only float noise could do that
+            sched = exact.schedule(moves)
+        assert sched is not None
+        return cls(moves, sched, time.perf_counter() - t0)
+
+
+def exact_schedules(first: FirstSchedule, ranked: list[tuple[float, tuple[int, ...]]], exact: ExactPricer,
                     budget: Budget, stats: JointStats, also: Iterable[tuple[int, ...]] = ()) -> Schedule:
-    """The cheapest exact schedule found: the best `ranked` sequence's (bounded by its price, which is
-    the cost of a real schedule), then the first solution's (bounded by the best so far: so the plan
-    is never slower than the first solution's exact schedule, i.e. than sequential-optimal), both
-    whatever the budget says; then the other ranked sequences and `also`, each while another exact
-    schedule (as long as the last one took) and FINISH_S fit in the budget."""
-    best: Schedule | None = None
-    done: set[tuple[int, ...]] = set()
-    last_s = 0.0
-    todo = ([ranked[0]] if ranked else []) + [(INF, first)] + list(ranked[1:]) + [(INF, c) for c in also]
+    """The cheapest exact schedule found, from the first solution's (made before: so the plan is
+    never slower than it, i.e. than sequential-optimal): the best `ranked` sequence's (bounded by
+    its price, which is the cost of a real schedule, and by the best so far) whatever the budget
+    says; then the other ranked sequences and `also`, each while another exact schedule (as long as
+    the last one took) and FINISH_S fit in the budget."""
+    best = first.schedule
+    done = {first.moves}
+    last_s = first.seconds
+    todo = list(ranked) + [(INF, c) for c in also]
     for i, (price, cand) in enumerate(todo):
         if cand in done:
             continue
-        if i >= 2 and budget.remaining() <= last_s + FINISH_S:
+        if i >= 1 and budget.remaining() <= last_s + FINISH_S:
             break
         done.add(cand)
         stats.exact += 1
         t0 = time.perf_counter()
-        bound = min(price + 1e-6, INF if best is None else best.cost)
-        sched = exact.schedule(cand, bound=bound)
-        if sched is None and best is None:
-            sched = exact.schedule(cand)
+        sched = exact.schedule(cand, bound=min(price + 1e-6, best.cost))
         last_s = time.perf_counter() - t0
-        if sched is not None and (best is None or sched.cost < best.cost - 1e-9):
+        if sched is not None and sched.cost < best.cost - 1e-9:
             best = sched
-    assert best is not None
     return best
 
 
@@ -286,9 +307,11 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
     completions = Completions(SegmentModel.of(mp.table, mp.pretouch), cube, slack=COMPLETION_SLACK,
                               max_length=min(max_length + slack, shortest + slack), margin=MODEL_MARGIN)
     reserve = min(RESERVE_SHARE, RESERVE_S / total) if total > 0 else RESERVE_SHARE
+    stop = Budget(total)          # the solver's candidates end then, or earlier (moved below)
     solver = solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
                                search_share=1.0 - reserve,   # the reserve: refining, exact schedules
-                               processes=processes)
+                               processes=processes, stop=stop)
+    exact = ExactPricer(mp)
 
     def take(cand: tuple[int, ...], alternative: bool, prefixes: bool = True) -> None:
         completions.add(cand, prefixes)
@@ -297,19 +320,30 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
         else:
             stats.model_skipped += 1
 
+    def until(share: float) -> Budget:
+        """What is left of the stages' time up to `share` of the budget (never past `stop`)."""
+        return Budget(max(0.0, min(started + share * total, stop.deadline) - time.perf_counter()))
+
     try:
+        cand, alternative = next(solver)          # the first solution
+        take(cand, alternative)
+        # Its exact schedule first, bounded by its screened price (the helper searches meanwhile):
+        # its time sizes the reserve, which holds the refining and one more exact schedule (one
+        # takes 0.2-0.4 s on the validated PR2 table, 0.02-0.25 s on the rules table).
+        first = FirstSchedule.of(pool.moves[0], exact, screen.best_price())
+        stats.exact += 1
+        end = max(reserve * total, EXACT_RESERVE * first.seconds + REFINE_RESERVE_S)
+        stop.shorten(max(0.0, budget.remaining() - end))
         for cand, alternative in solver:
             take(cand, alternative)
-            if time.perf_counter() > started + SEARCH_SHARE * total:
+            if stop.expired() or time.perf_counter() > started + SEARCH_SHARE * total:
                 break                     # the solver goes on after the model's stages (below)
-        found = completions.run(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE) * total
-                                           - time.perf_counter())))
+        found = completions.run(until(SEARCH_SHARE + COMPLETION_SHARE))
         stats.completion_prefixes = completions.prefixes
-        found += completions.search(Budget(max(0.0, started + (SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE) * total
-                                               - time.perf_counter())))
-        until = started + (SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE + PRICE_SHARE) * total
+        found += completions.search(until(SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE))
+        pricing = until(SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE + PRICE_SHARE)
         for _, cand in sorted(found):
-            if time.perf_counter() > until:
+            if pricing.expired():
                 break
             if pool.add(cand) is not None:
                 stats.completions_found += 1
@@ -326,10 +360,10 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
             if pool.add(cand) is not None:
                 screen.push(price, cand)
     finer = QuickPricer(mp, beam=REFINE_BEAM, fan=REFINE_FAN)
-    ranked = refine(screen.sequences(), finer, budget)
+    ranked = refine(screen.sequences(), finer, Budget(max(0.0, budget.remaining() - first.seconds)))
     stats.screened, stats.refined = screen.screened, len(ranked)
     stats.first_solution_cost_s = round(finer.price(pool.moves[0]), 3)
-    return exact_schedules(pool.moves[0], ranked, ExactPricer(mp), budget, stats,
+    return exact_schedules(first, ranked, exact, budget, stats,
                            also=pool.moves if len(pool) <= EXACT_ALL else ())
 
 
