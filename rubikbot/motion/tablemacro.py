@@ -338,18 +338,13 @@ class TableMacroPlanner:
         asks for those alone (a first plan in a process made all of them, 2.6 s)."""
         out = self._entry_lists.get((c, limit))
         if out is None:
-            a, i = self._block(c)
-            out = {}
-            for key in range(N_KEYS):
-                lo, hi = int(a["rows"][i * N_KEYS + key]), int(a["rows"][i * N_KEYS + key + 1])
-                if limit is not None:
-                    hi = min(hi, lo + limit)
-                if hi > lo:
-                    out[key] = [TurnEntry(*entry) for entry in zip(
-                        a["e_cost"][lo:hi].astype(float).tolist(), a["e_w"][lo:hi].tolist(),
-                        self.targets[a["e_end"][lo:hi]].tolist(), a["e_origin"][lo:hi].tolist(),
-                        a["e_exit"][lo:hi].tolist())]
-            self._entry_lists[(c, limit)] = out
+            a, rows = self._key_rows(c, limit)
+            out = self._entry_lists[(c, limit)] = {
+                key: [TurnEntry(*entry) for entry in zip(
+                    a["e_cost"][lo:hi].astype(float).tolist(), a["e_w"][lo:hi].tolist(),
+                    self.targets[a["e_end"][lo:hi]].tolist(), a["e_origin"][lo:hi].tolist(),
+                    a["e_exit"][lo:hi].tolist())]
+                for key, lo, hi in rows}
         return out
 
     def turn_costs(self, c: int, limit: int) -> dict[int, list[tuple[float, int, int]]]:
@@ -357,16 +352,25 @@ class TableMacroPlanner:
         read, made straight from the arrays (a named tuple per entry cost a first plan 0.2 s)."""
         out = self._turn_costs.get((c, limit))
         if out is None:
-            a, i = self._block(c)
-            out = {}
-            for key in range(N_KEYS):
-                lo, hi = int(a["rows"][i * N_KEYS + key]), int(a["rows"][i * N_KEYS + key + 1])
-                hi = min(hi, lo + limit)
-                if hi > lo:
-                    out[key] = list(zip(a["e_cost"][lo:hi].astype(float).tolist(), a["e_w"][lo:hi].tolist(),
-                                        self.targets[a["e_end"][lo:hi]].tolist()))
-            self._turn_costs[(c, limit)] = out
+            a, rows = self._key_rows(c, limit)
+            out = self._turn_costs[(c, limit)] = {
+                key: list(zip(a["e_cost"][lo:hi].astype(float).tolist(), a["e_w"][lo:hi].tolist(),
+                              self.targets[a["e_end"][lo:hi]].tolist()))
+                for key, lo, hi in rows}
         return out
+
+    def _key_rows(self, c: int, limit: int | None) -> tuple[dict[str, np.ndarray], list[tuple[int, int, int]]]:
+        """The arrays that hold class c, and (key, first entry, end) of each key with entries there,
+        at most `limit` entries each."""
+        a, i = self._block(c)
+        rows = []
+        for key in range(N_KEYS):
+            lo, hi = int(a["rows"][i * N_KEYS + key]), int(a["rows"][i * N_KEYS + key + 1])
+            if limit is not None:
+                hi = min(hi, lo + limit)
+            if hi > lo:
+                rows.append((key, lo, hi))
+        return a, rows
 
     def _path(self, cfg: int, origin: int) -> list[int]:
         """The table edges from (identity, `cfg`) to relative state `origin` along the class's tree."""
