@@ -21,7 +21,8 @@ function below (`search` runs them for a cube):
    model ranks candidates as the robot does, at a tiny fraction of the cost);
 3. `Completions.run`: other phase-2 completions of the candidates' prefixes, by the model;
 4. `Completions.search`: a two-phase search of the six views by the model, spread over phase-1 depths
-   and views; what 3 and 4 find is priced by the robot, cheapest by the model first (optionally,
+   and views, when `MODEL_SHARE` > 0 (off by default: measured, its time does more in the solver);
+   what 3 and 4 find is priced by the robot, cheapest by the model first (optionally,
    `cost_search_share` > 0, off by default, the cost-guided search adds more);
 5. `refine`: the best screened are priced again by a finer pricer, cheapest first, while the budget
    lasts;
@@ -62,7 +63,8 @@ REFINE_TOP = 32
 EXACT_ALL = 64          # with at most this many candidates, all of them exactly while the budget lasts
 SEARCH_SHARE = 0.5      # share of the budget for generating and screening the solver's candidates
 COMPLETION_SHARE = 0.08 # ... then for the phase-2 completions of their prefixes
-MODEL_SHARE = 0.12      # ... then for the two-phase search by the segment model
+MODEL_SHARE = 0.0       # ... then for the two-phase search by the segment model (measured: better
+                        # given to the solver; docs/joint.md, "Where the winners come from")
 COMPLETION_SLACK = 2    # a completion's phase 2 may be this many moves longer than the shortest
 PRICE_SHARE = 0.05     # ... then for pricing what those found, cheapest by the model first
 MODEL_MARGIN = 15.0     # candidates whose segment-model cost is this far above the best model cost are not priced
@@ -340,7 +342,8 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
                 break                     # the solver goes on after the model's stages (below)
         found = completions.run(until(SEARCH_SHARE + COMPLETION_SHARE))
         stats.completion_prefixes = completions.prefixes
-        found += completions.search(until(SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE))
+        if MODEL_SHARE > 0:
+            found += completions.search(until(SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE))
         pricing = until(SEARCH_SHARE + COMPLETION_SHARE + MODEL_SHARE + PRICE_SHARE)
         for _, cand in sorted(found):
             if pricing.expired():
