@@ -333,8 +333,8 @@ class MacroPlanner:
         out = self._turn_costs.get((c, limit))
         if out is None:
             out = self._turn_costs[(c, limit)] = {
-                key: [(it.cost, it.rotation, it.cls) for it in lst[:limit]]
-                for key, lst in self._class(c).entries.items()}
+                key: [(it.cost, it.rotation, it.cls) for it in lst]
+                for key, lst in self.entries(c, limit).items()}
         return out
 
     def runs(self, c0: int, direction: int, quarters: tuple[int, ...]) -> list[TurnEntry]:

@@ -21,6 +21,7 @@ from rubikbot.solver import alternatives
 from rubikbot.solver.search import ViewShare
 from rubikbot.solver.tables import die_with_parent
 
+
 def spare_cores() -> int:
     """The cores this process may run on beyond the one it uses (0 where that cannot be told)."""
     try:

@@ -171,18 +171,16 @@ class SolverCandidate(NamedTuple):
 
 
 def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_length: int, slack: int,
-                      search_share: float, processes: int = 1,
-                      stop: Budget | None = None) -> Iterator[SolverCandidate]:
+                      stop: Budget, processes: int = 1) -> Iterator[SolverCandidate]:
     """New candidates for `cube` as the solver finds them (see the module docstring, stage 1), until
-    `search_share` of `budget`'s time is used, or `stop` (which the caller may move earlier while
-    iterating) has run out; those already in `pool` at the start are yielded first (with their
-    symmetric images). With `processes` 2, a forked child searches half of the views of
-    `alternatives` (`rubikbot.solver.forked`) and its solutions are taken as they arrive."""
+    `stop` (which the caller may move earlier while iterating) has run out; those already in `pool`
+    at the start are yielded first (with their symmetric images); the shorter solutions take at
+    most SHORTER_SHARE of `budget`'s time. With `processes` 2, a forked child searches half of the
+    views of `alternatives` (`rubikbot.solver.forked`) and its solutions are taken as they arrive."""
     from rubikbot.solver import alternatives, solutions
     from rubikbot.solver.forked import ForkedAlternatives
     from rubikbot.solver.search import ViewShare, symmetry_move_maps
 
-    started = time.perf_counter()
     total = budget.remaining()
     maps = symmetry_move_maps(cube)[1:]       # a symmetric cube: the symmetric images too
 
@@ -199,31 +197,28 @@ def solver_candidates(cube: Cube, pool: Candidates, budget: Budget, *, max_lengt
             if cand is not None:
                 yield SolverCandidate(cand, True)
 
-    until = started + search_share * total
     shortest = min(len(c) for c in pool.moves)
     try:                      # the helper starts now, with the first solution's length bound
         helper = (ForkedAlternatives(cube, min(max_length + slack, shortest + slack),
-                                     max(0.05, until - time.perf_counter()), ViewShare(1, 2))
+                                     max(0.05, stop.remaining()), ViewShare(1, 2))
                   if processes > 1 else None)
     except OSError:           # no fork now (out of processes or memory): this process searches alone
         helper = None
     try:
         for cand in list(pool.moves):
             yield from with_images(cand)
-        stop = Budget(total) if stop is None else stop
-        for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, SHORTER_SHARE * total),
-                             budget=Budget(total)):
+        for sol in solutions(cube, max_length=min(max_length, shortest), timeout=max(0.05, SHORTER_SHARE * total)):
             cand = pool.add(sol.moves)
             if cand is not None:
                 yield from with_images(cand)
             shortest = min(shortest, len(sol))
         own = alternatives(cube, max_length=min(max_length + slack, shortest + slack),
-                           timeout=max(0.05, min(until, stop.deadline) - time.perf_counter()), budget=stop,
+                           timeout=max(0.05, stop.remaining()), budget=stop,
                            share=ViewShare(0, 2) if helper is not None else None)
         for sol in own:
             yield from new_alternatives((sol.moves, *(helper.take() if helper is not None else ())))
         if helper is not None:
-            yield from new_alternatives(helper.drain(min(until, stop.deadline)))
+            yield from new_alternatives(helper.drain(stop.deadline))
     finally:
         if helper is not None:
             helper.close()
@@ -309,10 +304,11 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
     completions = Completions(SegmentModel.of(mp.table, mp.pretouch), cube, slack=COMPLETION_SLACK,
                               max_length=min(max_length + slack, shortest + slack), margin=MODEL_MARGIN)
     reserve = min(RESERVE_SHARE, RESERVE_S / total) if total > 0 else RESERVE_SHARE
-    stop = Budget(total)          # the solver's candidates end then, or earlier (moved below)
-    solver = solver_candidates(cube, pool, budget, max_length=max_length, slack=slack,
-                               search_share=1.0 - reserve,   # the reserve: refining, exact schedules
-                               processes=processes, stop=stop)
+    # The solver's candidates end when only the reserve (refining, exact schedules) is left, or
+    # earlier (moved below, once the first exact schedule has been timed).
+    stop = Budget((1.0 - reserve) * total)
+    solver = solver_candidates(cube, pool, budget, max_length=max_length, slack=slack, stop=stop,
+                               processes=processes)
     exact = ExactPricer(mp)
 
     def take(cand: tuple[int, ...], alternative: bool, prefixes: bool = True) -> None:
