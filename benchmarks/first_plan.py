@@ -18,6 +18,8 @@ import statistics
 import subprocess
 import sys
 
+from rubikbot.stats import quantile
+
 CHILD = r"""
 import json, sys, time
 from rubikbot.cube import Cube
@@ -53,11 +55,6 @@ print(json.dumps({"load": loaded, "planning": plan.stats["planning_s"], "cost": 
 """
 
 
-def pct(xs: list[float], q: float) -> float:
-    xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--states", type=int, default=10)
@@ -78,7 +75,7 @@ def main() -> None:
           f"budget {args.time_budget:g} s, each the first plan of a fresh process")
     for key in ("planning", "solve", "refine", "exact"):
         xs = [r[key] for r in rows]
-        print(f"  {key:9s} median {statistics.median(xs):.2f} s, p90 {pct(xs, .9):.2f} s")
+        print(f"  {key:9s} median {statistics.median(xs):.2f} s, p90 {quantile(xs, 0.9):.2f} s")
 
 
 if __name__ == "__main__":
