@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from rubikbot.cube import (
@@ -766,10 +766,12 @@ def _level_results(tables, cube: Cube, premoves: tuple[int, ...], level: int, bo
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(min_value=0, max_value=2**32), st.sampled_from([(), (3,), (12, 1)]),
        st.integers(min_value=1, max_value=2))
+@example(seed=2255, premoves=(), slack=1)
 def test_bulk_search_meets_the_same_solutions_in_the_same_ticks(solver_tables, seed, premoves,
                                                                  slack):
     """Numpy's layer-by-layer expansion (bulk_after_ticks=0: from the first node) walks the same
-    phase-1 paths as the Python search: the same solutions, the same number of ticks."""
+    phase-1 paths as the Python search: the same solutions, the same number of ticks (seed 2255:
+    the Python search's last nodes complete a tick that it used to leave to the next level)."""
     cube = Cube.random(seed)
     view = search.ViewSearch(search.level_searcher(solver_tables, search.LengthBound(30),
                                                    Budget(1.0)), cube, premoves)

@@ -525,6 +525,9 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                                   handoff)
                 if batch and phase1_length <= bound.length:
                     yield from run_batch(batch, root, (ue, de), phase1_length, handoff)
+                # The last nodes of the Python search are counted without a tick (the next node
+                # yields it): the level's own ticks end with it, as in bulk.
+                yield from pay(0)
         except Deadline:
             return
 
