@@ -613,7 +613,7 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
                 de = d_move[de * 18 + done]
             u_edges.append(ue)
             d_edges.append(de)
-        return BulkLayer.of(batch, u_edges, d_edges)
+        return arrays.layer(batch, u_edges, d_edges)
 
     return LevelSearcher(tables, bound, level)
 
@@ -623,26 +623,17 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
 
 
 class BulkLayer(NamedTuple):
-    """Phase-1 nodes as columns: their coordinates, the face of the move that led to each (NO_FACE
-    for none), and `code`, the index of the collected node it grew from followed by the moves since
-    (five bits each, the latest lowest)."""
+    """Phase-1 nodes as columns: their pruned coordinates, `carried` (the ones phase 1 only carries
+    along for phase 2: slice_sorted, corners, U edges, D edges, each as its row's place in
+    `BulkTables.carry_move`), the face of the move that led to each (NO_FACE for none), and `code`,
+    the index of the collected node it grew from followed by the moves since (five bits each, the
+    latest lowest)."""
 
     code: np.ndarray
     twist: np.ndarray
     flipslice: np.ndarray
-    slice_sorted: np.ndarray
-    corners: np.ndarray
-    u_edges: np.ndarray
-    d_edges: np.ndarray
+    carried: np.ndarray        # (nodes, 4)
     face: np.ndarray
-
-    @classmethod
-    def of(cls, batch: list, u_edges: list[int], d_edges: list[int]) -> "BulkLayer":
-        """The collected nodes: (moves so far, twist, flipslice, slice_sorted, corners, face) each."""
-        columns = np.array([entry[1:] for entry in batch], dtype=np.int64).reshape(-1, 5)
-        return cls(np.arange(len(batch), dtype=np.int64), columns[:, 0], columns[:, 1],
-                   columns[:, 2], columns[:, 3], np.array(u_edges, dtype=np.int64),
-                   np.array(d_edges, dtype=np.int64), columns[:, 4])
 
     def split(self, size: int) -> list["BulkLayer"]:
         """Consecutive parts of at most `size` nodes, in order."""
@@ -658,22 +649,22 @@ class BulkTables:
     """The tables that `BulkLayer`s are moved with, as numpy arrays (the big ones shared with
     `Tables`, the small ones as int64 so that index arithmetic cannot overflow)."""
 
-    flipslice_move: np.ndarray
+    flipslice_rows: np.ndarray  # [flipslice, move]: flipslice_move as rows, a node's 18 at once
     flipslice_row: np.ndarray
     phase1_prun: np.ndarray
-    twist_move: np.ndarray
+    twist_rows: np.ndarray      # [twist, move]: twist_move as rows
     twist_conj: np.ndarray
-    slice_sorted_move: np.ndarray
-    corners_move: np.ndarray
-    u_edges_move: np.ndarray
-    d_edges_move: np.ndarray
+    carry_move: np.ndarray      # the carried coordinates' move tables end to end, as places in it
+    carry_offsets: np.ndarray   # where each carried coordinate's table starts in carry_move
     ud_edges_from_edge4: np.ndarray
     ud_edges_conj: np.ndarray
     corner_class: np.ndarray
     corner_sym: np.ndarray
     cornslice_prun: np.ndarray
     phase2_prun: np.ndarray
-    ud_edges_move: np.ndarray   # [ud * 10 + i]: after the phase-2 move PHASE2_MOVES[i]
+    corners_rows2: np.ndarray   # [corners, i]: after the phase-2 move PHASE2_MOVES[i]
+    slice_rows2: np.ndarray     # [slice_sorted, i]: the same for slice_sorted (< 24 in H)
+    ud_edges_move: np.ndarray   # [ud * 10 + i]: the same for the U-D edges
     allowed: np.ndarray         # [face of the last move, move]: may the move follow it
     ends_allowed: np.ndarray    # the same, for a last move of phase 1 (a quarter turn of R, F, L, B)
     allowed2: np.ndarray        # the same, for the phase-2 moves, by index into PHASE2_MOVES
@@ -698,48 +689,67 @@ class BulkTables:
             allowed[last, list(moves)] = True
         ends_allowed = allowed & np.array([m in PHASE1_LAST for m in range(18)])
         phase2_moves = np.array(PHASE2_MOVES, dtype=np.int64)
-        return cls(np.asarray(tables.flipslice_move), np.asarray(tables.flipslice_row),
-                   np.asarray(tables.phase1_prun), small(tables.twist_move),
-                   small(tables.twist_conj), small(tables.slice_sorted_move),
-                   small(tables.corners_move), small(tables.u_edges_move),
-                   small(tables.d_edges_move), small(tables.ud_edges_from_edge4),
-                   small(tables.ud_edges_conj), small(tables.corner_class),
-                   small(tables.corner_sym), np.asarray(tables.cornslice_prun),
-                   np.asarray(tables.phase2_prun), small(tables.ud_edges_move), allowed,
-                   ends_allowed, allowed[:, phase2_moves], phase2_moves)
+        corners_move, slice_sorted_move = small(tables.corners_move), small(tables.slice_sorted_move)
+        # One gather moves all four carried coordinates: a row's place, plus the move, is the
+        # place of the entry that holds the row's place after the move.
+        carried = (slice_sorted_move, corners_move, small(tables.u_edges_move),
+                   small(tables.d_edges_move))
+        carry_offsets = np.cumsum([0] + [len(move) for move in carried[:-1]]).astype(np.int64)
+        carry_move = np.concatenate([offset + move * 18 for offset, move in zip(carry_offsets, carried)])
+        return cls(np.asarray(tables.flipslice_move).reshape(-1, 18),
+                   np.asarray(tables.flipslice_row), np.asarray(tables.phase1_prun),
+                   small(tables.twist_move).reshape(-1, 18), small(tables.twist_conj), carry_move,
+                   carry_offsets, small(tables.ud_edges_from_edge4), small(tables.ud_edges_conj),
+                   small(tables.corner_class), small(tables.corner_sym),
+                   np.asarray(tables.cornslice_prun), np.asarray(tables.phase2_prun),
+                   np.ascontiguousarray(corners_move.reshape(-1, 18)[:, phase2_moves]),
+                   np.ascontiguousarray(slice_sorted_move.reshape(-1, 18)[:24, phase2_moves]),
+                   small(tables.ud_edges_move), allowed, ends_allowed, allowed[:, phase2_moves],
+                   phase2_moves)
 
     def expand(self, layer: BulkLayer, togo: int) -> BulkLayer:
-        """The successors of `layer`'s nodes that are at most `togo` moves from H, in path order."""
-        node, move = np.nonzero(self.allowed[layer.face])
-        packed = self.flipslice_move[layer.flipslice[node] * 18 + move]
-        keep = packed < (togo + 1) << 20           # flip and slice alone not too far
-        node, move = node[keep], move[keep]
-        flipslice = (packed[keep] & FLIPSLICE_BITS).astype(np.int64)
-        twist = self.twist_move[layer.twist[node] * 18 + move]
+        """The successors of `layer`'s nodes that are at most `togo` moves from H, in path order.
+        Each node's 18 flipslice successors come as one row (a row per node is read faster than a
+        gather per move); the moves that may follow and whose flip and slice alone are near enough
+        are picked from the rows, and only they are looked up in the pruning table."""
+        rows = self.flipslice_rows[layer.flipslice]
+        near = rows < (togo + 1) << 20            # flip and slice alone not too far
+        near &= self.allowed[layer.face]
+        child = np.flatnonzero(near)              # node * 18 + move, in path order
+        flipslice = (rows.ravel()[child] & FLIPSLICE_BITS).astype(np.int64)
+        twist = self.twist_rows[layer.twist].ravel()[child]
         row = self.flipslice_row[flipslice].astype(np.int64)
-        distance = self.phase1_prun[(row >> 4) + self.twist_conj[twist * 16 + (row & 15)]]
-        keep = distance <= togo
-        node, move, flipslice, twist = node[keep], move[keep], flipslice[keep], twist[keep]
+        keep = self.phase1_prun[(row >> 4) + self.twist_conj[twist * 16 + (row & 15)]] <= togo
+        child, flipslice, twist = child[keep], flipslice[keep], twist[keep]
+        node = child // 18
+        move = child - node * 18
         return BulkLayer(layer.code[node] * 32 + move, twist, flipslice,
-                         self.slice_sorted_move[layer.slice_sorted[node] * 18 + move],
-                         self.corners_move[layer.corners[node] * 18 + move],
-                         self.u_edges_move[layer.u_edges[node] * 18 + move],
-                         self.d_edges_move[layer.d_edges[node] * 18 + move], move // 3)
+                         self.carry_move[layer.carried[node] + move[:, None]], move // 3)
+
+    def layer(self, batch: list, u_edges: list[int], d_edges: list[int]) -> BulkLayer:
+        """The collected nodes: (moves so far, twist, flipslice, slice_sorted, corners, face) each,
+        with their U and D edges."""
+        columns = np.array([entry[1:] for entry in batch], dtype=np.int64).reshape(-1, 5)
+        carried = np.column_stack((columns[:, 2], columns[:, 3], np.array(u_edges, dtype=np.int64),
+                                   np.array(d_edges, dtype=np.int64)))
+        return BulkLayer(np.arange(len(batch), dtype=np.int64), columns[:, 0], columns[:, 1],
+                         carried * 18 + self.carry_offsets, columns[:, 4])
 
     def ends(self, layer: BulkLayer, limit: int) -> "BulkEnds":
         """The last moves of phase 1 from `layer`'s nodes (each one move from the end) into H whose
         corners, slice and U/D edges may be solved in at most `limit` phase-2 moves, in path order."""
-        node, move = np.nonzero(self.ends_allowed[layer.face])
-        home = ((self.flipslice_move[layer.flipslice[node] * 18 + move] & FLIPSLICE_BITS) == 0) \
-            & (self.twist_move[layer.twist[node] * 18 + move] == 0)
-        node, move = node[home], move[home]
-        slc = self.slice_sorted_move[layer.slice_sorted[node] * 18 + move]
-        corners = self.corners_move[layer.corners[node] * 18 + move]
+        home = self.ends_allowed[layer.face]
+        home &= (self.flipslice_rows[layer.flipslice] & FLIPSLICE_BITS) == 0
+        home &= self.twist_rows[layer.twist] == 0
+        child = np.flatnonzero(home)
+        node = child // 18
+        move = child - node * 18
+        carried = (self.carry_move[layer.carried[node] + move[:, None]] - self.carry_offsets) // 18
+        slc, corners = carried[:, 0], carried[:, 1]
         near = self.cornslice_prun[corners * 24 + slc]
         keep = near <= limit
         node, move, slc, corners, near = node[keep], move[keep], slc[keep], corners[keep], near[keep]
-        ue = self.u_edges_move[layer.u_edges[node] * 18 + move]
-        de = self.d_edges_move[layer.d_edges[node] * 18 + move]
+        ue, de = carried[keep, 2], carried[keep, 3]
         ud = self.ud_edges_from_edge4[ue * 24 + de % 24]
         lower = np.maximum(near, self.phase2_distance(corners, ud))
         keep = lower <= limit
@@ -770,17 +780,18 @@ class BulkTables:
                                              ends.ud[start], ends.face[start])
             code = np.zeros(len(start), dtype=np.int64)
             for left in range(togo - 1, -1, -1):
-                node, i = np.nonzero(self.allowed2[face])
-                m = self.phase2_moves[i]
-                c2 = self.corners_move[corners[node] * 18 + m]
-                s2 = self.slice_sorted_move[slc[node] * 18 + m]
-                keep = self.cornslice_prun[c2 * 24 + s2] <= left
-                node, i, m, c2, s2 = node[keep], i[keep], m[keep], c2[keep], s2[keep]
+                corner_rows, slice_rows = self.corners_rows2[corners], self.slice_rows2[slc]
+                near = self.cornslice_prun[corner_rows * 24 + slice_rows] <= left
+                near &= self.allowed2[face]
+                child = np.flatnonzero(near)          # node * 10 + i, in the search's order
+                node = child // 10
+                i = child - node * 10
+                c2, s2 = corner_rows.ravel()[child], slice_rows.ravel()[child]
                 u2 = self.ud_edges_move[ud[node] * 10 + i]
                 keep = self.phase2_distance(c2, u2) <= left
                 node, i = node[keep], i[keep]
                 which, corners, slc, ud = which[node], c2[keep], s2[keep], u2[keep]
-                face, code = m[keep] // 3, code[node] * 16 + i
+                face, code = self.phase2_moves[i] // 3, code[node] * 16 + i
             # at depth `togo` every node left is solved (both exact tables at 0); the first per end
             ended, first = np.unique(which, return_index=True)
             length[ended] = togo
