@@ -668,7 +668,7 @@ class BulkTables:
     allowed: np.ndarray         # [face of the last move, move]: may the move follow it
     ends_allowed: np.ndarray    # the same, for a last move of phase 1 (a quarter turn of R, F, L, B)
     allowed2: np.ndarray        # the same, for the phase-2 moves, by index into PHASE2_MOVES
-    phase2_moves: np.ndarray    # PHASE2_MOVES
+    phase2_faces: np.ndarray    # the faces of PHASE2_MOVES
 
     @classmethod
     def for_tables(cls, tables: Tables) -> "BulkTables":
@@ -705,7 +705,7 @@ class BulkTables:
                    np.ascontiguousarray(corners_move.reshape(-1, 18)[:, phase2_moves]),
                    np.ascontiguousarray(slice_sorted_move.reshape(-1, 18)[:24, phase2_moves]),
                    small(tables.ud_edges_move), allowed, ends_allowed, allowed[:, phase2_moves],
-                   phase2_moves)
+                   phase2_moves // 3)
 
     def expand(self, layer: BulkLayer, togo: int) -> BulkLayer:
         """The successors of `layer`'s nodes that are at most `togo` moves from H, in path order.
@@ -790,12 +790,16 @@ class BulkTables:
                 u2 = self.ud_edges_move[ud[node] * 10 + i]
                 keep = self.phase2_distance(c2, u2) <= left
                 node, i = node[keep], i[keep]
+                if len(node) == 0:
+                    break
                 which, corners, slc, ud = which[node], c2[keep], s2[keep], u2[keep]
-                face, code = self.phase2_moves[i] // 3, code[node] * 16 + i
-            # at depth `togo` every node left is solved (both exact tables at 0); the first per end
-            ended, first = np.unique(which, return_index=True)
-            length[ended] = togo
-            found[ended] = code[first]
+                face, code = self.phase2_faces[i], code[node] * 16 + i
+            else:
+                # at depth `togo` every node left is solved (both exact tables at 0); the first
+                # per end
+                ended, first = np.unique(which, return_index=True)
+                length[ended] = togo
+                found[ended] = code[first]
         return length, found
 
 
