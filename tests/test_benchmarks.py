@@ -23,6 +23,8 @@ DOCUMENTED = {
     "pybullet_backend.py": ["--trials", "--turns", "--workers", "{solve,inspect,errors}"],
     "view_page.py": ["--states"],
     "table_macro.py": ["--states"],
+    "first_plan.py": ["--states"],
+    "bulk_search.py": ["--states", "--ticks"],
     "pybullet_arms.py": ["--robot", "--states", "--trials", "--turns", "--workers", "{solve,errors,video}"],
 }
 
@@ -40,3 +42,21 @@ def test_benchmark_help(script):
     text = " ".join(" ".join(paragraphs[:sections[0]]).split())
     assert text, f"{script} --help has no description"
     assert text.endswith((".", ":")), f"{script} --help description is cut off: ...{text[-40:]!r}"
+
+
+def test_bulk_search_benchmark_counts_a_tick_budget():
+    """A tiny run prints one JSON document whose figures add up; a budget of 0 ticks is a
+    one-line usage error (exit 2)."""
+    import json
+
+    res = subprocess.run([sys.executable, str(BENCHMARKS / "bulk_search.py"), "--states", "2",
+                          "--seed", "5", "--ticks", "300", "--json"], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert [row["seed"] for row in doc["states"]] == [5, 6]
+    assert doc["total"]["solutions"] == sum(row["solutions"] for row in doc["states"]) > 0
+    assert doc["total"]["nodes_per_cpu_s"] > 0
+    bad = subprocess.run([sys.executable, str(BENCHMARKS / "bulk_search.py"), "--ticks", "0"],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--ticks" in bad.stderr and "Traceback" not in bad.stderr
