@@ -791,7 +791,7 @@ class BulkTables:
                 keep = self.phase2_distance(c2, u2) <= left
                 node, i = node[keep], i[keep]
                 if len(node) == 0:
-                    break
+                    break                             # no end has a phase 2 of this length
                 which, corners, slc, ud = which[node], c2[keep], s2[keep], u2[keep]
                 face, code = self.phase2_faces[i], code[node] * 16 + i
             else:
