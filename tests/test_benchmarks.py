@@ -3,6 +3,7 @@ lists the options the docs use (the benchmarks themselves are too long for the t
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -47,8 +48,6 @@ def test_benchmark_help(script):
 def test_bulk_search_benchmark_counts_a_tick_budget():
     """A tiny run prints one JSON document whose figures add up; a budget of 0 ticks is a
     one-line usage error (exit 2)."""
-    import json
-
     res = subprocess.run([sys.executable, str(BENCHMARKS / "bulk_search.py"), "--states", "2",
                           "--seed", "5", "--ticks", "300", "--json"], capture_output=True,
                          text=True, timeout=300)
