@@ -237,7 +237,7 @@ def test_joint_reaches_the_exhaustive_optimum(model, reference, scramble, slack)
 
 @pytest.mark.parametrize("scramble", ["L2 R B2 F2 L", "U2 D2 R2 L2", RANDOM_SHORT[-1]])
 def test_joint_with_defaults_not_worse_than_the_shortest_solutions_optimum(model, reference, scramble):
-    """With its defaults (max_length 20, slack 4, the 2 s budget) the planner also weighs longer
+    """With its defaults (max_length 20, slack 2, the 2 s budget) the planner also weighs longer
     solutions; it must still be at least as fast as the exhaustive optimum over the shortest ones."""
     cube = Cube.from_scramble(scramble)
     _, _, cost, _ = exhaustive_optimum(reference, cube, 0)

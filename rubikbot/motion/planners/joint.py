@@ -65,6 +65,9 @@ SEARCH_SHARE = 0.5      # share of the budget for generating and screening the s
 COMPLETION_SHARE = 0.08 # ... then for the phase-2 completions of their prefixes
 MODEL_SHARE = 0.0       # ... then for the two-phase search by the segment model (measured: better
                         # given to the solver; docs/joint.md, "Where the winners come from")
+SLACK = 2               # the solver's alternatives are at most this many moves longer than the shortest
+                        # solution (measured: 4 cost a 2 s plan 0.009 of its ratio and changed
+                        # nothing at 10 s; docs/joint.md, "How long the candidates may be")
 COMPLETION_SLACK = 2    # a completion's phase 2 may be this many moves longer than the shortest
 PRICE_SHARE = 0.05     # ... then for pricing what those found, cheapest by the model first
 MODEL_MARGIN = 15.0     # candidates whose segment-model cost is this far above the best model cost are not priced
@@ -370,7 +373,7 @@ def search(mp: MacroPlanner, cube: Cube, pool: Candidates, budget: Budget, stats
 
 def plan(model, cube: Cube | None = None, turns: Iterable[MoveLike] | str | None = None, *,
          pretouch: bool = True, scramble: str | None = None, max_length: int = 20,
-         timeout: float = 10.0, time_budget: float = 2.0, slack: int = 4,
+         timeout: float = 10.0, time_budget: float = 2.0, slack: int = SLACK,
          cost_search_share: float = COST_SEARCH_SHARE,
          progress: Callable[[int, int], None] | None = None, processes: int | None = None,
          candidates: Candidates | None = None) -> Plan:
