@@ -130,6 +130,22 @@ def test_the_candidates_a_plan_fills_solve_the_cube_and_hold_the_plans_sequence(
         planners.get("joint")(model, cube, time_budget=0.5, candidates=pool)
 
 
+@pytest.mark.parametrize("slack", [None, 0, 3])
+def test_no_candidate_is_longer_than_the_first_solution_plus_the_slack(model, slack):
+    """The solver's alternatives stop at the shortest solution's length + `slack` (SLACK by default);
+    the first solution may be longer than the shorter ones, never the others than the first + slack."""
+    from rubikbot.motion.planners.joint import SLACK, Candidates
+
+    cube = Cube.random(77)
+    pool = Candidates()
+    options = {} if slack is None else {"slack": slack}
+    planners.get("joint")(model, cube, time_budget=0.5, candidates=pool, **options)
+    allowed = len(pool.moves[0]) + (SLACK if slack is None else slack)
+    assert max(len(c) for c in pool.moves) <= allowed
+    if slack == 3:       # the bound is not tighter than it says
+        assert max(len(c) for c in pool.moves) > len(pool.moves[0])
+
+
 def test_refine_prices_in_order_until_the_budget_runs_out():
     from rubikbot.motion.planners.joint import refine
 
