@@ -132,8 +132,8 @@ def test_the_candidates_a_plan_fills_solve_the_cube_and_hold_the_plans_sequence(
 
 @pytest.mark.parametrize("slack", [None, 0, 3])
 def test_no_candidate_is_longer_than_the_first_solution_plus_the_slack(model, slack):
-    """The solver's alternatives stop at the shortest solution's length + `slack` (SLACK by default);
-    the first solution may be longer than the shorter ones, never the others than the first + slack."""
+    """No candidate is longer than the first solution + `slack` (SLACK by default): the alternatives
+    stop at the shortest solution's length + `slack`, and the shortest is never longer than the first."""
     from rubikbot.motion.planners.joint import SLACK, Candidates
 
     cube = Cube.random(77)

@@ -66,8 +66,8 @@ COMPLETION_SHARE = 0.08 # ... then for the phase-2 completions of their prefixes
 MODEL_SHARE = 0.0       # ... then for the two-phase search by the segment model (measured: better
                         # given to the solver; docs/joint.md, "Where the winners come from")
 SLACK = 2               # the solver's alternatives are at most this many moves longer than the shortest
-                        # solution (measured: 4 cost a 2 s plan 0.009 of its ratio and changed
-                        # nothing at 10 s; docs/joint.md, "How long the candidates may be")
+                        # solution (measured: with 4, 2 s plans were 0.009 slower on average and 10 s
+                        # plans the same; docs/joint.md, "How long the candidates may be")
 COMPLETION_SLACK = 2    # a completion's phase 2 may be this many moves longer than the shortest
 PRICE_SHARE = 0.05     # ... then for pricing what those found, cheapest by the model first
 MODEL_MARGIN = 15.0     # candidates whose segment-model cost is this far above the best model cost are not priced
