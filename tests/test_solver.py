@@ -22,6 +22,7 @@ from rubikbot.solver import (
 from rubikbot.solver import coords as C
 from rubikbot.solver import symmetry as S
 from rubikbot.solver import search
+from rubikbot.solver import tables as T
 from rubikbot.solver.tables import MID_DEPTH, NEAR_DEPTH, PHASE2_MOVES
 from rubikbot.limits import Budget
 
@@ -821,6 +822,71 @@ def test_bulk_multi_search_gives_short_verified_solutions(solver_tables, seed):
         lengths.append(len(moves))
     assert lengths and lengths[0] <= 20 and lengths == sorted(lengths, reverse=True)
     assert len(set(lengths)) == len(lengths)
+
+
+def _walked_endings(tables, state: int, face: int) -> tuple[list[int], int]:
+    """By brute force over the move and pruning tables: the phase-1 paths of exactly ENDING_DEPTH
+    moves from a raw phase-1 state (flipslice * N_TWIST + twist) reached by a move of `face`, each
+    move allowed after the one before, each state on the way within its moves left of H and the last
+    a PHASE1_LAST move into H, as codes (five bits a move, the last lowest); and the states met
+    1 to ENDING_DEPTH - 1 moves from the end."""
+    found, met = [], 0
+
+    def walk(fs: int, tw: int, last: int, togo: int, code: int) -> None:
+        nonlocal met
+        for m in T.NEXT_MOVES[last]:
+            fs2 = tables.flipslice_move[fs * 18 + m] & search.FLIPSLICE_BITS
+            tw2 = tables.twist_move[tw * 18 + m]
+            distance = tables.phase1_distance(fs2, tw2)
+            if togo == 1:
+                if distance == 0 and m in T.PHASE1_LAST:
+                    found.append(code * 32 + m)
+            elif distance <= togo - 1:
+                met += 1
+                walk(fs2, tw2, m // 3, togo - 1, code * 32 + m)
+
+    walk(state // C.N_TWIST, state % C.N_TWIST, face, T.ENDING_DEPTH, 0)
+    return found, met
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(min_value=0, max_value=95_038), st.integers(min_value=0, max_value=6))
+@example(index=0, face=6)
+def test_stored_endings_are_the_paths_the_search_walks(solver_tables, index, face):
+    """The endings table holds, for each state near H and face, exactly the paths a brute-force walk
+    over the move and pruning tables finds, in the search's order, and the nodes met on the way."""
+    state = solver_tables_near_keys(solver_tables)[index]
+    slot = int(T.ending_slots(np.array([state]))[0])
+    while solver_tables.phase1_ending_keys[slot] != state + 1:
+        assert solver_tables.phase1_ending_keys[slot] != 0
+        slot = (slot + 1) % T.ENDING_SLOTS
+    root = slot * 7 + face
+    offsets = solver_tables.phase1_ending_offsets
+    stored = list(solver_tables.phase1_ending_paths[offsets[root]:offsets[root + 1]])
+    assert (stored, solver_tables.phase1_ending_nodes[root]) == _walked_endings(solver_tables, state, face)
+
+
+def solver_tables_near_keys(tables) -> list[int]:
+    """The raw phase-1 states within NEAR_DEPTH moves of H, sorted."""
+    return sorted(tables.phase1_near)
+
+
+@pytest.mark.parametrize("seed", [4, 17, 30])
+def test_bulk_endings_give_what_the_layers_give(solver_tables, seed, monkeypatch):
+    """Reading a node's endings ENDING_DEPTH moves from the end of its path gives the solutions that
+    expanding it layer by layer gives, in the same order and in the same ticks."""
+    cube = Cube.random(seed)
+    view = search.ViewSearch(search.level_searcher(solver_tables, search.LengthBound(30),
+                                                   Budget(1.0)), cube)
+    level = view.phase1_distance + 2
+    read = []
+    ends_by_endings = search.BulkTables.ends_by_endings
+    monkeypatch.setattr(search.BulkTables, "ends_by_endings",
+                        lambda self, *a: read.append(1) or ends_by_endings(self, *a))
+    with_endings = _level_results(solver_tables, cube, (), level, level + 11, 0)
+    assert read and len(with_endings[0]) > 5
+    monkeypatch.setattr(search, "ENDING_DEPTH", 0)          # never met: layer by layer to the end
+    assert _level_results(solver_tables, cube, (), level, level + 11, 0) == with_endings
 
 
 def test_bulk_search_keeps_to_a_budget_of_ticks(solver_tables):

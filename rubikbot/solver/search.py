@@ -25,9 +25,9 @@ from rubikbot.cube import FACES, MOVE_CUBIES, Cube
 from rubikbot.limits import Budget
 from rubikbot.solver import coords as C
 from rubikbot.solver import tables as T
-from rubikbot.solver.tables import NEAR_DEPTH, PHASE2_MOVES, Tables
+from rubikbot.solver.tables import (ENDING_DEPTH, NEAR_DEPTH, NEXT_MOVES, NO_FACE, PHASE1_LAST,
+                                    PHASE2_MOVES, Tables, ending_slots)
 
-NO_FACE = 6
 TICK_NODES = 32
 """Phase-1 nodes between two reads of the clock; a view's turn is a number of these ticks."""
 TURN_TICKS = 4
@@ -48,17 +48,10 @@ BULK_ENDS = 512
 BULK_SLICE = 1 << 15
 """Most nodes numpy expands at once (a larger layer is split, bounding the memory and the time
 between two reads of the clock)."""
-# Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
-# and of two opposite faces only U before D, R before L, F before B.
-NEXT_MOVES = tuple(
-    tuple(m for m in range(18) if last == NO_FACE or (m // 3 != last and m // 3 != last - 3))
-    for last in range(7))
 NEXT_MOVES2 = tuple(
     tuple((i, m) for i, m in enumerate(PHASE2_MOVES)
           if last == NO_FACE or (m // 3 != last and m // 3 != last - 3))
     for last in range(7))
-# A phase-1 path must end with a quarter turn of R, F, L or B (otherwise a shorter one ends in H).
-PHASE1_LAST = frozenset(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
 
 
 def move_mask(moves) -> int:
@@ -561,12 +554,17 @@ def level_searcher(tables: Tables, bound: LengthBound, budget: Budget,
         bulk_moves = [0] * 40
         while pending:
             layer, togo = pending.pop()
-            if togo > 1:
+            if togo == ENDING_DEPTH:
+                ending = arrays.ends_by_endings(layer, bound.length - end)
+                yield from pay(ending.nodes)
+                all_ends = ending.ends
+            elif togo > 1:
                 layer = arrays.expand(layer, togo - 1)
                 yield from pay(len(layer.code))
                 pending.extend((part, togo - 1) for part in reversed(layer.split(BULK_SLICE)))
                 continue
-            all_ends = arrays.ends(layer, bound.length - end)
+            else:
+                all_ends = arrays.ends(layer, bound.length - end)
             for start in range(0, len(all_ends.code), BULK_ENDS):
                 if clock() > budget.deadline:
                     raise Deadline
@@ -669,6 +667,10 @@ class BulkTables:
     ends_allowed: np.ndarray    # the same, for a last move of phase 1 (a quarter turn of R, F, L, B)
     allowed2: np.ndarray        # the same, for the phase-2 moves, by index into PHASE2_MOVES
     phase2_faces: np.ndarray    # the faces of PHASE2_MOVES
+    ending_keys: np.ndarray     # the stored endings of the states near H (tables._phase1_endings)
+    ending_offsets: np.ndarray
+    ending_paths: np.ndarray
+    ending_nodes: np.ndarray
 
     @classmethod
     def for_tables(cls, tables: Tables) -> "BulkTables":
@@ -705,26 +707,32 @@ class BulkTables:
                    np.ascontiguousarray(corners_move.reshape(-1, 18)[:, phase2_moves]),
                    np.ascontiguousarray(slice_sorted_move.reshape(-1, 18)[:24, phase2_moves]),
                    small(tables.ud_edges_move), allowed, ends_allowed, allowed[:, phase2_moves],
-                   phase2_moves // 3)
+                   phase2_moves // 3, np.asarray(tables.phase1_ending_keys),
+                   np.asarray(tables.phase1_ending_offsets), np.asarray(tables.phase1_ending_paths),
+                   np.asarray(tables.phase1_ending_nodes))
 
     def expand(self, layer: BulkLayer, togo: int) -> BulkLayer:
         """The successors of `layer`'s nodes that are at most `togo` moves from H, in path order.
         Each node's 18 flipslice successors come as one row (a row per node is read faster than a
         gather per move); the moves that may follow and whose flip and slice alone are near enough
-        are picked from the rows, and only they are looked up in the pruning table."""
-        rows = self.flipslice_rows[layer.flipslice]
+        are picked from the rows, and only they are looked up in the pruning table. Every gather of
+        the bulk search is a `take`: on layers captured from the search, 1.4-1.8 times as fast as
+        the same gathers by indexing."""
+        rows = self.flipslice_rows.take(layer.flipslice, axis=0)
         near = rows < (togo + 1) << 20            # flip and slice alone not too far
-        near &= self.allowed[layer.face]
+        near &= self.allowed.take(layer.face, axis=0)
         child = np.flatnonzero(near)              # node * 18 + move, in path order
-        flipslice = (rows.ravel()[child] & FLIPSLICE_BITS).astype(np.int64)
-        twist = self.twist_rows[layer.twist].ravel()[child]
-        row = self.flipslice_row[flipslice].astype(np.int64)
-        keep = self.phase1_prun[(row >> 4) + self.twist_conj[twist * 16 + (row & 15)]] <= togo
-        child, flipslice, twist = child[keep], flipslice[keep], twist[keep]
+        flipslice = rows.take(child) & FLIPSLICE_BITS
+        twist = self.twist_rows.take(layer.twist, axis=0).take(child)
+        row = self.flipslice_row.take(flipslice)
+        distance = self.phase1_prun.take((row >> 4) + self.twist_conj.take(twist * 16 + (row & 15)))
+        keep = np.flatnonzero(distance <= togo)
+        child, flipslice, twist = child.take(keep), flipslice.take(keep).astype(np.int64), twist.take(keep)
         node = child // 18
         move = child - node * 18
-        return BulkLayer(layer.code[node] * 32 + move, twist, flipslice,
-                         self.carry_move[layer.carried[node] + move[:, None]], move // 3)
+        return BulkLayer(layer.code.take(node) * 32 + move, twist, flipslice,
+                         self.carry_move.take(layer.carried.take(node, axis=0) + move[:, None]),
+                         move // 3)
 
     def layer(self, batch: list, u_edges: list[int], d_edges: list[int]) -> BulkLayer:
         """The collected nodes: (moves so far, twist, flipslice, slice_sorted, corners, face) each,
@@ -738,27 +746,78 @@ class BulkTables:
     def ends(self, layer: BulkLayer, limit: int) -> "BulkEnds":
         """The last moves of phase 1 from `layer`'s nodes (each one move from the end) into H whose
         corners, slice and U/D edges may be solved in at most `limit` phase-2 moves, in path order."""
-        home = self.ends_allowed[layer.face]
-        home &= (self.flipslice_rows[layer.flipslice] & FLIPSLICE_BITS) == 0
-        home &= self.twist_rows[layer.twist] == 0
+        home = self.ends_allowed.take(layer.face, axis=0)
+        home &= (self.flipslice_rows.take(layer.flipslice, axis=0) & FLIPSLICE_BITS) == 0
+        home &= self.twist_rows.take(layer.twist, axis=0) == 0
         child = np.flatnonzero(home)
         node = child // 18
         move = child - node * 18
-        carried = (self.carry_move[layer.carried[node] + move[:, None]] - self.carry_offsets) // 18
-        slc, corners = carried[:, 0], carried[:, 1]
-        near = self.cornslice_prun[corners * 24 + slc]
-        keep = near <= limit
-        node, move, slc, corners, near = node[keep], move[keep], slc[keep], corners[keep], near[keep]
-        ue, de = carried[keep, 2], carried[keep, 3]
-        ud = self.ud_edges_from_edge4[ue * 24 + de % 24]
+        carried = (self.carry_move.take(layer.carried.take(node, axis=0) + move[:, None])
+                   - self.carry_offsets) // 18
+        return self._within(layer.code.take(node) * 32 + move, carried[:, 0], carried[:, 1],
+                            lambda kept: (carried[kept, 2], carried[kept, 3]), limit)
+
+    def ends_by_endings(self, layer: BulkLayer, limit: int) -> "Ending":
+        """What expanding `layer`, whose nodes are ENDING_DEPTH moves from the end of their paths,
+        layer by layer down to one move and then `ends(..., limit)` give, read from the stored
+        endings: the same ends in the same order, and the number of nodes met on the way. A node's
+        endings depend on its phase-1 state and its last face alone; the carried coordinates are
+        followed along each ending, corners and slice first (most endings stop there)."""
+        states = layer.flipslice * C.N_TWIST + layer.twist
+        slot = ending_slots(states)
+        open_ = np.arange(len(slot))
+        for _ in range(T.ENDING_SLOTS):
+            stored = self.ending_keys.take(slot.take(open_))
+            missing = np.flatnonzero(stored != states.take(open_) + 1)
+            if len(missing) == 0:
+                break
+            if (stored.take(missing) == 0).any():
+                raise RuntimeError("a phase-1 state of the bulk search has no stored endings "
+                                   "(damaged tables? `rubikbot tables build --force` rebuilds them)")
+            open_ = open_.take(missing)
+            slot[open_] = (slot.take(open_) + 1) & (T.ENDING_SLOTS - 1)
+        root = slot * 7 + layer.face
+        first = self.ending_offsets.take(root).astype(np.int64)
+        count = self.ending_offsets.take(root + 1) - first
+        node = np.repeat(np.arange(len(root)), count)
+        ending = np.arange(len(node)) + np.repeat(first - (np.cumsum(count) - count), count)
+        path = self.ending_paths.take(ending).astype(np.int64)
+        moves = [path >> 5 * k & 31 for k in range(ENDING_DEPTH - 1, -1, -1)]
+
+        def follow(column: int, which: np.ndarray, along: list[np.ndarray]) -> np.ndarray:
+            place = layer.carried[:, column].take(which)
+            for move in along:
+                place = self.carry_move.take(place + move)
+            return (place - self.carry_offsets[column]) // 18
+
+        def edges(kept: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            along = [move.take(kept) for move in moves]
+            return follow(2, node.take(kept), along), follow(3, node.take(kept), along)
+
+        code = layer.code.take(node) << 5 * ENDING_DEPTH | path
+        ends = self._within(code, follow(0, node, moves), follow(1, node, moves), edges, limit)
+        return Ending(ends, int(self.ending_nodes.take(root).sum()))
+
+    def _within(self, code: np.ndarray, slc: np.ndarray, corners: np.ndarray,
+                edges: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+                limit: int) -> "BulkEnds":
+        """Of the phase-1 ends `code` (their last move lowest) with their slice and corners in H,
+        those that corners and slice, then U/D edges (`edges(kept)`: the U and D edge coordinates
+        of the ends at the indices `kept`) let be solved in at most `limit` phase-2 moves."""
+        near = self.cornslice_prun.take(corners * 24 + slc)
+        keep = np.flatnonzero(near <= limit)
+        ue, de = edges(keep)
+        code, slc, corners, near = code.take(keep), slc.take(keep), corners.take(keep), near.take(keep)
+        ud = self.ud_edges_from_edge4.take(ue * 24 + de % 24)
         lower = np.maximum(near, self.phase2_distance(corners, ud))
-        keep = lower <= limit
-        return BulkEnds(layer.code[node[keep]] * 32 + move[keep], corners[keep], slc[keep], ud[keep],
-                        move[keep] // 3, lower[keep].astype(np.int64))
+        keep = np.flatnonzero(lower <= limit)
+        code = code.take(keep)
+        return BulkEnds(code, corners.take(keep), slc.take(keep), ud.take(keep), (code & 31) // 3,
+                        lower.take(keep).astype(np.int64))
 
     def phase2_distance(self, corners: np.ndarray, ud: np.ndarray) -> np.ndarray:
-        return self.phase2_prun[self.corner_class[corners] * 40320
-                                + self.ud_edges_conj[ud * 16 + self.corner_sym[corners]]]
+        return self.phase2_prun.take(self.corner_class.take(corners) * 40320
+                                     + self.ud_edges_conj.take(ud * 16 + self.corner_sym.take(corners)))
 
     def phase2(self, ends: "BulkEnds", limit: int) -> tuple[np.ndarray, np.ndarray]:
         """For each end, the first shortest phase 2 of at most `limit` moves that the Python search
@@ -780,20 +839,21 @@ class BulkTables:
                                              ends.ud[start], ends.face[start])
             code = np.zeros(len(start), dtype=np.int64)
             for left in range(togo - 1, -1, -1):
-                corner_rows, slice_rows = self.corners_rows2[corners], self.slice_rows2[slc]
-                near = self.cornslice_prun[corner_rows * 24 + slice_rows] <= left
-                near &= self.allowed2[face]
+                corner_rows = self.corners_rows2.take(corners, axis=0)
+                slice_rows = self.slice_rows2.take(slc, axis=0)
+                near = self.cornslice_prun.take(corner_rows * 24 + slice_rows) <= left
+                near &= self.allowed2.take(face, axis=0)
                 child = np.flatnonzero(near)          # node * 10 + i, in the search's order
                 node = child // 10
                 i = child - node * 10
-                c2, s2 = corner_rows.ravel()[child], slice_rows.ravel()[child]
-                u2 = self.ud_edges_move[ud[node] * 10 + i]
-                keep = self.phase2_distance(c2, u2) <= left
-                node, i = node[keep], i[keep]
+                c2, s2 = corner_rows.take(child), slice_rows.take(child)
+                u2 = self.ud_edges_move.take(ud.take(node) * 10 + i)
+                keep = np.flatnonzero(self.phase2_distance(c2, u2) <= left)
+                node, i = node.take(keep), i.take(keep)
                 if len(node) == 0:
                     break                             # no end has a phase 2 of this length
-                which, corners, slc, ud = which[node], c2[keep], s2[keep], u2[keep]
-                face, code = self.phase2_faces[i], code[node] * 16 + i
+                which, corners, slc, ud = which.take(node), c2.take(keep), s2.take(keep), u2.take(keep)
+                face, code = self.phase2_faces.take(i), code.take(node) * 16 + i
             else:
                 # at depth `togo` every node left is solved (both exact tables at 0); the first
                 # per end
@@ -817,6 +877,13 @@ class BulkEnds(NamedTuple):
     ud: np.ndarray
     face: np.ndarray
     lower: np.ndarray
+
+
+class Ending(NamedTuple):
+    """`BulkTables.ends_by_endings`: the ends, and the phase-1 nodes met on the way to them."""
+
+    ends: BulkEnds
+    nodes: int
 
 
 # ---------------------------------------------------------------------------------------------------

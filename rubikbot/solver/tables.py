@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from rubikbot import cache
-from rubikbot.cube import MOVE_CUBIES
+from rubikbot.cube import FACES, MOVE_CUBIES
 from rubikbot.solver import coords as C
 from rubikbot.solver import symmetry as S
 
@@ -34,6 +34,17 @@ TABLE_FORMAT = 2
 
 # Phase-2 moves, as indices into the 18 moves: U U2 U' D D2 D' R2 L2 F2 B2.
 PHASE2_MOVES = (0, 1, 2, 9, 10, 11, 4, 13, 7, 16)
+
+# The search's move rules, which the endings table (below) follows too.
+NO_FACE = 6
+"""The face of no move: a path's start."""
+# Allowed next moves after a move of face f (index 6: no previous move). Never the same face twice,
+# and of two opposite faces only U before D, R before L, F before B.
+NEXT_MOVES = tuple(
+    tuple(m for m in range(18) if last == NO_FACE or (m // 3 != last and m // 3 != last - 3))
+    for last in range(7))
+# A phase-1 path must end with a quarter turn of R, F, L or B (otherwise a shorter one ends in H).
+PHASE1_LAST = frozenset(m for m in range(18) if FACES[m // 3] in "RFLB" and m % 3 != 1)
 N_PHASE2_MOVES = len(PHASE2_MOVES)
 UNSET = 255
 
@@ -47,6 +58,7 @@ STORED_TABLES = (
     "corner_class", "corner_sym", "corner_rep", "corner_stabiliser",
     "cornslice_prun", "phase1_prun", "phase2_prun",
     "flipslice_distance", "phase1_near_keys", "phase1_near_moves", "phase1_mid",
+    "phase1_ending_keys", "phase1_ending_offsets", "phase1_ending_paths", "phase1_ending_nodes",
 )
 
 
@@ -421,6 +433,8 @@ def build(progress: Progress | None = None, processes: int | None = None) -> dic
     fs_move = _flipslice_move(small).reshape(-1, 18)
     tables["phase1_near_keys"], tables["phase1_near_moves"] = _phase1_near(fs_move, small["twist_move"])
     tables["phase1_mid"] = _phase1_mid(phase1, small, fs_move)
+    tables.update(_phase1_endings(tables["phase1_near_keys"], tables["phase1_near_moves"], fs_move,
+                                  small["twist_move"]))
     assert sorted(tables) == sorted(STORED_TABLES)
     return _compact(tables)
 
@@ -495,6 +509,10 @@ class Tables:
     phase1_prun: memoryview
     phase2_prun: memoryview
     cornslice_prun: memoryview
+    phase1_ending_keys: memoryview     # the endings of the states near H: see _phase1_endings
+    phase1_ending_offsets: memoryview
+    phase1_ending_paths: memoryview
+    phase1_ending_nodes: memoryview
 
     def phase1_distance(self, flipslice: int, twist: int) -> int:
         """Moves from a phase-1 state to H: the class of its flipslice coordinate (the row of
@@ -541,6 +559,10 @@ class Tables:
             phase1_prun=memoryview(np.ascontiguousarray(a["phase1_prun"])),
             phase2_prun=memoryview(np.ascontiguousarray(a["phase2_prun"])),
             cornslice_prun=memoryview(np.ascontiguousarray(a["cornslice_prun"])),
+            phase1_ending_keys=flat("phase1_ending_keys"),
+            phase1_ending_offsets=flat("phase1_ending_offsets"),
+            phase1_ending_paths=flat("phase1_ending_paths"),
+            phase1_ending_nodes=flat("phase1_ending_nodes"),
         )
 
 
@@ -654,6 +676,97 @@ def _phase1_mid(phase1_prun: np.ndarray, small: dict[str, np.ndarray],
         slots[i] = slot
     table[np.array(slots, dtype=np.int64)] = values
     return table
+
+
+ENDING_DEPTH = NEAR_DEPTH
+"""Phase-1 moves left at which the search in bulk reads a node's endings (`_phase1_endings`)
+instead of expanding the last layers: every node there is at most this many moves from H, so a
+state of `phase1_near_keys`."""
+ENDING_SLOTS = 1 << 18
+"""Slots of the `phase1_ending_keys` hash table (about 36 % of them used)."""
+ENDING_HASH = 2654435761
+
+
+def ending_slots(keys: np.ndarray) -> np.ndarray:
+    """The first slot of `phase1_ending_keys` to look at for each raw phase-1 state (flipslice *
+    N_TWIST + twist; multiplicative hashing, then the next slots in turn)."""
+    return ((keys * ENDING_HASH) & 0xFFFFFFFF) >> (32 - (ENDING_SLOTS.bit_length() - 1))
+
+
+def _phase1_endings(near_keys: np.ndarray, near_moves: np.ndarray, flipslice_move: np.ndarray,
+                    twist_move: np.ndarray) -> dict[str, np.ndarray]:
+    """Every phase-1 ending of ENDING_DEPTH moves from each state near H, for each face the move
+    into the state may have: the paths the search walks from such a node (each move allowed after
+    the one before, each state on the way no farther from H than the moves left, the last a move
+    of PHASE1_LAST into H), in the search's order. A state's endings are found through a hash
+    table of the states (`phase1_ending_keys`: state + 1 per slot, 0 for an empty one); a
+    (slot, face) pair's endings are `phase1_ending_paths[offsets[7 * slot + face]:offsets[7 *
+    slot + face + 1]]`, each the moves in five bits, the last lowest, and `phase1_ending_nodes[7
+    * slot + face]` counts the nodes the search meets on the way (those ENDING_DEPTH - 1 to 1 moves
+    from the end). Built with the tables from the near states' moves (~2 s)."""
+    keys = np.asarray(near_keys).astype(np.int64)
+    listed = np.asarray(near_moves).astype(np.int64)
+    closer, equal = listed & ((1 << 18) - 1), listed >> 18
+    n_twist = twist_move.shape[0]
+
+    def successors(states: np.ndarray, moves: np.ndarray) -> np.ndarray:
+        fs, tw = np.divmod(keys[states], n_twist)
+        after = ((flipslice_move[fs, moves].astype(np.int64) & ((1 << 20) - 1)) * n_twist
+                 + twist_move[tw, moves])
+        found = np.searchsorted(keys, after)
+        return np.where(keys[np.minimum(found, len(keys) - 1)] == after, found, -1)
+
+    # Each state's distance to H: 0 for H, else one more than that of a closer successor.
+    distance = np.where(keys == 0, 0, ENDING_DEPTH + 1)
+    first_closer = np.log2(np.maximum(closer & -closer, 1)).astype(np.int64)
+    via = successors(np.arange(len(keys)), first_closer)
+    for _ in range(ENDING_DEPTH):
+        distance = np.where(closer > 0, distance[via] + 1, distance)
+    bits = np.int64(1) << np.arange(18, dtype=np.int64)
+    follow = np.array([[m in moves for m in range(18)] for moves in NEXT_MOVES]) @ bits
+    last = follow & (np.array([m in PHASE1_LAST for m in range(18)]) @ bits)
+    roots = len(keys) * 7
+    state, face = np.divmod(np.arange(roots, dtype=np.int64), 7)
+    path = np.arange(roots, dtype=np.int64)          # the root, then five bits per move
+    dist = distance[state]
+    nodes = np.zeros(roots, dtype=np.int64)
+    for togo in range(ENDING_DEPTH, 0, -1):
+        if togo == 1:
+            usable = closer[state] & last[face]      # dist is 1: its closer moves end in H
+        else:
+            usable = np.where(dist > togo - 1, closer[state],
+                              np.where(dist == togo - 1, closer[state] | equal[state], bits.sum()))
+            usable &= follow[face]
+        child = np.flatnonzero(usable[:, None] & bits)
+        node, move = np.divmod(child, 18)
+        step = np.where(closer[state[node]] >> move & 1, -1,
+                        np.where(equal[state[node]] >> move & 1, 0, 1))
+        state, dist = successors(state[node], move), dist[node] + step
+        path, face = path[node] * 32 + move, move // 3
+        if togo > 1:
+            assert (state >= 0).all()
+            nodes += np.bincount(path >> 5 * (ENDING_DEPTH - togo + 1), minlength=roots)
+        else:
+            assert (keys[state] == 0).all()
+    slot_of = np.zeros(len(keys), dtype=np.int64)
+    table = np.zeros(ENDING_SLOTS, dtype=np.int64)
+    for i, (key, slot) in enumerate(zip(keys.tolist(), ending_slots(keys).tolist())):
+        while table[slot]:
+            slot = (slot + 1) & (ENDING_SLOTS - 1)
+        table[slot] = key + 1
+        slot_of[i] = slot
+    root = path >> 5 * ENDING_DEPTH
+    per_root = np.bincount(root, minlength=roots).reshape(-1, 7)
+    by_slot = np.zeros((ENDING_SLOTS, 7), dtype=np.int64)
+    by_slot[slot_of] = per_root
+    nodes_by_slot = np.zeros((ENDING_SLOTS, 7), dtype=np.int64)
+    nodes_by_slot[slot_of] = nodes.reshape(-1, 7)
+    # The paths in slot order: a stable sort of the roots by slot keeps each root's in order.
+    order = np.argsort((slot_of[root // 7] * 7 + root % 7), kind="stable")
+    return {"phase1_ending_keys": table,
+            "phase1_ending_offsets": np.concatenate([[0], np.cumsum(by_slot.reshape(-1))]),
+            "phase1_ending_paths": path[order] & ((1 << 5 * ENDING_DEPTH) - 1),
+            "phase1_ending_nodes": nodes_by_slot.reshape(-1)}
 
 
 def _flipslice_distance(phase1_prun: np.ndarray, fs_class: np.ndarray) -> np.ndarray:
