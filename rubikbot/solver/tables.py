@@ -732,7 +732,7 @@ def _phase1_endings(near_keys: np.ndarray, near_moves: np.ndarray, flipslice_mov
     nodes = np.zeros(roots, dtype=np.int64)
     for togo in range(ENDING_DEPTH, 0, -1):
         if togo == 1:
-            usable = closer[state] & last[face]      # dist is 1: its closer moves end in H
+            usable = closer[state] & last[face]      # into H (none from H itself)
         else:
             usable = np.where(dist > togo - 1, closer[state],
                               np.where(dist == togo - 1, closer[state] | equal[state], bits.sum()))
