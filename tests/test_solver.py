@@ -855,7 +855,7 @@ def _walked_endings(tables, state: int, face: int) -> tuple[list[int], int]:
 def test_stored_endings_are_the_paths_the_search_walks(solver_tables, index, face):
     """The endings table holds, for each state near H and face, exactly the paths a brute-force walk
     over the move and pruning tables finds, in the search's order, and the nodes met on the way."""
-    state = solver_tables_near_keys(solver_tables)[index]
+    state = sorted(solver_tables.phase1_near)[index]     # the states within NEAR_DEPTH of H
     slot = int(T.ending_slots(np.array([state]))[0])
     while solver_tables.phase1_ending_keys[slot] != state + 1:
         assert solver_tables.phase1_ending_keys[slot] != 0
@@ -864,11 +864,6 @@ def test_stored_endings_are_the_paths_the_search_walks(solver_tables, index, fac
     offsets = solver_tables.phase1_ending_offsets
     stored = list(solver_tables.phase1_ending_paths[offsets[root]:offsets[root + 1]])
     assert (stored, solver_tables.phase1_ending_nodes[root]) == _walked_endings(solver_tables, state, face)
-
-
-def solver_tables_near_keys(tables) -> list[int]:
-    """The raw phase-1 states within NEAR_DEPTH moves of H, sorted."""
-    return sorted(tables.phase1_near)
 
 
 @pytest.mark.parametrize("seed", [4, 17, 30])

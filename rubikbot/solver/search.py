@@ -755,7 +755,7 @@ class BulkTables:
         carried = (self.carry_move.take(layer.carried.take(node, axis=0) + move[:, None])
                    - self.carry_offsets) // 18
         return self._within(layer.code.take(node) * 32 + move, carried[:, 0], carried[:, 1],
-                            lambda kept: (carried[kept, 2], carried[kept, 3]), limit)
+                            lambda kept: (carried[:, 2].take(kept), carried[:, 3].take(kept)), limit)
 
     def ends_by_endings(self, layer: BulkLayer, limit: int) -> "Ending":
         """What expanding `layer`, whose nodes are ENDING_DEPTH moves from the end of their paths,
@@ -835,8 +835,9 @@ class BulkTables:
                 if (length >= 0).all():
                     break
                 continue
-            which, corners, slc, ud, face = (start, ends.corners[start], ends.slice_sorted[start],
-                                             ends.ud[start], ends.face[start])
+            which, corners, slc, ud, face = (start, ends.corners.take(start),
+                                             ends.slice_sorted.take(start), ends.ud.take(start),
+                                             ends.face.take(start))
             code = np.zeros(len(start), dtype=np.int64)
             for left in range(togo - 1, -1, -1):
                 corner_rows = self.corners_rows2.take(corners, axis=0)
@@ -859,7 +860,7 @@ class BulkTables:
                 # per end
                 ended, first = np.unique(which, return_index=True)
                 length[ended] = togo
-                found[ended] = code[first]
+                found[ended] = code.take(first)
         return length, found
 
 

@@ -684,7 +684,7 @@ instead of expanding the last layers: every node there is at most this many move
 state of `phase1_near_keys`."""
 ENDING_SLOTS = 1 << 18
 """Slots of the `phase1_ending_keys` hash table (about 36 % of them used)."""
-ENDING_HASH = 2654435761
+ENDING_HASH = MID_HASH
 
 
 def ending_slots(keys: np.ndarray) -> np.ndarray:
